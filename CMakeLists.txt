@@ -1,0 +1,85 @@
+cmake_minimum_required(VERSION 3.16)
+# C is needed: PCL's config pulls VTK, whose MPI target wants MPI::MPI_C.
+project(moire_pcl VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+
+option(MOIRE_PCL_BUILD_TESTS "Build the unit and end-to-end tests" ON)
+option(MOIRE_PCL_BUILD_APPS "Build the moire_* command-line apps" ON)
+option(MOIRE_PCL_BUILD_BENCH "Build the Google Benchmark programs" ON)
+
+find_package(PCL 1.12 REQUIRED COMPONENTS common io filters sample_consensus segmentation features search kdtree)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d videoio)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(Boost REQUIRED COMPONENTS program_options)
+
+# ---------------------------------------------------------------------------------------------
+# The library
+set(MOIRE_PCL_SOURCES
+  src/geometry/camera_model.cpp
+  src/geometry/projector_model.cpp
+  src/geometry/stereo_moire_rig.cpp
+  src/geometry/rectification.cpp
+  src/fringe/stripe_edge_detector.cpp
+  src/reconstruction/stereo_moire_reconstructor.cpp
+  src/reconstruction/moire_profilometry.cpp
+  src/simulation/scene.cpp
+  src/simulation/virtual_rig.cpp
+  src/simulation/paper_scenes.cpp
+  src/evaluation/ground_truth_evaluator.cpp
+  src/io/image_io.cpp
+  src/io/cloud_io.cpp
+)
+add_library(moire_pcl ${MOIRE_PCL_SOURCES})
+add_library(moire_pcl::moire_pcl ALIAS moire_pcl)
+target_include_directories(moire_pcl PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:include>)
+target_include_directories(moire_pcl SYSTEM PUBLIC ${PCL_INCLUDE_DIRS})
+target_compile_definitions(moire_pcl PUBLIC ${PCL_DEFINITIONS})
+target_link_libraries(moire_pcl PUBLIC
+  ${PCL_LIBRARIES} ${OpenCV_LIBS} Eigen3::Eigen)
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  target_compile_options(moire_pcl PRIVATE -Wall -Wextra -Wno-unused-parameter)
+endif()
+
+# ---------------------------------------------------------------------------------------------
+if(MOIRE_PCL_BUILD_APPS)
+  add_subdirectory(apps)
+endif()
+if(MOIRE_PCL_BUILD_TESTS)
+  find_package(GTest REQUIRED)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(MOIRE_PCL_BUILD_BENCH)
+  find_package(benchmark QUIET)
+  if(benchmark_FOUND)
+    add_subdirectory(bench)
+  else()
+    message(STATUS "Google Benchmark not found: bench/ is skipped")
+  endif()
+endif()
+
+# ---------------------------------------------------------------------------------------------
+# Install and export (find_package(moire_pcl) for downstream projects)
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+install(TARGETS moire_pcl EXPORT moire_pclTargets
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(DIRECTORY include/moire_pcl DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(EXPORT moire_pclTargets NAMESPACE moire_pcl:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/moire_pcl)
+configure_package_config_file(cmake/moire_pclConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/moire_pclConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/moire_pcl)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/moire_pclConfigVersion.cmake
+  COMPATIBILITY SameMajorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/moire_pclConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/moire_pclConfigVersion.cmake
+  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/moire_pcl)

@@ -1,0 +1,237 @@
+// moire_scan: one frame to a point cloud, from image files and a rig file, or from the built-in
+// virtual rig (--simulate). See ../shared/CONVENTIONS.md "Command line".
+#include "moire_pcl/common/exceptions.h"
+#include "moire_pcl/evaluation/ground_truth_evaluator.h"
+#include "moire_pcl/io/cloud_io.h"
+#include "moire_pcl/io/image_io.h"
+#include "moire_pcl/reconstruction/moire_profilometry.h"
+#include "moire_pcl/reconstruction/stereo_moire_reconstructor.h"
+#include "moire_pcl/simulation/paper_scenes.h"
+
+#include <boost/program_options.hpp>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <memory>
+#include <optional>
+
+namespace po = boost::program_options;
+using namespace moire_pcl;
+
+namespace {
+
+struct Options {
+  std::string rig, left, right, out, simulate, method = "stereo-moire", depth = "fused";
+  std::string reference, moire_camera = "left", depth_png, save_images, point_type = "xyzi";
+  bool ascii = false, unorganized = false, quiet = false;
+  double min_depth = 150, max_depth = 3000, gate_sigmas = 4.0;
+  PaperSceneParams scene;
+};
+
+void printSummary(const std::string& what, const std::vector<EdgeMatch>& matches, double ms) {
+  std::cout << what << ": " << matches.size() << " points in " << ms << " ms\n";
+}
+
+// Writes outputs only after everything succeeded; on a failure, removes what this run wrote.
+class Outputs {
+ public:
+  void add(const std::string& p) { written_.push_back(p); }
+  void rollback() {
+    for (const auto& p : written_) std::remove(p.c_str());
+  }
+
+ private:
+  std::vector<std::string> written_;
+};
+
+int run(const Options& o) {
+  const bool sim = !o.simulate.empty();
+  if (o.out.empty()) throw ParameterError("--out CLOUD.pcd is required");
+  if (o.method != "stereo-moire" && o.method != "moire")
+    throw ParameterError("--method must be 'stereo-moire' or 'moire', got '" + o.method + "'");
+  if (o.point_type != "xyz" && o.point_type != "xyzi")
+    throw ParameterError("--point-type must be 'xyz' or 'xyzi'");
+  if (o.moire_camera != "left" && o.moire_camera != "right")
+    throw ParameterError("--moire-camera must be 'left' or 'right'");
+  const bool moire = o.method == "moire";
+  const bool use_right = o.moire_camera == "right";
+
+  StereoMoireRig rig;
+  StereoFrame frame;
+  cv::Mat reference;
+  std::unique_ptr<VirtualRig> vr;
+  std::optional<SimulatedSetup> setup;
+  if (sim) {
+    if (!o.rig.empty() || !o.left.empty() || !o.right.empty())
+      throw ParameterError("--simulate replaces --rig/--left/--right; give one or the other");
+    setup = makePaperScene(o.simulate, o.scene);
+    rig = setup->rig;
+    vr = std::make_unique<VirtualRig>(setup->rig, setup->scene, setup->imaging);
+    if (!o.quiet) std::cout << "virtual rig: " << setup->name << " (" << setup->description << ")\n";
+    frame = vr->render(0);
+    if (moire) {
+      VirtualRig ref_rig(setup->rig, setup->reference_scene, setup->imaging);
+      reference = ref_rig.renderImage(use_right ? CameraId::Right : CameraId::Left, 0, setup->imaging.seed + 1000);
+    }
+    if (!o.save_images.empty()) {
+      namespace fs = std::filesystem;
+      fs::create_directories(o.save_images);
+      const fs::path d(o.save_images);
+      writeImageAtomic((d / "left.png").string(), frame.left.front());
+      writeImageAtomic((d / "right.png").string(), frame.right.front());
+      VirtualRig ref_rig(setup->rig, setup->reference_scene, setup->imaging);
+      writeImageAtomic((d / "reference_left.png").string(), ref_rig.renderImage(CameraId::Left, 0, setup->imaging.seed + 1000));
+      writeImageAtomic((d / "reference_right.png").string(), ref_rig.renderImage(CameraId::Right, 0, setup->imaging.seed + 1001));
+      setup->rig.save((d / "rig.yml").string());
+      if (!o.quiet) std::cout << "saved images and rig file to " << o.save_images << "/\n";
+    }
+  } else {
+    if (o.rig.empty()) throw ParameterError("--rig RIG.yml is required (or --simulate SCENE)");
+    rig = StereoMoireRig::load(o.rig);
+    if (o.left.empty() || o.right.empty()) throw ParameterError("--left and --right images are required");
+    frame = loadStereoFrame(splitList(o.left), splitList(o.right), rig.left().imageSize());
+    if (moire) {
+      if (o.reference.empty()) throw ParameterError("--method moire needs --reference REF.png (the bare reference plane)");
+      reference = readGrayImage(o.reference);
+    }
+  }
+
+  const auto t0 = std::chrono::steady_clock::now();
+  std::vector<EdgeMatch> matches;
+  pcl::PointCloud<pcl::PointXYZI> cloud_i;
+  pcl::PointCloud<pcl::PointXYZ> cloud;
+  std::unique_ptr<StereoRectification> rect;
+  if (moire) {
+    MoireProfilometry::Params p;
+    p.use_right_camera = use_right;
+    p.min_depth_mm = o.min_depth;
+    p.max_depth_mm = o.max_depth;
+    p.frame_id = use_right ? "moire_right" : "moire_left";
+    MoireProfilometry m(rig, p);
+    m.setReference(reference);
+    MoireProfilometry::Workspace ws;
+    if (o.point_type == "xyzi") m.reconstruct(frame, cloud_i, ws);
+    else m.reconstruct(frame, cloud, ws);
+    matches = ws.matches();
+    rect = std::make_unique<StereoRectification>(rig, p.rectification);
+  } else {
+    StereoMoireReconstructor::Params p;
+    p.depth = depthModeFromString(o.depth);
+    p.min_depth_mm = o.min_depth;
+    p.max_depth_mm = o.max_depth;
+    p.gate_sigmas = o.gate_sigmas;
+    p.organized = !o.unorganized;
+    StereoMoireReconstructor rec(rig, p);
+    StereoMoireReconstructor::Workspace ws;
+    if (o.point_type == "xyzi") rec.reconstruct(frame, cloud_i, ws);
+    else rec.reconstruct(frame, cloud, ws);
+    matches = ws.matches();
+    rect = std::make_unique<StereoRectification>(rec.rectification());
+    const auto& s = ws.stats();
+    if (!o.quiet)
+      std::cout << "edges: " << s.left_edges << " left, " << s.right_edges << " right; matched " << s.matched
+                << ", ambiguous " << s.ambiguous << ", unconfirmed " << s.unconfirmed << ", out of range "
+                << s.out_of_range << ", order conflicts " << s.order_conflicts << ", shared " << s.shared_conflicts
+                << "; noise " << s.noise_left_gl << "/" << s.noise_right_gl << " gl\n";
+  }
+  const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  if (!o.quiet) printSummary(moire ? "plain moire" : "stereo-moire (" + o.depth + " depth)", matches, ms);
+
+  if (sim && !o.quiet) {
+    GroundTruthEvaluator ev(*vr, *rect);
+    const AccuracyReport r = ev.evaluate(matches);
+    std::printf("vs ground truth: distance to the true surface RMS %.3f mm, median %.3f mm, p99 %.3f mm, "
+                "max %.3f mm; depth bias %+.3f mm; wrong fringe order %zu (%.3f %%), off-plane edges %zu; "
+                "coverage of edges both cameras see lit %.1f %% (%zu of %zu)\n",
+                r.rms_mm, r.median_mm, r.p99_mm, r.max_mm, r.mean_depth_error_mm, r.wrong_order,
+                100.0 * r.wrongOrderRatio(), r.off_plane, 100.0 * r.coverage(), r.truth_found, r.truth_edges);
+  }
+
+  Outputs outputs;
+  try {
+    if (o.point_type == "xyzi") savePCDAtomic(o.out, cloud_i, !o.ascii);
+    else savePCDAtomic(o.out, cloud, !o.ascii);
+    outputs.add(o.out);
+    if (!o.depth_png.empty()) {
+      const cv::Mat depth = o.point_type == "xyzi" ? depthImage(cloud_i) : depthImage(cloud);
+      if (o.unorganized) throw ParameterError("--depth-png needs an organized cloud (drop --unorganized)");
+      writeImageAtomic(o.depth_png, colorizeDepth(depth));
+      outputs.add(o.depth_png);
+    }
+  } catch (...) {
+    outputs.rollback();
+    throw;
+  }
+  if (!o.quiet) std::cout << "wrote " << o.out << (o.depth_png.empty() ? "" : " and " + o.depth_png) << "\n";
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Options o;
+  po::options_description io("Input and output");
+  io.add_options()
+      ("help,h", "print this help")
+      ("rig", po::value(&o.rig), "rig file (YAML, CONVENTIONS.md)")
+      ("left", po::value(&o.left), "left image(s), comma-separated for phase shifting")
+      ("right", po::value(&o.right), "right image(s)")
+      ("out,o", po::value(&o.out), "output cloud (.pcd, binary unless --ascii)")
+      ("simulate", po::value(&o.simulate), "run on the built-in virtual rig and scene SCENE")
+      ("method", po::value(&o.method)->default_value(o.method), "stereo-moire | moire (plain projection moire)")
+      ("depth", po::value(&o.depth)->default_value(o.depth), "fused | projector | stereo (eq. 4)")
+      ("reference", po::value(&o.reference), "plain moire: image of the bare reference plane")
+      ("moire-camera", po::value(&o.moire_camera)->default_value(o.moire_camera), "plain moire: left | right")
+      ("depth-png", po::value(&o.depth_png), "also write a colour-mapped depth image (PNG)")
+      ("point-type", po::value(&o.point_type)->default_value(o.point_type), "xyz | xyzi")
+      ("ascii", po::bool_switch(&o.ascii), "write ASCII PCD")
+      ("unorganized", po::bool_switch(&o.unorganized), "only valid points (default: organized, NaN holes)")
+      ("min-depth", po::value(&o.min_depth)->default_value(o.min_depth), "working range, mm")
+      ("max-depth", po::value(&o.max_depth)->default_value(o.max_depth), "working range, mm")
+      ("gate-sigmas", po::value(&o.gate_sigmas)->default_value(o.gate_sigmas), "match gate in sigmas of the edge uncertainty")
+      ("quiet,q", po::bool_switch(&o.quiet), "print nothing but errors");
+  po::options_description simo("Virtual rig (--simulate)");
+  auto& s = o.scene;
+  simo.add_options()
+      ("baseline", po::value(&s.rig.baseline_mm)->default_value(s.rig.baseline_mm), "camera distance, mm")
+      ("fringe-width", po::value(&s.rig.fringe_width_mm)->default_value(s.rig.fringe_width_mm), "fringe period on the reference plane, mm")
+      ("reference-distance", po::value(&s.rig.reference_distance_mm)->default_value(s.rig.reference_distance_mm), "reference plane distance, mm")
+      ("plane-distance", po::value(&s.plane_distance_mm)->default_value(s.plane_distance_mm), "paper-plane: plane distance, mm")
+      ("noise", po::value(&s.imaging.read_noise_gl)->default_value(s.imaging.read_noise_gl), "read noise sigma, grey levels")
+      ("shot-noise", po::value(&s.imaging.electrons_per_gl)->default_value(s.imaging.electrons_per_gl), "photo-electrons per grey level (0 = no shot noise)")
+      ("ambient", po::value(&s.imaging.ambient_level_gl)->default_value(s.imaging.ambient_level_gl), "ambient light, grey levels on white")
+      ("projector-level", po::value(&s.imaging.projector_level_gl)->default_value(s.imaging.projector_level_gl), "projector light, grey levels on white")
+      ("blur", po::value(&s.imaging.camera_blur_px)->default_value(s.imaging.camera_blur_px), "camera lens blur sigma, px")
+      ("supersampling", po::value(&s.imaging.supersampling)->default_value(s.imaging.supersampling), "rays per pixel side")
+      ("bit-depth", po::value(&s.imaging.bit_depth)->default_value(s.imaging.bit_depth), "8 | 16")
+      ("seed", po::value(&s.imaging.seed)->default_value(s.imaging.seed), "noise seed")
+      ("save-images", po::value(&o.save_images), "write the rendered images, reference images and rig.yml to DIR");
+  po::options_description all;
+  all.add(io).add(simo);
+  try {
+    po::variables_map vm;
+    po::store(po::parse_command_line(argc, argv, all), vm);
+    if (vm.count("help")) {
+      std::cout << "moire_scan: one stereo-moire frame to a point cloud (PCD, metres).\n\n"
+                   "  moire_scan --rig RIG.yml --left L.png --right R.png --out CLOUD.pcd\n"
+                   "  moire_scan --simulate SCENE --out CLOUD.pcd\n\n"
+                << all << "\nBuilt-in scenes:\n" << describePaperScenes();
+      return 0;
+    }
+    po::notify(vm);
+  } catch (const po::error& e) {
+    std::cerr << "moire_scan: " << e.what() << " (see --help)\n";
+    return 2;
+  }
+  try {
+    return run(o);
+  } catch (const ParameterError& e) {
+    std::cerr << "moire_scan: " << e.what() << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "moire_scan: " << e.what() << "\n";
+    return 1;
+  }
+}

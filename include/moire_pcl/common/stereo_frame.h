@@ -1,0 +1,26 @@
+#pragma once
+/// \file One frame of the rig: the images of both cameras (one per pattern step), with its
+/// time stamp, sequence number and, when known, the sensor pose in a fixed world frame.
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <opencv2/core.hpp>
+
+#include <cstdint>
+#include <vector>
+
+namespace moire_pcl {
+
+struct StereoFrame {
+  std::vector<cv::Mat> left;   ///< N grayscale images (CV_8U or CV_16U), N = pattern steps
+  std::vector<cv::Mat> right;  ///< same count, size and depth as `left`
+  std::uint64_t stamp_us = 0;  ///< microseconds since the epoch (pcl::PCLHeader::stamp)
+  std::uint32_t seq = 0;       ///< frame counter
+  /// Pose of the left camera in the world (for moving rigs); identity when unknown.
+  /// Written into the cloud's sensor_origin_ / sensor_orientation_.
+  Eigen::Vector4f sensor_origin = Eigen::Vector4f(0, 0, 0, 1);
+  Eigen::Quaternionf sensor_orientation = Eigen::Quaternionf::Identity();
+
+  bool empty() const { return left.empty() || right.empty(); }
+};
+
+}  // namespace moire_pcl

@@ -1,0 +1,91 @@
+#pragma once
+/// \file Stripe edges along image rows: sub-pixel position, type, contrast. Image-only (no
+/// geometry). An edge is where the intensity crosses the midpoint of its *local* dark and bright
+/// levels, so albedo, shading and ambient light move the levels but not the edge.
+#include "moire_pcl/geometry/light_plane.h"  // EdgeType only
+
+#include <opencv2/core.hpp>
+
+#include <vector>
+
+namespace moire_pcl {
+
+/// One stripe edge in an image row. Grey levels are on the 8-bit scale whatever the image depth.
+struct StripeEdge {
+  float x = 0;         ///< sub-pixel column (pixel centres at integers)
+  float slope = 0;     ///< |dI/dx| at the edge, grey levels per pixel
+  float contrast = 0;  ///< bright level - dark level
+  float bright = 0;    ///< bright-side level (brightness reported in XYZI clouds)
+  EdgeType type = EdgeType::Rising;  ///< Rising: dark to bright with increasing x
+};
+
+/// All edges of one image, row by row, in increasing x. Storage is allocated once for a given
+/// image size and reused frame after frame.
+class StripeEdges {
+ public:
+  /// Makes room for `rows` rows of at most `capacity` edges each (no-op when already so).
+  void allocate(int rows, int capacity);
+  int rows() const { return rows_; }
+  int capacity() const { return cap_; }
+  int count(int row) const { return counts_[row]; }
+  const StripeEdge* row(int r) const { return edges_.data() + static_cast<size_t>(r) * cap_; }
+  StripeEdge* row(int r) { return edges_.data() + static_cast<size_t>(r) * cap_; }
+  void setCount(int row, int n) { counts_[row] = n; }
+  size_t total() const;
+
+  /// Image noise (grey levels, 8-bit scale): measured from the plateaus beside the edges, or the
+  /// detector's `noise_sigma_gl` when that is set. Edge position uncertainty is
+  /// `positionSigma(edge)`.
+  float noiseSigma() const { return noise_sigma_; }
+  void setNoiseSigma(float s) { noise_sigma_ = s; }
+  /// 1-sigma uncertainty of an edge's x, in pixels (noise / slope, times the interpolator's gain).
+  float positionSigma(const StripeEdge& e) const { return kPositionGain * noise_sigma_ / e.slope; }
+
+  /// Noise gain of the sub-pixel interpolator (cubic through four samples): measured on
+  /// rendered edges, see test_stripe_edge_detector.
+  static constexpr float kPositionGain = 0.85f;
+
+ private:
+  std::vector<StripeEdge> edges_;
+  std::vector<int> counts_;
+  int rows_ = 0, cap_ = 0;
+  float noise_sigma_ = 0;
+};
+
+/// Detects stripe edges row by row (OpenCV-style parameters, no state between frames).
+///
+/// Per row: runs of |I(x+1) - I(x-1)| >= min_gradient_gl of one sign are edge transitions; the
+/// dark and bright levels are plateau means just outside the transition (bounded by the
+/// neighbouring transitions); the edge is where a cubic through four samples crosses their
+/// midpoint. Transitions that are too weak (contrast, modulation) or too wide are dropped.
+class StripeEdgeDetector {
+ public:
+  struct Params {
+    double min_gradient_gl = 10.0;   ///< |I(x+1) - I(x-1)| that starts a transition
+    double min_contrast_gl = 15.0;   ///< bright - dark needed to keep an edge
+    /// (bright - dark) / (bright + dark) needed to keep an edge. Stripe edges have high
+    /// modulation (dark side lit by ambient only); shading ripples inside a stripe do not.
+    double min_modulation = 0.15;
+    int max_transition_px = 10;      ///< wider transitions are shading, not stripe edges
+    int plateau_gap_px = 2;          ///< samples skipped between a transition and its plateau
+    int plateau_width_px = 3;        ///< samples averaged for each plateau level
+    int merge_gap_px = 2;            ///< same-sign runs closer than this are one transition
+    double noise_sigma_gl = 0.0;     ///< image noise; 0 = measure it from the plateaus
+  };
+
+  StripeEdgeDetector() = default;
+  explicit StripeEdgeDetector(const Params& params);
+  const Params& params() const { return params_; }
+
+  /// Detects edges in a CV_8UC1 or CV_16UC1 image into `edges` (reallocated only when the size
+  /// changes). Throws ImageError for other types or an empty image.
+  void detect(const cv::Mat& image, StripeEdges& edges) const;
+  /// Detects edges in one row only (used by tests and the cameras-only matcher).
+  int detectRow(const cv::Mat& image, int row, StripeEdge* out, int capacity, double* ss = nullptr,
+                int* dof = nullptr) const;
+
+ private:
+  Params params_;
+};
+
+}  // namespace moire_pcl

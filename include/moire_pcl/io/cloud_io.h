@@ -1,0 +1,26 @@
+#pragma once
+/// \file Point cloud files: PCD written through a temporary file and a rename, so that a failed
+/// write never leaves a partial cloud behind.
+#include <pcl/point_cloud.h>
+#include <pcl/point_types.h>
+
+#include <opencv2/core.hpp>
+
+#include <string>
+
+namespace moire_pcl {
+
+/// Writes a PCD file (binary by default, readable by pcl_viewer and every PCD reader).
+/// Throws IoError. Instantiated for pcl::PointXYZ and pcl::PointXYZI.
+template <typename PointT>
+void savePCDAtomic(const std::string& path, const pcl::PointCloud<PointT>& cloud, bool binary = true);
+
+/// Reads a PCD file; throws IoError when it is missing or unreadable.
+template <typename PointT>
+typename pcl::PointCloud<PointT>::Ptr loadPCD(const std::string& path);
+
+/// The z channel of an organized cloud as a CV_32F image (metres, NaN where no point).
+template <typename PointT>
+cv::Mat depthImage(const pcl::PointCloud<PointT>& cloud);
+
+}  // namespace moire_pcl

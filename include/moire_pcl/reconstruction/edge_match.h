@@ -1,0 +1,76 @@
+#pragma once
+/// \file A reconstructed stripe edge (EdgeMatch) and how matches become a PCL cloud.
+#include "moire_pcl/common/stereo_frame.h"
+
+#include <pcl/point_cloud.h>
+#include <pcl/point_types.h>  // pcl::traits::has_intensity_v
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+#include <cmath>
+#include <limits>
+#include <string>
+#include <vector>
+
+namespace moire_pcl {
+
+/// One reconstructed edge point, in rectified image coordinates.
+struct EdgeMatch {
+  float x_left = 0, x_right = 0;  ///< sub-pixel columns of the two edges (x_right NaN: one camera)
+  int row = 0;                    ///< image row (rectified)
+  int plane = -1;                 ///< index into StereoMoireRig::lightPlanes(), -1 if none
+  float residual_px = 0;          ///< observed minus predicted left position
+  float tolerance_px = 0;         ///< the gate the residual passed
+  float intensity = 0;            ///< bright level of the edge (grey levels, 8-bit scale)
+  Eigen::Vector3f point_mm = Eigen::Vector3f::Zero();  ///< left-camera frame
+};
+
+/// Writes matches into `cloud` in metres: organized on a `grid`-sized image (point at
+/// (round(x_left), row), NaN elsewhere, is_dense = false), or as a plain list of points.
+/// Intensity is set for point types that have it.
+template <typename PointT>
+void matchesToCloud(const std::vector<EdgeMatch>& matches, cv::Size grid, bool organized,
+                    pcl::PointCloud<PointT>& cloud) {
+  constexpr float nan = std::numeric_limits<float>::quiet_NaN();
+  auto set = [](PointT& p, const EdgeMatch& m) {
+    p.x = m.point_mm.x() * 1e-3f;
+    p.y = m.point_mm.y() * 1e-3f;
+    p.z = m.point_mm.z() * 1e-3f;
+    if constexpr (pcl::traits::has_intensity_v<PointT>) p.intensity = m.intensity;
+  };
+  if (!organized) {
+    cloud.points.resize(matches.size());
+    for (size_t i = 0; i < matches.size(); ++i) set(cloud.points[i], matches[i]);
+    cloud.width = static_cast<std::uint32_t>(matches.size());
+    cloud.height = 1;
+    cloud.is_dense = true;
+    return;
+  }
+  PointT invalid;
+  invalid.x = invalid.y = invalid.z = nan;
+  if constexpr (pcl::traits::has_intensity_v<PointT>) invalid.intensity = 0.0f;
+  cloud.points.assign(static_cast<size_t>(grid.width) * grid.height, invalid);
+  cloud.width = static_cast<std::uint32_t>(grid.width);
+  cloud.height = static_cast<std::uint32_t>(grid.height);
+  cloud.is_dense = false;
+  for (const EdgeMatch& m : matches) {
+    const long u = std::lround(m.x_left);
+    if (u < 0 || u >= grid.width || m.row < 0 || m.row >= grid.height) continue;
+    PointT& p = cloud.points[static_cast<size_t>(m.row) * grid.width + u];
+    if (std::isfinite(p.z)) continue;  // two edges in one pixel: keep the first
+    set(p, m);
+  }
+}
+
+/// Stamp, sequence number, frame id and sensor pose of a frame, onto its cloud.
+template <typename PointT>
+void setCloudHeader(const StereoFrame& frame, const std::string& frame_id, pcl::PointCloud<PointT>& cloud) {
+  cloud.header.stamp = frame.stamp_us;
+  cloud.header.seq = frame.seq;
+  cloud.header.frame_id = frame_id;
+  cloud.sensor_origin_ = frame.sensor_origin;
+  cloud.sensor_orientation_ = frame.sensor_orientation;
+}
+
+}  // namespace moire_pcl

@@ -1,0 +1,92 @@
+#include "moire_pcl/geometry/projector_model.h"
+
+#include "moire_pcl/common/exceptions.h"
+
+#include <cmath>
+
+namespace moire_pcl {
+
+std::string toString(PatternType t) { return t == PatternType::Stripes ? "stripes" : "sinusoid"; }
+
+PatternType patternTypeFromString(const std::string& s) {
+  if (s == "stripes") return PatternType::Stripes;
+  if (s == "sinusoid") return PatternType::Sinusoid;
+  throw ParameterError("pattern type must be 'stripes' or 'sinusoid', got '" + s + "'");
+}
+
+namespace {
+// Gaussian CDF, the blurred unit step.
+inline double smoothStep(double x, double sigma) {
+  if (sigma <= 0) return x >= 0 ? 1.0 : 0.0;
+  return 0.5 * std::erfc(-x / (sigma * M_SQRT2));
+}
+}  // namespace
+
+double FringePattern::value(double u, double blur_sigma_px, int step) const {
+  const double t = (u - offset_px) / period_px;
+  if (type == PatternType::Sinusoid) {
+    // Gaussian blur scales a sinusoid's contrast by exp(-2 pi^2 sigma^2 / P^2).
+    const double damp = std::exp(-2.0 * M_PI * M_PI * blur_sigma_px * blur_sigma_px / (period_px * period_px));
+    return 0.5 + 0.5 * damp * std::cos(2.0 * M_PI * t - 2.0 * M_PI * step / steps);
+  }
+  // Sum of the nearest lit intervals [k, k + duty) (in periods), each a difference of two steps.
+  const double k0 = std::floor(t);
+  double v = 0.0;
+  for (double k = k0 - 1; k <= k0 + 1; k += 1.0)
+    v += smoothStep((t - k) * period_px, blur_sigma_px) - smoothStep((t - k - duty) * period_px, blur_sigma_px);
+  return std::min(1.0, std::max(0.0, v));
+}
+
+ProjectorModel::ProjectorModel(const Eigen::Matrix3d& K, const Eigen::Matrix3d& R,
+                               const Eigen::Vector3d& T, int width, int height,
+                               const FringePattern& pattern)
+    : K_(K), R_(R), T_(T), width_(width), height_(height), pattern_(pattern) {}
+
+bool ProjectorModel::project(const Eigen::Vector3d& X_left, Eigen::Vector2d& uv) const {
+  const Eigen::Vector3d Xp = R_ * X_left + T_;
+  if (!(Xp.z() > 0)) return false;
+  const Eigen::Vector3d h = K_ * Xp;
+  uv = {h.x() / h.z(), h.y() / h.z()};
+  return true;
+}
+
+Eigen::Vector4d ProjectorModel::columnPlane(double u) const {
+  // In the projector frame: u = (fx x + s y)/z + cx  <=>  fx x + s y + (cx - u) z = 0;
+  // that expression is z (u(X) - u), so its positive side holds the larger columns.
+  const Eigen::Vector3d np(K_(0, 0), K_(0, 1), K_(0, 2) - u);
+  Eigen::Vector3d n = R_.transpose() * np;  // X_p = R X + T
+  double d = np.dot(T_);
+  const double s = n.norm();
+  return Eigen::Vector4d(n.x() / s, n.y() / s, n.z() / s, d / s);
+}
+
+std::vector<std::pair<double, EdgeType>> ProjectorModel::edgeColumns() const {
+  std::vector<std::pair<double, EdgeType>> out;
+  if (pattern_.type != PatternType::Stripes || !(pattern_.period_px > 0)) return out;
+  const double lo = -0.5, hi = width_ - 0.5;
+  const double P = pattern_.period_px;
+  const long k0 = static_cast<long>(std::floor((lo - pattern_.offset_px) / P)) - 1;
+  const long k1 = static_cast<long>(std::ceil((hi - pattern_.offset_px) / P)) + 1;
+  for (long k = k0; k <= k1; ++k) {
+    const double r = pattern_.offset_px + k * P;
+    const double f = r + pattern_.duty * P;
+    if (r > lo && r < hi) out.emplace_back(r, EdgeType::Rising);
+    if (f > lo && f < hi) out.emplace_back(f, EdgeType::Falling);
+  }
+  return out;
+}
+
+std::vector<LightPlane> ProjectorModel::lightPlanes() const {
+  std::vector<LightPlane> planes;
+  for (const auto& [u, type] : edgeColumns()) {
+    LightPlane p;
+    p.coefficients = columnPlane(u);
+    p.edge = type;
+    p.column = u;
+    p.index = static_cast<int>(planes.size());
+    planes.push_back(p);
+  }
+  return planes;
+}
+
+}  // namespace moire_pcl

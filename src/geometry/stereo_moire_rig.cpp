@@ -1,0 +1,415 @@
+#include "moire_pcl/geometry/stereo_moire_rig.h"
+
+#include "moire_pcl/common/exceptions.h"
+
+#include <Eigen/LU>
+#include <opencv2/core/persistence.hpp>
+
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+
+namespace moire_pcl {
+
+namespace {
+
+std::string shape(const cv::Mat& m) { return std::to_string(m.rows) + "x" + std::to_string(m.cols); }
+
+bool allFinite(const cv::Mat& m) {
+  for (int r = 0; r < m.rows; ++r)
+    for (int c = 0; c < m.cols; ++c)
+      if (!std::isfinite(m.at<double>(r, c))) return false;
+  return true;
+}
+
+// Reads a numeric matrix (an opencv-matrix node, or a plain sequence of numbers as one row).
+cv::Mat readMatrix(const cv::FileNode& node, const std::string& key) {
+  cv::Mat m;
+  if (node.isSeq()) {
+    std::vector<double> v;
+    for (const auto& e : node) {
+      if (!e.isReal() && !e.isInt()) throw RigError(key, "expected a matrix or a list of numbers");
+      v.push_back(static_cast<double>(e));
+    }
+    m = cv::Mat(v, true).reshape(1, 1);
+  } else {
+    try {
+      node >> m;
+    } catch (const cv::Exception&) {
+      throw RigError(key, "expected an opencv-matrix");
+    }
+    if (m.empty()) throw RigError(key, "expected an opencv-matrix");
+  }
+  if (m.channels() != 1) throw RigError(key, "expected a single-channel matrix");
+  m.convertTo(m, CV_64F);
+  if (!allFinite(m)) throw RigError(key, "contains a non-finite value");
+  return m;
+}
+
+cv::Mat required(const cv::FileStorage& fs, const std::string& key, int rows, int cols) {
+  const cv::FileNode n = fs[key];
+  if (n.empty()) throw RigError(key, "missing");
+  cv::Mat m = readMatrix(n, key);
+  // Vectors may be stored as rows or columns.
+  if ((rows == 1 || cols == 1) && m.total() == static_cast<size_t>(rows * cols)) m = m.reshape(1, rows);
+  if (m.rows != rows || m.cols != cols)
+    throw RigError(key, "expected a " + std::to_string(rows) + "x" + std::to_string(cols) +
+                            " matrix, got " + shape(m));
+  return m;
+}
+
+int requiredInt(const cv::FileStorage& fs, const std::string& key) {
+  const cv::FileNode n = fs[key];
+  if (n.empty()) throw RigError(key, "missing");
+  if (!n.isInt()) throw RigError(key, "expected an integer");
+  return static_cast<int>(n);
+}
+
+double requiredReal(const cv::FileStorage& fs, const std::string& key) {
+  const cv::FileNode n = fs[key];
+  if (n.empty()) throw RigError(key, "missing");
+  if (!n.isInt() && !n.isReal()) throw RigError(key, "expected a number");
+  const double v = static_cast<double>(n);
+  if (!std::isfinite(v)) throw RigError(key, "is not finite");
+  return v;
+}
+
+std::vector<double> readDistortion(const cv::FileStorage& fs, const std::string& key) {
+  const cv::FileNode n = fs[key];
+  if (n.empty()) return {};
+  cv::Mat m = readMatrix(n, key);
+  if (m.rows != 1 && m.cols != 1) throw RigError(key, "expected a 1xN vector, got " + shape(m));
+  const size_t count = m.total();
+  if (count != 4 && count != 5 && count != 8 && count != 12 && count != 14)
+    throw RigError(key, "expected 4, 5, 8, 12 or 14 coefficients, got " + std::to_string(count));
+  m = m.reshape(1, 1);
+  return std::vector<double>(m.begin<double>(), m.end<double>());
+}
+
+Eigen::Matrix3d toEigen3(const cv::Mat& m) {
+  Eigen::Matrix3d e;
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) e(r, c) = m.at<double>(r, c);
+  return e;
+}
+Eigen::Vector3d toEigenVec3(const cv::Mat& m) {
+  return {m.at<double>(0), m.at<double>(1), m.at<double>(2)};
+}
+cv::Mat toCv(const Eigen::MatrixXd& e) {
+  cv::Mat m(static_cast<int>(e.rows()), static_cast<int>(e.cols()), CV_64F);
+  for (int r = 0; r < m.rows; ++r)
+    for (int c = 0; c < m.cols; ++c) m.at<double>(r, c) = e(r, c);
+  return m;
+}
+
+void checkCameraMatrix(const Eigen::Matrix3d& K, const std::string& key) {
+  if (!K.allFinite()) throw RigError(key, "contains a non-finite value");
+  if (std::abs(K.determinant()) < 1e-9) throw RigError(key, "is singular");
+  if (!(K(0, 0) > 0) || !(K(1, 1) > 0)) throw RigError(key, "focal lengths must be positive");
+  if (K(1, 0) != 0 || K(2, 0) != 0 || K(2, 1) != 0 || std::abs(K(2, 2) - 1.0) > 1e-9)
+    throw RigError(key, "must have the form [fx s cx; 0 fy cy; 0 0 1]");
+}
+
+void checkRotation(const Eigen::Matrix3d& R, const std::string& key) {
+  if (!R.allFinite()) throw RigError(key, "contains a non-finite value");
+  const double orth = (R * R.transpose() - Eigen::Matrix3d::Identity()).norm();
+  if (orth > 1e-5 || std::abs(R.determinant() - 1.0) > 1e-5) {
+    std::ostringstream s;
+    s << "is not a rotation matrix (|R R^T - I| = " << orth << ", det = " << R.determinant() << ")";
+    throw RigError(key, s.str());
+  }
+}
+
+void checkCamera(const CameraModel& cam, const std::string& K_key, const std::string& D_key,
+                 const std::string& size_key) {
+  if (cam.width() <= 0 || cam.height() <= 0) throw RigError(size_key, "image size must be positive");
+  checkCameraMatrix(cam.K(), K_key);
+  for (double d : cam.distortion())
+    if (!std::isfinite(d)) throw RigError(D_key, "contains a non-finite value");
+}
+
+// Orients plane k so that plane k+1 (or, for the last, k-1) lies on the expected side, at the
+// point where the neighbour crosses the left optical axis (the middle of the working volume).
+void orientPlanes(std::vector<LightPlane>& planes) {
+  const size_t K = planes.size();
+  for (size_t k = 0; k < K; ++k) {
+    Eigen::Vector4d& c = planes[k].coefficients;
+    const double s = c.head<3>().norm();
+    c /= s;
+    planes[k].index = static_cast<int>(k);
+  }
+  if (K == 1) {
+    if (planes[0].coefficients.x() < 0) planes[0].coefficients = -planes[0].coefficients;
+    return;
+  }
+  const Eigen::Vector3d o = Eigen::Vector3d::Zero(), z = Eigen::Vector3d::UnitZ();
+  for (size_t k = 0; k < K; ++k) {
+    const size_t nb = k + 1 < K ? k + 1 : k - 1;
+    const double want = k + 1 < K ? 1.0 : -1.0;
+    double t = planes[nb].intersect(o, z);
+    Eigen::Vector3d P = std::isfinite(t) && t > 0 ? Eigen::Vector3d(o + t * z) : Eigen::Vector3d(0, 0, 500);
+    const double sd = planes[k].signedDistance(P);
+    if (sd * want < 0) planes[k].coefficients = -planes[k].coefficients;
+  }
+}
+
+}  // namespace
+
+StereoMoireRig::StereoMoireRig(const CameraModel& left, const CameraModel& right,
+                               const Eigen::Matrix3d& R, const Eigen::Vector3d& T) {
+  setCameras(left, right, R, T);
+}
+
+void StereoMoireRig::setCameras(const CameraModel& left, const CameraModel& right,
+                                const Eigen::Matrix3d& R, const Eigen::Vector3d& T) {
+  left_ = left;
+  right_ = right;
+  R_ = R;
+  T_ = T;
+}
+
+const ProjectorModel& StereoMoireRig::projector() const {
+  if (!projector_) throw RigError("projector_matrix", "the rig has no pinhole projector model");
+  return *projector_;
+}
+
+void StereoMoireRig::setProjector(const ProjectorModel& projector) {
+  projector_ = projector;
+  planes_only_ = false;
+  planes_ = projector.lightPlanes();
+}
+
+void StereoMoireRig::setLightPlanes(const std::vector<LightPlane>& planes) {
+  projector_.reset();
+  planes_only_ = true;
+  planes_ = planes;
+  for (auto& p : planes_) p.column = std::numeric_limits<double>::quiet_NaN();
+  if (!planes_.empty()) orientPlanes(planes_);
+}
+
+void StereoMoireRig::clearProjector() {
+  projector_.reset();
+  planes_only_ = false;
+  planes_.clear();
+}
+
+void StereoMoireRig::setReferencePlane(const std::optional<Eigen::Vector4d>& plane) {
+  reference_plane_ = plane;
+  if (!plane) return;
+  Eigen::Vector4d p = *plane;
+  const double n = p.head<3>().norm();
+  if (!(n > 0) || !p.allFinite()) throw RigError("reference_plane", "normal must be non-zero and finite");
+  p /= n;
+  if (p[3] < 0) p = -p;  // normal towards the cameras: the origin has positive distance
+  reference_plane_ = p;
+}
+
+Eigen::Matrix<double, 3, 4> StereoMoireRig::leftProjectionMatrix() const {
+  Eigen::Matrix<double, 3, 4> M = Eigen::Matrix<double, 3, 4>::Zero();
+  M.leftCols<3>() = left_.K();
+  return M;
+}
+
+Eigen::Matrix<double, 3, 4> StereoMoireRig::rightProjectionMatrix() const {
+  Eigen::Matrix<double, 3, 4> Rt;
+  Rt.leftCols<3>() = R_;
+  Rt.col(3) = T_;
+  return right_.K() * Rt;
+}
+
+bool StereoMoireRig::isRowAligned(double tol) const {
+  if (left_.hasDistortion() || right_.hasDistortion()) return false;
+  if (std::abs(left_.skew()) > tol || std::abs(right_.skew()) > tol) return false;
+  if ((R_ - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() > tol) return false;
+  const double b = std::abs(T_.x());
+  if (std::abs(T_.y()) > tol * b || std::abs(T_.z()) > tol * b) return false;
+  if (std::abs(left_.fy() - right_.fy()) > tol * left_.fy()) return false;
+  if (std::abs(left_.fx() - right_.fx()) > tol * left_.fx()) return false;
+  if (std::abs(left_.cy() - right_.cy()) > tol * left_.fy()) return false;
+  return true;
+}
+
+void StereoMoireRig::validate() const {
+  checkCamera(left_, "M1", "D1", "image_width");
+  checkCamera(right_, "M2", "D2", "image_width");
+  if (left_.imageSize() != right_.imageSize())
+    throw RigError("image_width", "left and right cameras must have the same image size");
+  checkRotation(R_, "R");
+  if (!T_.allFinite()) throw RigError("T", "contains a non-finite value");
+  if (!(T_.norm() > 1e-9)) throw RigError("T", "the baseline is zero");
+
+  if (projector_) {
+    const ProjectorModel& p = *projector_;
+    checkCameraMatrix(p.K(), "projector_matrix");
+    checkRotation(p.R(), "projector_R");
+    if (!p.T().allFinite()) throw RigError("projector_T", "contains a non-finite value");
+    if (p.width() <= 0 || p.height() <= 0)
+      throw RigError("projector_width", "projector resolution must be positive");
+    const FringePattern& f = p.pattern();
+    if (!std::isfinite(f.period_px) || !(f.period_px > 0))
+      throw RigError("pattern_period", "must be positive, got " + std::to_string(f.period_px));
+    if (!std::isfinite(f.offset_px)) throw RigError("pattern_offset", "is not finite");
+    if (f.type == PatternType::Stripes && !(f.duty > 0 && f.duty < 1))
+      throw RigError("pattern_duty", "must lie in (0, 1), got " + std::to_string(f.duty));
+    if (f.type == PatternType::Sinusoid && f.steps < 3)
+      throw RigError("pattern_steps", "phase shifting needs at least 3 steps, got " + std::to_string(f.steps));
+    // The projector must face the scene in front of the cameras.
+    const double axis_z = p.axis().z();
+    // Probe the middle of the working volume: where the left optical axis meets the reference
+    // plane, or 500 mm out when there is none.
+    double probe_depth = 500.0;
+    if (reference_plane_ && std::abs((*reference_plane_)[2]) > 1e-6) {
+      const double t = -(*reference_plane_)[3] / (*reference_plane_)[2];
+      if (t > 0) probe_depth = t;
+    }
+    const Eigen::Vector3d probe(0, 0, probe_depth);
+    const double probe_z = (p.R() * probe + p.T()).z();
+    if (!(axis_z > 0) || !(probe_z > 0)) {
+      std::ostringstream s;
+      s << "the projector is behind the cameras or faces away from the scene (optical axis z = "
+        << axis_z << " in the left-camera frame)";
+      throw RigError("projector_R", s.str());
+    }
+    if (f.type == PatternType::Stripes && planes_.empty())
+      throw RigError("pattern_period", "no stripe edge falls inside the projector image");
+  }
+  for (const auto& pl : planes_) {
+    if (!pl.coefficients.allFinite() || !(pl.coefficients.head<3>().norm() > 0))
+      throw RigError("light_planes", "plane " + std::to_string(pl.index) + " is not a finite plane");
+  }
+  if (reference_plane_ && !reference_plane_->allFinite())
+    throw RigError("reference_plane", "contains a non-finite value");
+}
+
+StereoMoireRig StereoMoireRig::load(const std::string& path) {
+  cv::FileStorage fs;
+  try {
+    if (!fs.open(path, cv::FileStorage::READ)) throw IoError("cannot open rig file '" + path + "'");
+  } catch (const cv::Exception& e) {
+    throw IoError("cannot parse rig file '" + path + "': " + e.msg);
+  }
+  StereoMoireRig rig;
+  const cv::FileNode units = fs["units"];
+  if (!units.empty()) {
+    if (!units.isString() || static_cast<std::string>(units) != "mm")
+      throw RigError("units", "only 'mm' is supported");
+  }
+  const int w = requiredInt(fs, "image_width");
+  const int h = requiredInt(fs, "image_height");
+  if (w <= 0) throw RigError("image_width", "must be positive");
+  if (h <= 0) throw RigError("image_height", "must be positive");
+  const cv::Size size(w, h);
+  const Eigen::Matrix3d K1 = toEigen3(required(fs, "M1", 3, 3));
+  checkCameraMatrix(K1, "M1");
+  const Eigen::Matrix3d K2 = toEigen3(required(fs, "M2", 3, 3));
+  checkCameraMatrix(K2, "M2");
+  const auto D1 = readDistortion(fs, "D1");
+  const auto D2 = readDistortion(fs, "D2");
+  const Eigen::Matrix3d R = toEigen3(required(fs, "R", 3, 3));
+  const Eigen::Vector3d T = toEigenVec3(required(fs, "T", 3, 1));
+  rig.setCameras(CameraModel(K1, D1, size), CameraModel(K2, D2, size), R, T);
+
+  const bool has_pinhole = !fs["projector_matrix"].empty();
+  const bool has_planes = !fs["light_planes"].empty();
+  if (has_pinhole) {
+    const Eigen::Matrix3d Kp = toEigen3(required(fs, "projector_matrix", 3, 3));
+    checkCameraMatrix(Kp, "projector_matrix");
+    const Eigen::Matrix3d Rp = toEigen3(required(fs, "projector_R", 3, 3));
+    const Eigen::Vector3d Tp = toEigenVec3(required(fs, "projector_T", 3, 1));
+    const int pw = requiredInt(fs, "projector_width");
+    const int ph = requiredInt(fs, "projector_height");
+    FringePattern pat;
+    const cv::FileNode tnode = fs["pattern_type"];
+    if (tnode.empty()) throw RigError("pattern_type", "missing");
+    if (!tnode.isString()) throw RigError("pattern_type", "expected 'stripes' or 'sinusoid'");
+    try {
+      pat.type = patternTypeFromString(static_cast<std::string>(tnode));
+    } catch (const ParameterError&) {
+      throw RigError("pattern_type", "expected 'stripes' or 'sinusoid', got '" + static_cast<std::string>(tnode) + "'");
+    }
+    pat.period_px = requiredReal(fs, "pattern_period");
+    if (!(pat.period_px > 0)) throw RigError("pattern_period", "must be positive, got " + std::to_string(pat.period_px));
+    pat.offset_px = fs["pattern_offset"].empty() ? 0.0 : requiredReal(fs, "pattern_offset");
+    if (pat.type == PatternType::Stripes) pat.duty = requiredReal(fs, "pattern_duty");
+    else pat.steps = requiredInt(fs, "pattern_steps");
+    checkRotation(Rp, "projector_R");
+    rig.setProjector(ProjectorModel(Kp, Rp, Tp, pw, ph, pat));
+  } else if (has_planes) {
+    const cv::Mat P = readMatrix(fs["light_planes"], "light_planes");
+    if (P.cols != 4 || P.rows < 1) throw RigError("light_planes", "expected a Kx4 matrix, got " + shape(P));
+    const cv::FileNode en = fs["light_plane_edges"];
+    if (en.empty()) throw RigError("light_plane_edges", "missing (required with light_planes)");
+    cv::Mat E = readMatrix(en, "light_plane_edges");
+    if (E.total() != static_cast<size_t>(P.rows))
+      throw RigError("light_plane_edges", "expected " + std::to_string(P.rows) + " entries (one per light plane), got " +
+                                              std::to_string(E.total()));
+    E = E.reshape(1, 1);
+    std::vector<LightPlane> planes(P.rows);
+    for (int k = 0; k < P.rows; ++k) {
+      planes[k].coefficients = {P.at<double>(k, 0), P.at<double>(k, 1), P.at<double>(k, 2), P.at<double>(k, 3)};
+      if (!(planes[k].coefficients.head<3>().norm() > 1e-12))
+        throw RigError("light_planes", "plane " + std::to_string(k) + " has a zero normal");
+      const double e = E.at<double>(0, k);
+      if (e != 1.0 && e != -1.0) throw RigError("light_plane_edges", "entries must be +1 or -1");
+      planes[k].edge = e > 0 ? EdgeType::Rising : EdgeType::Falling;
+    }
+    rig.setLightPlanes(planes);
+  }
+  if (!fs["reference_plane"].empty()) {
+    cv::Mat rp = readMatrix(fs["reference_plane"], "reference_plane");
+    if (rp.total() != 4) throw RigError("reference_plane", "expected 1x4 (a b c d), got " + shape(rp));
+    rp = rp.reshape(1, 1);
+    const Eigen::Vector4d p(rp.at<double>(0), rp.at<double>(1), rp.at<double>(2), rp.at<double>(3));
+    const double n = p.head<3>().norm();
+    if (std::abs(n - 1.0) > 1e-3)
+      throw RigError("reference_plane", "the normal (a, b, c) must have unit length, got |n| = " + std::to_string(n));
+    rig.setReferencePlane(p);
+  }
+  rig.validate();
+  return rig;
+}
+
+void StereoMoireRig::save(const std::string& path) const {
+  const std::string tmp = path + ".tmp";
+  {
+    cv::FileStorage fs;
+    try {
+      if (!fs.open(tmp, cv::FileStorage::WRITE | cv::FileStorage::FORMAT_YAML))
+        throw IoError("cannot write rig file '" + path + "'");
+    } catch (const cv::Exception& e) {
+      throw IoError("cannot write rig file '" + path + "': " + e.msg);
+    }
+    fs << "units" << "mm";
+    fs << "image_width" << left_.width() << "image_height" << left_.height();
+    fs << "M1" << toCv(left_.K());
+    fs << "D1" << (left_.distortion().empty() ? cv::Mat::zeros(1, 5, CV_64F) : left_.cvDistortion());
+    fs << "M2" << toCv(right_.K());
+    fs << "D2" << (right_.distortion().empty() ? cv::Mat::zeros(1, 5, CV_64F) : right_.cvDistortion());
+    fs << "R" << toCv(R_) << "T" << toCv(T_);
+    if (projector_) {
+      const ProjectorModel& p = *projector_;
+      fs << "projector_matrix" << toCv(p.K()) << "projector_R" << toCv(p.R()) << "projector_T" << toCv(p.T());
+      fs << "projector_width" << p.width() << "projector_height" << p.height();
+      fs << "pattern_type" << toString(p.pattern().type);
+      fs << "pattern_period" << p.pattern().period_px;
+      fs << "pattern_duty" << p.pattern().duty;
+      fs << "pattern_offset" << p.pattern().offset_px;
+      fs << "pattern_steps" << p.pattern().steps;
+    } else if (planes_only_ && !planes_.empty()) {
+      cv::Mat P(static_cast<int>(planes_.size()), 4, CV_64F), E(1, static_cast<int>(planes_.size()), CV_64F);
+      for (size_t k = 0; k < planes_.size(); ++k) {
+        for (int c = 0; c < 4; ++c) P.at<double>(static_cast<int>(k), c) = planes_[k].coefficients[c];
+        E.at<double>(0, static_cast<int>(k)) = planes_[k].edge == EdgeType::Rising ? 1.0 : -1.0;
+      }
+      fs << "light_planes" << P << "light_plane_edges" << E;
+    }
+    if (reference_plane_) fs << "reference_plane" << toCv(reference_plane_->transpose());
+    fs.release();
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    std::remove(tmp.c_str());
+    throw IoError("cannot write rig file '" + path + "'");
+  }
+}
+
+}  // namespace moire_pcl

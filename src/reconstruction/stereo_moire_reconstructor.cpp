@@ -1,0 +1,286 @@
+#include "moire_pcl/reconstruction/stereo_moire_reconstructor.h"
+
+#include "moire_pcl/common/exceptions.h"
+#include "moire_pcl/reconstruction/impl/stereo_moire_reconstructor.hpp"
+
+#include <opencv2/core/utility.hpp>
+
+#include <pcl/point_types.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace moire_pcl {
+
+std::string toString(DepthMode m) {
+  switch (m) {
+    case DepthMode::Fused: return "fused";
+    case DepthMode::Projector: return "projector";
+    case DepthMode::Stereo: return "stereo";
+  }
+  return "?";
+}
+
+DepthMode depthModeFromString(const std::string& s) {
+  if (s == "fused") return DepthMode::Fused;
+  if (s == "projector") return DepthMode::Projector;
+  if (s == "stereo") return DepthMode::Stereo;
+  throw ParameterError("depth mode must be 'fused', 'projector' or 'stereo', got '" + s + "'");
+}
+
+StereoMoireReconstructor::StereoMoireReconstructor(const StereoMoireRig& rig) : StereoMoireReconstructor(rig, Params()) {}
+
+StereoMoireReconstructor::StereoMoireReconstructor(const StereoMoireRig& rig, const Params& params)
+    : rig_(rig), params_(params) {
+  if (!(params.min_depth_mm > 0) || !(params.max_depth_mm > params.min_depth_mm))
+    throw ParameterError("working range must satisfy 0 < min_depth_mm < max_depth_mm");
+  if (!(params.gate_sigmas > 0) || params.min_tolerance_px < 0 || !(params.max_tolerance_px >= params.min_tolerance_px))
+    throw ParameterError("gate: gate_sigmas > 0 and 0 <= min_tolerance_px <= max_tolerance_px");
+  if (!(params.max_gate_fraction > 0 && params.max_gate_fraction <= 0.5))
+    throw ParameterError("gate: max_gate_fraction must lie in (0, 0.5]");
+  rig_.validate();
+  if (rig_.lightPlanes().empty())
+    throw RigError("light_planes", "the stereo-moire reconstruction needs a stripe projector (pinhole model with a "
+                                   "stripes pattern, or light_planes)");
+  rect_ = StereoRectification(rig_, params.rectification);
+  w_min_ = 1.0 / params.max_depth_mm;
+  w_max_ = 1.0 / params.min_depth_mm;
+  dcx_ = rect_.cxRight() - rect_.cxLeft();
+  const double fx = rect_.fx(), fy = rect_.fy(), cxL = rect_.cxLeft(), cy = rect_.cy(), B = rect_.baseline();
+  for (const LightPlane& lp : rig_.lightPlanes()) {
+    const Eigen::Vector4d q = rect_.planeToRectified(lp.coefficients);
+    PlaneCoeffs c;
+    c.nx = q[0];
+    c.ny = q[1];
+    c.nz = q[2];
+    c.d = q[3];
+    // A plane containing the x direction cannot be triangulated against a horizontal baseline.
+    if (std::abs(c.nx) < 0.05)
+      throw RigError("light_planes", "light plane " + std::to_string(lp.index) +
+                                         " is nearly parallel to the baseline (stripes must cross the image rows)");
+    if (std::abs(c.d) < 1e-6)
+      throw RigError("light_planes", "light plane " + std::to_string(lp.index) + " passes through the left camera centre");
+    // On the plane, X/Z = -(ny Y/Z + nz + d w) / nx with Y/Z = (v - cy) / fy, so
+    // x_L = cxL + fx X/Z = pL(v) + qL w and x_R = x_L + dcx - fx B w.
+    const double pL_a = cxL - fx * (c.nz - c.ny * cy / fy) / c.nx;
+    const double pL_b = -fx * c.ny / (fy * c.nx);
+    c.a = pL_a + dcx_;
+    c.b = pL_b;
+    c.qL = -fx * c.d / c.nx;
+    c.qR = c.qL - fx * B;
+    if (std::abs(c.qR) < 1e-9)
+      throw RigError("light_planes", "light plane " + std::to_string(lp.index) + " contains the right camera centre");
+    c.inv_qR = 1.0 / c.qR;
+    c.index = lp.index;
+    // Edge type as the images see it: columns grow with image x when nx > 0.
+    const EdgeType image_type = (c.nx > 0) == (lp.edge == EdgeType::Rising) ? EdgeType::Rising : EdgeType::Falling;
+    planes_[image_type == EdgeType::Rising ? 1 : 0].push_back(c);
+  }
+}
+
+void StereoMoireReconstructor::match(const cv::Mat& left_in, const cv::Mat& right_in, Workspace& ws) const {
+  const cv::Size size = rect_.imageSize();
+  for (const cv::Mat* m : {&left_in, &right_in}) {
+    const char* which = m == &left_in ? "left" : "right";
+    if (m->empty()) throw ImageError(std::string(which) + " image is empty");
+    if (m->channels() != 1 || (m->depth() != CV_8U && m->depth() != CV_16U))
+      throw ImageError(std::string(which) + " image must be 8- or 16-bit grayscale");
+    if (m->size() != size)
+      throw ImageError(std::string(which) + " image is " + std::to_string(m->cols) + "x" + std::to_string(m->rows) +
+                       " but the rig's cameras are " + std::to_string(size.width) + "x" + std::to_string(size.height));
+  }
+  if (left_in.depth() != right_in.depth()) throw ImageError("left and right images must have the same bit depth");
+
+  rect_.rectifyLeft(left_in, ws.left_);
+  rect_.rectifyRight(right_in, ws.right_);
+  const StripeEdgeDetector detector(params_.edges);
+  detector.detect(ws.left_, ws.left_edges_);
+  detector.detect(ws.right_, ws.right_edges_);
+
+  const int H = size.height, cap = ws.right_edges_.capacity();
+  if (ws.row_matches_.size() != static_cast<size_t>(H) * cap) ws.row_matches_.resize(static_cast<size_t>(H) * cap);
+  ws.row_count_.assign(H, 0);
+  ws.row_stats_.assign(H, Workspace::RowCounts{0, 0, 0, 0, 0});
+  cv::parallel_for_(cv::Range(0, H), [&](const cv::Range& r) {
+    for (int v = r.start; v < r.end; ++v) matchRow(v, ws);
+  });
+
+  // Gather (rows stay in order, so matches are sorted by row, then x).
+  ws.matches_.clear();
+  ReconstructionStats& s = ws.stats_;
+  s = ReconstructionStats{};
+  s.left_edges = ws.left_edges_.total();
+  s.right_edges = ws.right_edges_.total();
+  s.noise_left_gl = ws.left_edges_.noiseSigma();
+  s.noise_right_gl = ws.right_edges_.noiseSigma();
+  for (int v = 0; v < H; ++v) {
+    const EdgeMatch* m = ws.row_matches_.data() + static_cast<size_t>(v) * cap;
+    ws.matches_.insert(ws.matches_.end(), m, m + ws.row_count_[v]);
+    const auto& c = ws.row_stats_[v];
+    s.ambiguous += c.ambiguous;
+    s.unconfirmed += c.unconfirmed;
+    s.out_of_range += c.out_of_range;
+    s.order_conflicts += c.order;
+    s.shared_conflicts += c.shared;
+  }
+  s.matched = ws.matches_.size();
+}
+
+void StereoMoireReconstructor::matchRow(int v, Workspace& ws) const {
+  const StripeEdges& LE = ws.left_edges_;
+  const StripeEdges& RE = ws.right_edges_;
+  const StripeEdge* le = LE.row(v);
+  const int nl = LE.count(v);
+  const StripeEdge* re = RE.row(v);
+  const int nr = RE.count(v);
+  const int cap = RE.capacity();
+  EdgeMatch* out = ws.row_matches_.data() + static_cast<size_t>(v) * cap;
+  auto& counts = ws.row_stats_[v];
+  int n = 0;
+  if (nl == 0 || nr == 0) {
+    ws.row_count_[v] = 0;
+    return;
+  }
+  const float gainL = StripeEdges::kPositionGain * LE.noiseSigma();
+  const float gainR = StripeEdges::kPositionGain * RE.noiseSigma();
+  const double W1 = rect_.imageSize().width - 1;
+  const double gate = params_.gate_sigmas, tmin = params_.min_tolerance_px, tmax = params_.max_tolerance_px;
+  // Left edge index of each provisional match, for the uniqueness check.
+  int left_of[4096];
+  const int max_keep = std::min(cap, 4096);
+
+  for (int j = 0; j < nr; ++j) {
+    const StripeEdge& er = re[j];
+    const double xr = er.x;
+    const double sr = gainR / er.slope;
+    const auto& planes = planes_[er.type == EdgeType::Rising ? 1 : 0];
+    int confirmed = 0, in_range = 0, best_left = -1;
+    double best_score = 1e30, best_res = 0, best_tol = 0;
+    const PlaneCoeffs* best_plane = nullptr;
+    // Predicted left positions of consecutive same-type candidates; the gate must stay well
+    // inside half their spacing or it cannot tell fringe orders apart.
+    double prev_xlp = std::numeric_limits<double>::quiet_NaN();
+    double best_spacing = std::numeric_limits<double>::infinity();
+    for (const PlaneCoeffs& c : planes) {
+      const double pR = c.a + c.b * v;
+      const double w = (xr - pR) * c.inv_qR;
+      const double xlp = pR - dcx_ + c.qL * w;
+      const double spacing = std::abs(xlp - prev_xlp);
+      prev_xlp = xlp;
+      if (confirmed > 0 && best_plane == &c - 1 && spacing < best_spacing) best_spacing = spacing;
+      if (w < w_min_ || w > w_max_) continue;
+      if (xlp < 0 || xlp > W1) continue;
+      ++in_range;
+      // Nearest left edge of the same type (edges alternate, so look a few either side).
+      const StripeEdge* it = std::lower_bound(le, le + nl, xlp, [](const StripeEdge& e, double x) { return e.x < x; });
+      const int k0 = static_cast<int>(it - le);
+      int kbest = -1;
+      double dbest = 1e30;
+      for (int k = std::max(0, k0 - 2); k < std::min(nl, k0 + 2); ++k) {
+        if (le[k].type != er.type) continue;
+        const double dd = std::abs(le[k].x - xlp);
+        if (dd < dbest) {
+          dbest = dd;
+          kbest = k;
+        }
+      }
+      if (kbest < 0) continue;
+      const double sl = gainL / le[kbest].slope;
+      const double g = c.qL * c.inv_qR;  // d x_L,pred / d x_R
+      const double tol = std::max(tmin, gate * std::sqrt(sl * sl + g * g * sr * sr));
+      if (tol > tmax) continue;  // edges this uncertain are not trusted
+      const double res = le[kbest].x - xlp;
+      if (std::abs(res) > tol) continue;
+      ++confirmed;
+      const double score = std::abs(res) / tol;
+      if (score < best_score) {
+        best_score = score;
+        best_left = kbest;
+        best_res = res;
+        best_tol = tol;
+        best_plane = &c;
+        best_spacing = std::isfinite(spacing) ? spacing : std::numeric_limits<double>::infinity();
+      }
+    }
+    if (confirmed == 0) {
+      (in_range ? counts.unconfirmed : counts.out_of_range)++;
+      continue;
+    }
+    if (confirmed > 1 || best_tol > params_.max_gate_fraction * best_spacing) {
+      ++counts.ambiguous;
+      continue;
+    }
+    if (n >= max_keep) break;
+    const StripeEdge& el = le[best_left];
+    const PlaneCoeffs& c = *best_plane;
+    EdgeMatch& m = out[n];
+    m.x_left = el.x;
+    m.x_right = er.x;
+    m.row = v;
+    m.plane = c.index;
+    m.residual_px = static_cast<float>(best_res);
+    m.tolerance_px = static_cast<float>(best_tol);
+    m.intensity = el.bright;
+    // Depth.
+    const double pR = c.a + c.b * v, pL = pR - dcx_;
+    double w;
+    switch (params_.depth) {
+      case DepthMode::Stereo:
+        w = (el.x - er.x + dcx_) / (rect_.fx() * rect_.baseline());
+        break;
+      case DepthMode::Projector:
+        w = (xr - pR) * c.inv_qR;
+        break;
+      case DepthMode::Fused:
+      default: {
+        const double sl = gainL / el.slope;
+        const double il = 1.0 / (sl * sl), ir = 1.0 / (sr * sr);
+        w = (c.qL * (el.x - pL) * il + c.qR * (xr - pR) * ir) / (c.qL * c.qL * il + c.qR * c.qR * ir);
+        break;
+      }
+    }
+    const double Z = 1.0 / w, Y = (v - rect_.cy()) / rect_.fy() * Z;
+    const double X = params_.depth == DepthMode::Stereo ? (el.x - rect_.cxLeft()) / rect_.fx() * Z
+                                                        : -(c.ny * Y + c.nz * Z + c.d) / c.nx;
+    const Eigen::Vector3d P = rect_.pointToLeft(Eigen::Vector3d(X, Y, Z));
+    m.point_mm = P.cast<float>();
+    left_of[n] = best_left;
+    ++n;
+  }
+
+  // Uniqueness: a left edge claimed by two right edges is trusted for neither.
+  char drop[4096];
+  std::fill(drop, drop + n, 0);
+  for (int i = 0; i < n; ++i)
+    for (int k = i + 1; k < n; ++k)
+      if (left_of[k] == left_of[i]) {
+        if (!drop[i]) ++counts.shared;
+        if (!drop[k]) ++counts.shared;
+        drop[i] = drop[k] = 1;
+      }
+  // Ordering (C2): right edges are in increasing x; their left partners must be as well.
+  if (params_.enforce_ordering) {
+    for (int i = 0; i + 1 < n; ++i) {
+      if (drop[i] || drop[i + 1]) continue;
+      if (!(out[i].x_left < out[i + 1].x_left)) {
+        drop[i] = drop[i + 1] = 1;
+        counts.order += 2;
+      }
+    }
+  }
+  int kept = 0;
+  for (int i = 0; i < n; ++i)
+    if (!drop[i]) out[kept++] = out[i];
+  ws.row_count_[v] = kept;
+}
+
+// Explicit instantiations.
+template void StereoMoireReconstructor::reconstruct<pcl::PointXYZ>(const StereoFrame&, pcl::PointCloud<pcl::PointXYZ>&, Workspace&) const;
+template void StereoMoireReconstructor::reconstruct<pcl::PointXYZI>(const StereoFrame&, pcl::PointCloud<pcl::PointXYZI>&, Workspace&) const;
+template pcl::PointCloud<pcl::PointXYZ>::Ptr StereoMoireReconstructor::reconstruct<pcl::PointXYZ>(const StereoFrame&, ReconstructionStats*) const;
+template pcl::PointCloud<pcl::PointXYZI>::Ptr StereoMoireReconstructor::reconstruct<pcl::PointXYZI>(const StereoFrame&, ReconstructionStats*) const;
+template void StereoMoireReconstructor::toCloud<pcl::PointXYZ>(const Workspace&, pcl::PointCloud<pcl::PointXYZ>&) const;
+template void StereoMoireReconstructor::toCloud<pcl::PointXYZI>(const Workspace&, pcl::PointCloud<pcl::PointXYZI>&) const;
+
+}  // namespace moire_pcl
