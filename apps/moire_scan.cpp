@@ -133,7 +133,7 @@ int run(const Options& o) {
     if (!o.quiet)
       std::cout << "edges: " << s.left_edges << " left, " << s.right_edges << " right; matched " << s.matched
                 << ", ambiguous " << s.ambiguous << ", unconfirmed " << s.unconfirmed << ", out of range "
-                << s.out_of_range << ", order conflicts " << s.order_conflicts << ", shared " << s.shared_conflicts
+                << s.out_of_range << ", order conflicts " << s.order_conflicts << ", shared " << s.shared_conflicts << ", off-plane curves " << s.biased_curves
                 << "; noise " << s.noise_left_gl << "/" << s.noise_right_gl << " gl\n";
   }
   const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();

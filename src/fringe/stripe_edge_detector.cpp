@@ -5,6 +5,7 @@
 #include <opencv2/core/utility.hpp>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 
@@ -25,10 +26,10 @@ size_t StripeEdges::total() const {
 }
 
 StripeEdgeDetector::StripeEdgeDetector(const Params& p) : params_(p) {
-  if (!(p.min_gradient_gl > 0) || p.min_contrast_gl < 0 || p.min_modulation < 0 || p.min_modulation >= 1)
+  if (!(p.min_gradient_gl > 0) || p.gradient_sigmas < 0 || p.min_contrast_gl < 0 || p.min_modulation < 0 || p.min_modulation >= 1)
     throw ParameterError("StripeEdgeDetector: min_gradient_gl must be > 0, min_contrast_gl >= 0, min_modulation in [0, 1)");
-  if (p.max_transition_px < 2 || p.plateau_gap_px < 0 || p.plateau_width_px < 1 || p.merge_gap_px < 0)
-    throw ParameterError("StripeEdgeDetector: max_transition_px >= 2, plateau_gap_px >= 0, plateau_width_px >= 1");
+  if (p.max_transition_px < 2 || p.plateau_offset_px < 1 || p.plateau_width_px < 1)
+    throw ParameterError("StripeEdgeDetector: max_transition_px >= 2, plateau_offset_px >= 1, plateau_width_px >= 1");
   if (p.noise_sigma_gl < 0) throw ParameterError("StripeEdgeDetector: noise_sigma_gl must be >= 0");
 }
 
@@ -40,18 +41,52 @@ struct Run {
   int peak;  // |g| maximum
 };
 
-// Mean of I[lo..hi] (inclusive), accumulating the squared deviations for the noise estimate.
+// Mean of I[lo..hi] (inclusive).
 template <typename T>
-inline double plateau(const T* I, int lo, int hi, double& ss, int& dof) {
+inline double plateau(const T* I, int lo, int hi) {
   double s = 0;
   for (int x = lo; x <= hi; ++x) s += I[x];
-  const int n = hi - lo + 1;
-  const double m = s / n;
-  if (n > 1) {
-    for (int x = lo; x <= hi; ++x) ss += (I[x] - m) * (I[x] - m);
-    dof += n - 1;
+  return s / (hi - lo + 1);
+}
+
+// Robust noise estimate from second differences (Gaussian noise: var(d2) = 6 sigma^2), on a
+// sample of rows; edges are a small fraction of the samples and the median ignores them. For
+// 8-bit images |d2| is an integer, so the median is interpolated within its histogram bin
+// (grouped median); otherwise quantisation would round the estimate by up to 25 %.
+double noiseMAD8(const cv::Mat& img) {
+  const int rows = std::min(img.rows, 32), W = img.cols;
+  std::array<int, 1021> hist{};
+  long total = 0;
+  for (int i = 0; i < rows; ++i) {
+    const std::uint8_t* I = img.ptr<std::uint8_t>(static_cast<int>((i + 0.5) * img.rows / rows));
+    for (int x = 1; x + 1 < W; ++x) ++hist[std::abs(int(I[x + 1]) - 2 * int(I[x]) + int(I[x - 1]))];
+    total += W - 2;
   }
-  return m;
+  if (total == 0) return 0.0;
+  const double half = 0.5 * total;
+  long cum = 0;
+  for (int b = 0; b < 1021; ++b) {
+    if (cum + hist[b] >= half) {
+      // |d2| = b covers [b - 0.5, b + 0.5] (b = 0 covers [0, 0.5]).
+      const double lo = b == 0 ? 0.0 : b - 0.5, width = b == 0 ? 0.5 : 1.0;
+      const double med = lo + width * (half - cum) / std::max(1, hist[b]);
+      return 1.4826 * med / std::sqrt(6.0);
+    }
+    cum += hist[b];
+  }
+  return 0.0;
+}
+
+double noiseMAD16(const cv::Mat& img, std::vector<float>& buf) {
+  const int rows = std::min(img.rows, 32), W = img.cols;
+  buf.clear();
+  for (int i = 0; i < rows; ++i) {
+    const std::uint16_t* I = img.ptr<std::uint16_t>(static_cast<int>((i + 0.5) * img.rows / rows));
+    for (int x = 1; x + 1 < W; ++x) buf.push_back(std::abs(float(I[x + 1]) - 2.0f * float(I[x]) + float(I[x - 1])));
+  }
+  if (buf.empty()) return 0.0;
+  std::nth_element(buf.begin(), buf.begin() + buf.size() / 2, buf.end());
+  return 1.4826 * buf[buf.size() / 2] / std::sqrt(6.0);
 }
 
 // Sub-pixel crossing of level m between samples x0 and x0+1: linear estimate refined with the
@@ -81,61 +116,95 @@ inline double crossing(const T* I, int W, int x0, double m) {
 }
 
 template <typename T>
-int detectRowT(const T* I, int W, const StripeEdgeDetector::Params& p, double scale, StripeEdge* out, int cap,
-               double& ss, int& dof) {
-  // scale: native grey levels per 8-bit grey level (1 or 257).
-  const int gmin = static_cast<int>(std::ceil(p.min_gradient_gl * scale));
+int detectRowT(const T* I, int W, const StripeEdgeDetector::Params& p, double scale, int gmin, StripeEdge* out,
+               int cap) {
+  // scale: native grey levels per 8-bit grey level (1 or 257); gmin in native units.
   const double inv = 1.0 / scale;
+  const int D = p.plateau_offset_px, w = p.plateau_width_px;
+  auto grad = [&](int x) { return std::abs(int(I[x + 1]) - int(I[x - 1])); };
   int n = 0;
 
-  // Finalises run r, with the previous transition ending at pixel prev_end and the next one
-  // starting at pixel next_begin (both exclusive bounds for the plateaus).
-  auto finalize = [&](const Run& r, int prev_end, int next_begin) {
+  // Finalises run r given its neighbours (a = -1 when absent). Plateau samples lie outside every
+  // transition and at least D pixels from this edge's and the neighbours' gradient peaks, so
+  // neither edge's blur tail leaks into the levels; when a neighbour leaves no such sample, the
+  // levels (and so the edge) cannot be trusted and the edge is dropped.
+  auto finalize = [&](const Run& r, const Run& prev, const Run& next) {
     if (n >= cap) return;
     const int t0 = r.a - 1, t1 = r.b + 1;  // transition pixels
     if (t1 - t0 > p.max_transition_px) return;
-    const int gap = p.plateau_gap_px, w = p.plateau_width_px;
-    // Left plateau [l0, l1], right plateau [r0, r1], kept clear of the neighbouring transitions.
-    int l1 = std::min(t0 - gap, t0), l0 = l1 - w + 1;
-    l0 = std::max(l0, prev_end + 1);
-    if (l1 < l0) l1 = l0 = (prev_end + 1 + t0) / 2;  // narrow stripe: use its middle sample
-    int r0 = std::max(t1 + gap, t1), r1 = r0 + w - 1;
-    r1 = std::min(r1, next_begin - 1);
-    if (r1 < r0) r0 = r1 = (t1 + next_begin - 1) / 2;
-    if (l0 < 0 || r1 >= W || l0 > t0 || r0 < t1) return;
-    const double left = plateau(I, l0, l1, ss, dof), right = plateau(I, r0, r1, ss, dof);
+    // Free samples between this transition and its neighbours (a split run shares its dip).
+    const int fl0 = prev.a >= 0 ? std::min(prev.b + 2, t0) : 0, fl1 = std::max(t0 - 1, fl0);
+    const int fr1 = next.a >= 0 ? std::max(next.a - 2, t1) : W - 1, fr0 = std::min(t1 + 1, fr1);
+    if (fl0 < 0 || fr1 >= W) return;
+    // Clean plateaus: also D pixels from this edge's and the neighbours' centres.
+    int l1 = std::min(fl1, r.peak - D);
+    int l0 = std::max(prev.a >= 0 ? std::max(fl0, prev.peak + D) : fl0, l1 - w + 1);
+    int r0 = std::max(fr0, r.peak + D);
+    int r1 = std::min(next.a >= 0 ? std::min(fr1, next.peak - D) : fr1, r0 + w - 1);
+    const bool left_ok = l0 <= l1, right_ok = r0 <= r1;
+    if (!left_ok && !right_ok) return;
+    double left, right;
+    if (left_ok) left = plateau(I, l0, l1);
+    else left = I[std::max(fl0, std::min(fl1, r.peak - D))];  // squeezed: the sample farthest out
+    if (right_ok) right = plateau(I, r0, r1);
+    else right = I[std::min(fr1, std::max(fr0, r.peak + D))];
     const double lo = r.sign > 0 ? left : right, hi = r.sign > 0 ? right : left;
     const double contrast = (hi - lo) * inv;
     if (contrast < p.min_contrast_gl || contrast < p.min_modulation * (hi + lo) * inv) return;
-    const double m = 0.5 * (lo + hi);
-    // The crossing nearest to the gradient peak.
-    int best = -1, best_d = 1 << 30;
-    for (int x = t0; x < t1; ++x) {
-      const bool cross = r.sign > 0 ? (I[x] <= m && I[x + 1] > m) : (I[x] >= m && I[x + 1] < m);
-      if (cross) {
-        const int d = std::abs(2 * x + 1 - 2 * r.peak);
-        if (d < best_d) {
-          best_d = d;
-          best = x;
+    double xe, slope;
+    if (left_ok && right_ok) {
+      // Midpoint crossing nearest to the gradient peak.
+      const double m = 0.5 * (lo + hi);
+      int best = -1, best_d = 1 << 30;
+      for (int x = std::max(t0, l1); x < std::min(t1, r0); ++x) {
+        const bool cross = r.sign > 0 ? (I[x] <= m && I[x + 1] > m) : (I[x] >= m && I[x + 1] < m);
+        if (cross) {
+          const int d = std::abs(2 * x + 1 - 2 * r.peak);
+          if (d < best_d) {
+            best_d = d;
+            best = x;
+          }
         }
       }
+      if (best < 0) return;
+      xe = crossing(I, W, best, m);
+      // The peak of the 2-pixel gradient is a steadier slope estimate than one sample pair.
+      slope = std::max({1e-3, std::abs(double(I[best + 1]) - double(I[best])) * inv, grad(r.peak) * 0.5 * inv});
+    } else {
+      // A neighbour too close for the levels (a silhouette beside the edge): the gradient peak
+      // (Gaussian fit through three samples) does not depend on them, and the neighbour's
+      // gradient has died out D pixels away. Its uncertainty is taken as twice the crossing's.
+      const int k = r.peak;
+      if (k - 1 < 1 || k + 1 >= W - 1) return;
+      const double gm = grad(k - 1), g0 = grad(k), gp = grad(k + 1);
+      if (!(gm > 0 && gp > 0 && g0 >= gm && g0 >= gp)) return;
+      const double lm = std::log(gm), l0g = std::log(g0), lp = std::log(gp);
+      const double den = lm - 2 * l0g + lp;
+      if (!(den < 0)) return;
+      const double delta = 0.5 * (lm - lp) / den;
+      if (!(std::abs(delta) <= 0.6)) return;
+      xe = k + delta;
+      slope = 0.5 * std::max(1e-3, g0 * 0.5 * inv);
     }
-    if (best < 0) return;
     StripeEdge& e = out[n++];
-    e.x = static_cast<float>(crossing(I, W, best, m));
-    e.slope = static_cast<float>(std::max(1e-3, std::abs(double(I[best + 1]) - double(I[best])) * inv));
-    // The peak of the 2-pixel gradient is a steadier slope estimate than one sample pair.
-    const double gpk = std::abs(double(I[r.peak + 1]) - double(I[r.peak - 1])) * 0.5 * inv;
-    e.slope = static_cast<float>(std::max(double(e.slope), gpk));
+    e.x = static_cast<float>(xe);
+    e.slope = static_cast<float>(slope);
     e.contrast = static_cast<float>(contrast);
     e.bright = static_cast<float>(hi * inv);
     e.type = r.sign > 0 ? EdgeType::Rising : EdgeType::Falling;
   };
 
-  // Stream the runs with a one-run look-ahead (the plateaus of run k end where run k+1 begins).
-  bool have_cur = false;
-  Run cur{0, 0, 0, 0};
-  int prev_end = -1;  // last transition pixel of the run before `cur`
+  // Transitions: a run starts where |I(x+1) - I(x-1)| >= gmin and extends, with one sign, while
+  // the gradient stays above a tenth of the run's peak and half of gmin (its blur tails, not the
+  // gentle slope of shading beside it). A run whose gradient has two clear peaks is two steps (a silhouette next
+  // to a stripe edge, say) and is split. Runs are finalised one behind, once the next is known.
+  const Run none{-1, -1, 0, -1};
+  Run prev = none, cur = none;
+  auto emit = [&](const Run& r) {
+    if (cur.a >= 0) finalize(cur, prev, r);
+    prev = cur;
+    cur = r;
+  };
   int x = 1;
   while (x < W - 1) {
     const int g = int(I[x + 1]) - int(I[x - 1]);
@@ -143,50 +212,64 @@ int detectRowT(const T* I, int W, const StripeEdgeDetector::Params& p, double sc
       ++x;
       continue;
     }
-    Run r{x, x, g > 0 ? 1 : -1, x};
-    int gpk = std::abs(g);
-    ++x;
-    while (x < W - 1) {
-      const int h = int(I[x + 1]) - int(I[x - 1]);
-      if ((r.sign > 0 ? h : -h) < gmin) break;
-      if (std::abs(h) > gpk) {
-        gpk = std::abs(h);
-        r.peak = x;
+    const int sign = g > 0 ? 1 : -1;
+    auto sg = [&](int q) { return sign * (int(I[q + 1]) - int(I[q - 1])); };
+    int a = x, b = x, peak = x;
+    while (b + 1 < W - 1 && sg(b + 1) >= gmin) {
+      ++b;
+      if (sg(b) > sg(peak)) peak = b;
+    }
+    const int tail = std::max(std::max(1, gmin / 2), sg(peak) / 10);
+    const int floor_a = cur.a >= 0 ? cur.b + 1 : 1;
+    while (a - 1 >= floor_a && sg(a - 1) >= tail) --a;
+    while (b + 1 < W - 1 && sg(b + 1) >= tail) ++b;
+    x = b + 1;
+    // Split at clear dips between gradient peaks: a dip below 0.6 of both neighbouring peaks.
+    int start = a, pk = a;
+    for (int k = a; k <= b; ++k) {
+      if (grad(k) > grad(pk)) pk = k;
+      if (k > start && k < b && grad(k) * 5 < grad(pk) * 3) {
+        int next_peak = k + 1;
+        for (int q = k + 1; q <= b; ++q)
+          if (grad(q) > grad(next_peak)) next_peak = q;
+        int dip = k;
+        for (int q = k; q < next_peak; ++q)
+          if (grad(q) < grad(dip)) dip = q;
+        if (grad(dip) * 5 < grad(next_peak) * 3 && grad(next_peak) >= gmin) {
+          emit(Run{start, std::max(start, dip - 1), sign, pk});
+          start = dip + 1;
+          pk = start;
+          k = dip;
+        }
       }
-      r.b = x++;
     }
-    if (have_cur && r.sign == cur.sign && r.a - cur.b <= p.merge_gap_px + 1) {
-      // Same transition broken up by noise in its tail.
-      const int gc = std::abs(int(I[cur.peak + 1]) - int(I[cur.peak - 1]));
-      if (gpk > gc) cur.peak = r.peak;
-      cur.b = r.b;
-      continue;
-    }
-    if (have_cur) {
-      finalize(cur, prev_end, r.a - 1);
-      prev_end = cur.b + 1;
-    }
-    cur = r;
-    have_cur = true;
+    if (start <= b) emit(Run{start, b, sign, pk});
   }
-  if (have_cur) finalize(cur, prev_end, W);
+  if (cur.a >= 0) finalize(cur, prev, none);
   return n;
 }
 
 }  // namespace
 
-int StripeEdgeDetector::detectRow(const cv::Mat& image, int row, StripeEdge* out, int capacity, double* ss,
-                                  int* dof) const {
-  double s = 0;
-  int d = 0;
-  int n = 0;
+double StripeEdgeDetector::estimateNoise(const cv::Mat& image) {
+  if (image.empty() || image.channels() != 1 || (image.depth() != CV_8U && image.depth() != CV_16U))
+    throw ImageError("noise estimation needs an 8- or 16-bit single-channel image");
+  if (image.depth() == CV_8U) return noiseMAD8(image);
+  thread_local std::vector<float> buf;  // reused: no allocation per frame once grown
+  return noiseMAD16(image, buf) / 257.0;
+}
+
+double StripeEdgeDetector::gradientThreshold(double noise_sigma_gl) const {
+  return std::max(params_.min_gradient_gl, params_.gradient_sigmas * M_SQRT2 * noise_sigma_gl);
+}
+
+int StripeEdgeDetector::detectRow(const cv::Mat& image, int row, StripeEdge* out, int capacity,
+                                  double noise_sigma_gl) const {
+  const double scale = image.depth() == CV_8U ? 1.0 : 257.0;
+  const int gmin = static_cast<int>(std::ceil(gradientThreshold(noise_sigma_gl) * scale));
   if (image.depth() == CV_8U)
-    n = detectRowT(image.ptr<std::uint8_t>(row), image.cols, params_, 1.0, out, capacity, s, d);
-  else
-    n = detectRowT(image.ptr<std::uint16_t>(row), image.cols, params_, 257.0, out, capacity, s, d);
-  if (ss) *ss += s;
-  if (dof) *dof += d;
-  return n;
+    return detectRowT(image.ptr<std::uint8_t>(row), image.cols, params_, scale, gmin, out, capacity);
+  return detectRowT(image.ptr<std::uint16_t>(row), image.cols, params_, scale, gmin, out, capacity);
 }
 
 void StripeEdgeDetector::detect(const cv::Mat& image, StripeEdges& edges) const {
@@ -195,33 +278,12 @@ void StripeEdgeDetector::detect(const cv::Mat& image, StripeEdges& edges) const 
     throw ImageError("stripe edge detection needs an 8- or 16-bit single-channel image");
   const int H = image.rows, W = image.cols;
   edges.allocate(H, std::max(1, W / 2));
-  // Per-row noise statistics; combined after the parallel loop (median of row estimates is
-  // robust to the few rows whose plateaus hold texture).
-  thread_local std::vector<double> row_sigma_storage;  // reused: no allocation per frame
-  std::vector<double>& row_sigma = row_sigma_storage;   // this thread's, shared with the workers
-  row_sigma.assign(H, -1.0);
-  const double scale = image.depth() == CV_8U ? 1.0 : 257.0;
+  const double sigma = params_.noise_sigma_gl > 0 ? params_.noise_sigma_gl : std::max(0.25, estimateNoise(image));
+  edges.setNoiseSigma(static_cast<float>(sigma));
   cv::parallel_for_(cv::Range(0, H), [&](const cv::Range& range) {
-    for (int v = range.start; v < range.end; ++v) {
-      double ss = 0;
-      int dof = 0;
-      const int n = detectRow(image, v, edges.row(v), edges.capacity(), &ss, &dof);
-      edges.setCount(v, n);
-      if (dof >= 4) row_sigma[v] = std::sqrt(ss / dof) / scale;
-    }
+    for (int v = range.start; v < range.end; ++v)
+      edges.setCount(v, detectRow(image, v, edges.row(v), edges.capacity(), sigma));
   });
-  if (params_.noise_sigma_gl > 0) {
-    edges.setNoiseSigma(static_cast<float>(params_.noise_sigma_gl));
-    return;
-  }
-  auto end = std::remove_if(row_sigma.begin(), row_sigma.end(), [](double s) { return s < 0; });
-  const size_t k = static_cast<size_t>(end - row_sigma.begin());
-  float sigma = 1.0f;  // no plateaus at all: a conservative grey level
-  if (k > 0) {
-    std::nth_element(row_sigma.begin(), row_sigma.begin() + k / 2, end);
-    sigma = static_cast<float>(std::max(0.25, row_sigma[k / 2]));
-  }
-  edges.setNoiseSigma(sigma);
 }
 
 }  // namespace moire_pcl

@@ -37,6 +37,7 @@ StereoMoireReconstructor::StereoMoireReconstructor(const StereoMoireRig& rig, co
     throw ParameterError("working range must satisfy 0 < min_depth_mm < max_depth_mm");
   if (!(params.gate_sigmas > 0) || params.min_tolerance_px < 0 || !(params.max_tolerance_px >= params.min_tolerance_px))
     throw ParameterError("gate: gate_sigmas > 0 and 0 <= min_tolerance_px <= max_tolerance_px");
+  if (!(params.max_level_ratio >= 1)) throw ParameterError("max_level_ratio must be >= 1");
   if (!(params.max_gate_fraction > 0 && params.max_gate_fraction <= 0.5))
     throw ParameterError("gate: max_gate_fraction must lie in (0, 0.5]");
   rig_.validate();
@@ -124,7 +125,63 @@ void StereoMoireReconstructor::match(const cv::Mat& left_in, const cv::Mat& righ
     s.order_conflicts += c.order;
     s.shared_conflicts += c.shared;
   }
+  if (params_.max_curve_bias_px > 0) s.biased_curves = rejectBiasedCurves(ws);
   s.matched = ws.matches_.size();
+}
+
+size_t StereoMoireReconstructor::rejectBiasedCurves(Workspace& ws) const {
+  // Link matches of one light plane in neighbouring rows into edge curves (one skipped row is
+  // bridged), then test each curve's mean residual. A light-plane edge is seen where the plane
+  // predicts it, so its residuals average out; a shadow or occlusion boundary that happens to
+  // lie near a plane stays off by a fixed amount along its whole length.
+  auto& m = ws.matches_;
+  const size_t K = rig_.lightPlanes().size();
+  // A plane may cross several surfaces, so it keeps a few open curves.
+  constexpr int kOpen = Workspace::kOpenCurves;
+  ws.open_.assign(K * kOpen, Workspace::OpenCurve{-10, 0.f, -1});
+  ws.curve_of_.resize(m.size());
+  ws.curves_.clear();
+  const double link_px = 1.5;
+  for (size_t i = 0; i < m.size(); ++i) {
+    Workspace::OpenCurve* open = ws.open_.data() + static_cast<size_t>(m[i].plane) * kOpen;
+    int slot = -1, stalest = 0;
+    double best = 1e30;
+    for (int q = 0; q < kOpen; ++q) {
+      const int gap = m[i].row - open[q].row;
+      const double dx = std::abs(m[i].x_left - open[q].x);
+      if (gap >= 1 && gap <= 2 && dx <= link_px * gap && dx < best) {
+        best = dx;
+        slot = q;
+      }
+      if (open[q].row < open[stalest].row) stalest = q;
+    }
+    if (slot < 0) {
+      slot = stalest;
+      open[slot].curve = static_cast<int>(ws.curves_.size());
+      ws.curves_.push_back({0, 0.0, 0.0});
+    }
+    auto& cv = ws.curves_[open[slot].curve];
+    const double sigma = m[i].tolerance_px / params_.gate_sigmas;
+    cv.n += 1;
+    cv.sum_r += m[i].residual_px;
+    cv.sum_s2 += sigma * sigma;
+    ws.curve_of_[i] = open[slot].curve;
+    open[slot].row = m[i].row;
+    open[slot].x = m[i].x_left;
+  }
+  const double bias = params_.max_curve_bias_px, zmax = params_.curve_bias_sigmas;
+  size_t kept = 0, dropped = 0;
+  for (size_t i = 0; i < m.size(); ++i) {
+    const auto& cv = ws.curves_[ws.curve_of_[i]];
+    const double mean = cv.sum_r / cv.n, se = std::sqrt(cv.sum_s2) / cv.n;
+    if (cv.n >= 3 && std::abs(mean) > bias && std::abs(mean) > zmax * se) {
+      ++dropped;
+      continue;
+    }
+    m[kept++] = m[i];
+  }
+  m.resize(kept);
+  return dropped;
 }
 
 void StereoMoireReconstructor::matchRow(int v, Workspace& ws) const {
@@ -146,6 +203,7 @@ void StereoMoireReconstructor::matchRow(int v, Workspace& ws) const {
   const float gainR = StripeEdges::kPositionGain * RE.noiseSigma();
   const double W1 = rect_.imageSize().width - 1;
   const double gate = params_.gate_sigmas, tmin = params_.min_tolerance_px, tmax = params_.max_tolerance_px;
+  const float ratio = static_cast<float>(params_.max_level_ratio);
   // Left edge index of each provisional match, for the uniqueness check.
   int left_of[4096];
   const int max_keep = std::min(cap, 4096);
@@ -186,7 +244,12 @@ void StereoMoireReconstructor::matchRow(int v, Workspace& ws) const {
         }
       }
       if (kbest < 0) continue;
-      const double sl = gainL / le[kbest].slope;
+      // The paper's intensity check: a Lambertian point looks alike from both cameras.
+      const StripeEdge& el = le[kbest];
+      if (el.contrast > ratio * er.contrast || er.contrast > ratio * el.contrast || el.bright > ratio * er.bright ||
+          er.bright > ratio * el.bright)
+        continue;
+      const double sl = gainL / el.slope;
       const double g = c.qL * c.inv_qR;  // d x_L,pred / d x_R
       const double tol = std::max(tmin, gate * std::sqrt(sl * sl + g * g * sr * sr));
       if (tol > tmax) continue;  // edges this uncertain are not trusted

@@ -18,20 +18,21 @@ StereoMoireRig makeSeedRig(const SeedRigParams& p) {
   StereoMoireRig rig(CameraModel(K, p.distortion, size), CameraModel(K, p.distortion, size),
                      Eigen::Matrix3d::Identity(), Eigen::Vector3d(-p.baseline_mm, 0, 0));
 
-  // Projector: centre to the side, optical axis through the reference plane in front of the rig,
-  // rows kept horizontal (its x axis perpendicular to the camera's y axis).
+  // Projector: centre to the side, optical axis parallel to the cameras' (turned by
+  // projector_yaw_deg if asked), principal point shifted (an off-axis projector, like a DLP's lens
+  // shift) so that its image is centred on the reference plane in front of the rig. With parallel
+  // axes the surfaces of equal fringe phase are planes parallel to the reference plane, as in
+  // classic projection moire: one fringe order is a fixed step in 1/z, so plain moire wraps a
+  // step by the same amount everywhere on a face.
   const Eigen::Vector3d C(p.projector_offset_mm, 0, p.projector_depth_mm);
+  const double yaw = p.projector_yaw_deg * M_PI / 180.0;
+  Eigen::Matrix3d R_pl;  // projector axes in the left frame (rotation about the camera y axis)
+  R_pl << std::cos(yaw), 0, std::sin(yaw), 0, 1, 0, -std::sin(yaw), 0, std::cos(yaw);
   const Eigen::Vector3d A(0.5 * p.baseline_mm, 0, p.reference_distance_mm);
-  const Eigen::Vector3d z = (A - C).normalized();
-  const Eigen::Vector3d x = Eigen::Vector3d::UnitY().cross(z).normalized();
-  const Eigen::Vector3d y = z.cross(x);
-  Eigen::Matrix3d R_pl;  // projector axes in the left frame
-  R_pl.col(0) = x;
-  R_pl.col(1) = y;
-  R_pl.col(2) = z;
+  const Eigen::Vector3d Ap = R_pl.transpose() * (A - C);  // aim point in the projector frame
   Eigen::Matrix3d Kp;
-  Kp << p.projector_focal_px, 0, (p.projector_width - 1) / 2.0, 0, p.projector_focal_px,
-      (p.projector_height - 1) / 2.0, 0, 0, 1;
+  Kp << p.projector_focal_px, 0, (p.projector_width - 1) / 2.0 - p.projector_focal_px * Ap.x() / Ap.z(), 0,
+      p.projector_focal_px, (p.projector_height - 1) / 2.0 - p.projector_focal_px * Ap.y() / Ap.z(), 0, 0, 1;
   FringePattern pattern;
   pattern.type = p.pattern;
   pattern.duty = p.duty;

@@ -33,9 +33,9 @@ class StripeEdges {
   void setCount(int row, int n) { counts_[row] = n; }
   size_t total() const;
 
-  /// Image noise (grey levels, 8-bit scale): measured from the plateaus beside the edges, or the
-  /// detector's `noise_sigma_gl` when that is set. Edge position uncertainty is
-  /// `positionSigma(edge)`.
+  /// Image noise (grey levels, 8-bit scale): measured on the image (StripeEdgeDetector::
+  /// estimateNoise), or the detector's `noise_sigma_gl` when that is set. Edge position
+  /// uncertainty is `positionSigma(edge)`.
   float noiseSigma() const { return noise_sigma_; }
   void setNoiseSigma(float s) { noise_sigma_ = s; }
   /// 1-sigma uncertainty of an edge's x, in pixels (noise / slope, times the interpolator's gain).
@@ -54,23 +54,27 @@ class StripeEdges {
 
 /// Detects stripe edges row by row (OpenCV-style parameters, no state between frames).
 ///
-/// Per row: runs of |I(x+1) - I(x-1)| >= min_gradient_gl of one sign are edge transitions; the
-/// dark and bright levels are plateau means just outside the transition (bounded by the
-/// neighbouring transitions); the edge is where a cubic through four samples crosses their
-/// midpoint. Transitions that are too weak (contrast, modulation) or too wide are dropped.
+/// Per row: runs of |I(x+1) - I(x-1)| >= min_gradient_gl of one sign, extended over their blur
+/// tails, are edge transitions; a run with two gradient peaks is two steps and is split. The
+/// dark and bright levels are plateau means beside the transition, clear of its and its
+/// neighbours' blur; the edge is where a cubic through four samples crosses their midpoint.
+/// Transitions that are too weak (contrast, modulation), too wide, or whose plateaus a
+/// neighbour squeezes out are dropped.
 class StripeEdgeDetector {
  public:
   struct Params {
-    double min_gradient_gl = 10.0;   ///< |I(x+1) - I(x-1)| that starts a transition
+    double min_gradient_gl = 10.0;   ///< |I(x+1) - I(x-1)| that starts a transition, at least
+    double gradient_sigmas = 4.0;    ///< ... and at least this many sigmas of gradient noise
     double min_contrast_gl = 15.0;   ///< bright - dark needed to keep an edge
     /// (bright - dark) / (bright + dark) needed to keep an edge. Stripe edges have high
     /// modulation (dark side lit by ambient only); shading ripples inside a stripe do not.
     double min_modulation = 0.15;
     int max_transition_px = 10;      ///< wider transitions are shading, not stripe edges
-    int plateau_gap_px = 2;          ///< samples skipped between a transition and its plateau
+    /// Plateau samples lie at least this far from the edge's centre and from its neighbours'
+    /// (3 px: the blur tail of a sigma = 1 px edge is below 0.2 % there).
+    int plateau_offset_px = 3;
     int plateau_width_px = 3;        ///< samples averaged for each plateau level
-    int merge_gap_px = 2;            ///< same-sign runs closer than this are one transition
-    double noise_sigma_gl = 0.0;     ///< image noise; 0 = measure it from the plateaus
+    double noise_sigma_gl = 0.0;     ///< image noise; 0 = measure it on each image
   };
 
   StripeEdgeDetector() = default;
@@ -80,9 +84,14 @@ class StripeEdgeDetector {
   /// Detects edges in a CV_8UC1 or CV_16UC1 image into `edges` (reallocated only when the size
   /// changes). Throws ImageError for other types or an empty image.
   void detect(const cv::Mat& image, StripeEdges& edges) const;
-  /// Detects edges in one row only (used by tests and the cameras-only matcher).
-  int detectRow(const cv::Mat& image, int row, StripeEdge* out, int capacity, double* ss = nullptr,
-                int* dof = nullptr) const;
+  /// Detects edges in one row only, for an image of the given noise; returns the count.
+  int detectRow(const cv::Mat& image, int row, StripeEdge* out, int capacity, double noise_sigma_gl) const;
+
+  /// Robust image noise sigma in grey levels (8-bit scale): median absolute second difference
+  /// over 32 rows, which stripe edges, being few, do not move.
+  static double estimateNoise(const cv::Mat& image);
+  /// Gradient threshold used for an image of this noise (grey levels, 8-bit scale).
+  double gradientThreshold(double noise_sigma_gl) const;
 
  private:
   Params params_;

@@ -51,6 +51,7 @@ struct ReconstructionStats {
   size_t out_of_range = 0;     ///< no candidate inside the working range and the left image
   size_t order_conflicts = 0;  ///< matches dropped by the ordering constraint (C2)
   size_t shared_conflicts = 0; ///< matches dropped because two right edges claimed one left edge
+  size_t biased_curves = 0;    ///< matches dropped because their edge curve is off its plane
   float noise_left_gl = 0, noise_right_gl = 0;  ///< measured image noise
 };
 
@@ -62,11 +63,19 @@ class StereoMoireReconstructor {
     double max_depth_mm = 3000.0;
     double gate_sigmas = 4.0;       ///< confirm when |residual| <= gate_sigmas * sigma(residual)
     double min_tolerance_px = 0.05; ///< floor of the gate (calibration and model error)
-    double max_tolerance_px = 0.6;  ///< edges needing a wider gate are too uncertain to use
+    double max_tolerance_px = 1.0;  ///< edges needing a wider gate are too uncertain to use
     /// A match is ambiguous when its gate exceeds this fraction of the distance to the
     /// neighbouring same-type candidate (the next fringe order) in the left image.
     double max_gate_fraction = 0.3;
+    /// Corresponding edges must agree in bright level and contrast within this ratio (the
+    /// paper's intensity comparison; loosen it for cameras with unequal gains).
+    double max_level_ratio = 1.5;
     bool enforce_ordering = true;   ///< constraint C2
+    /// Edge curves (a plane's matches linked across rows) whose mean residual exceeds this and is
+    /// `curve_bias_sigmas` standard errors from zero are not light-plane edges (shadow and
+    /// occlusion boundaries near a plane) and are dropped; 0 disables the test.
+    double max_curve_bias_px = 0.08;
+    double curve_bias_sigmas = 5.0;
     bool organized = true;          ///< organized W x H cloud (NaN holes) or only valid points
     std::string frame_id = "moire_left";
     StripeEdgeDetector::Params edges;
@@ -97,6 +106,19 @@ class StereoMoireReconstructor {
     std::vector<RowCounts> row_stats_;
     std::vector<EdgeMatch> matches_;
     ReconstructionStats stats_;
+    struct Curve {
+      int n;
+      double sum_r, sum_s2;
+    };
+    struct OpenCurve {
+      int row;
+      float x;
+      int curve;
+    };
+    static constexpr int kOpenCurves = 4;
+    std::vector<OpenCurve> open_;  // planes x kOpenCurves
+    std::vector<int> curve_of_;
+    std::vector<Curve> curves_;
   };
 
   /// Precomputes everything the rig fixes (rectification, per-plane coefficients).
@@ -139,6 +161,7 @@ class StereoMoireReconstructor {
     int index;
   };
   void matchRow(int v, Workspace& ws) const;
+  size_t rejectBiasedCurves(Workspace& ws) const;
 
   StereoMoireRig rig_;
   Params params_;

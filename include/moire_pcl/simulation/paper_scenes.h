@@ -2,11 +2,13 @@
 /// \file The seed paper's rig and experiments as built-in virtual scenes.
 ///
 /// The seed rig (Section IV.A): two parallel cameras 13 mm apart, world frame at the left
-/// camera, reference plane 550 mm in front. The paper does not give the projector's position; we
-/// place it 262 mm to the right of the left camera, aimed at the reference plane in front of the
-/// rig, because with 70 mm fringes that makes plain projection moire wrap the 140 mm step of
-/// environment 2 to about 38 mm, as in the paper: one fringe order then spans ~102 mm of depth
-/// near 450 mm (1/z changes by P / (z_ref b) per order: 70 / (550 * 262) = 4.86e-4 / mm).
+/// camera, reference plane 550 mm in front. The paper does not give the projector's position.
+/// We place it 262 mm to the right of the left camera with its optical axis parallel to the
+/// cameras' and its image shifted onto the reference plane in front of the rig (an off-axis
+/// projector). Then one fringe order is a fixed step in 1/z of P / (z_ref b), and with 70 mm
+/// fringes, 70 / (550 * 262) = 4.86e-4 per mm: the 140 mm step of environment 2 (front face at
+/// 410 mm, 1/410 - 1/550 = 6.21e-4) is 1.28 orders, which plain moire (N = 0) reads as the
+/// remaining 0.28 order, 1/z = 1/550 + 1.35e-4, z = 512 mm: 38 mm, the seed's reading.
 #include "moire_pcl/geometry/stereo_moire_rig.h"
 #include "moire_pcl/simulation/scene.h"
 #include "moire_pcl/simulation/virtual_rig.h"
@@ -23,10 +25,11 @@ struct SeedRigParams {
   double fringe_width_mm = 70.0;         ///< stripe period on the reference plane (Table II: 40..130)
   double projector_offset_mm = 262.0;    ///< projector centre x in the left-camera frame
   double projector_depth_mm = 0.0;       ///< projector centre z (negative = behind the cameras)
+  double projector_yaw_deg = 0.0;        ///< turn of the projector axis about y (0 = parallel)
   int image_width = 640, image_height = 480;
   double focal_px = 800.0;
   int projector_width = 1024, projector_height = 768;
-  double projector_focal_px = 1000.0;
+  double projector_focal_px = 700.0;     ///< wide enough to light the whole view from 350 mm
   PatternType pattern = PatternType::Stripes;
   double duty = 0.5;
   int steps = 4;                         ///< phase steps for sinusoid patterns
