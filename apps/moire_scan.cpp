@@ -24,7 +24,7 @@ namespace {
 
 struct Options {
   std::string rig, left, right, out, simulate, method = "stereo-moire", depth = "fused";
-  std::string reference, moire_camera = "left", depth_png, save_images, point_type = "xyzi";
+  std::string reference, moire_camera = "left", depth_png, preview, save_images, point_type = "xyzi";
   bool ascii = false, unorganized = false, quiet = false;
   double min_depth = 150, max_depth = 3000, gate_sigmas = 4.0;
   PaperSceneParams scene;
@@ -154,17 +154,25 @@ int run(const Options& o) {
     if (o.point_type == "xyzi") savePCDAtomic(o.out, cloud_i, !o.ascii);
     else savePCDAtomic(o.out, cloud, !o.ascii);
     outputs.add(o.out);
-    if (!o.depth_png.empty()) {
-      const cv::Mat depth = o.point_type == "xyzi" ? depthImage(cloud_i) : depthImage(cloud);
-      if (o.unorganized) throw ParameterError("--depth-png needs an organized cloud (drop --unorganized)");
-      writeImageAtomic(o.depth_png, colorizeDepth(depth));
-      outputs.add(o.depth_png);
+    if (!o.depth_png.empty() || !o.preview.empty()) {
+      if (o.unorganized) throw ParameterError("--depth-png and --preview need an organized cloud (drop --unorganized)");
+      const cv::Mat depth = colorizeDepth(o.point_type == "xyzi" ? depthImage(cloud_i) : depthImage(cloud), 0, 0, 2);
+      if (!o.depth_png.empty()) {
+        writeImageAtomic(o.depth_png, depth);
+        outputs.add(o.depth_png);
+      }
+      if (!o.preview.empty()) {
+        writeImageAtomic(o.preview, makePreview(frame.left.front(), frame.right.front(), depth,
+                                                (moire ? "plain moire depth" : "stereo-moire depth") + std::string(" (near = red)")));
+        outputs.add(o.preview);
+      }
     }
   } catch (...) {
     outputs.rollback();
     throw;
   }
-  if (!o.quiet) std::cout << "wrote " << o.out << (o.depth_png.empty() ? "" : " and " + o.depth_png) << "\n";
+  if (!o.quiet) std::cout << "wrote " << o.out << (o.depth_png.empty() ? "" : ", " + o.depth_png)
+                          << (o.preview.empty() ? "" : ", " + o.preview) << "\n";
   return 0;
 }
 
@@ -185,6 +193,7 @@ int main(int argc, char** argv) {
       ("reference", po::value(&o.reference), "plain moire: image of the bare reference plane")
       ("moire-camera", po::value(&o.moire_camera)->default_value(o.moire_camera), "plain moire: left | right")
       ("depth-png", po::value(&o.depth_png), "also write a colour-mapped depth image (PNG)")
+      ("preview", po::value(&o.preview), "also write a panel: left | right | depth (PNG)")
       ("point-type", po::value(&o.point_type)->default_value(o.point_type), "xyz | xyzi")
       ("ascii", po::bool_switch(&o.ascii), "write ASCII PCD")
       ("unorganized", po::bool_switch(&o.unorganized), "only valid points (default: organized, NaN holes)")

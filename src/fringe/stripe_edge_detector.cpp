@@ -115,8 +115,26 @@ inline double crossing(const T* I, int W, int x0, double m) {
   return x0 + tc;
 }
 
+// Linearly interpolated crossing of `level` inside the transition [t0, t1], the one nearest to
+// `near` (NaN-free: returns `near` when there is none).
 template <typename T>
-int detectRowT(const T* I, int W, const StripeEdgeDetector::Params& p, double scale, int gmin, StripeEdge* out,
+inline double levelCrossing(const T* I, int t0, int t1, double level, int sign, double near) {
+  double best = near, bd = 1e30;
+  for (int x = t0; x < t1; ++x) {
+    const double a = I[x], b = I[x + 1];
+    if ((sign > 0 && a <= level && b > level) || (sign < 0 && a >= level && b < level)) {
+      const double c = x + (level - a) / (b - a);
+      if (std::abs(c - near) < bd) {
+        bd = std::abs(c - near);
+        best = c;
+      }
+    }
+  }
+  return best;
+}
+
+template <typename T>
+int detectRowT(const T* I, int W, const StripeEdgeDetector::Params& p, double scale, double gmin, StripeEdge* out,
                int cap) {
   // scale: native grey levels per 8-bit grey level (1 or 257); gmin in native units.
   const double inv = 1.0 / scale;
@@ -151,8 +169,9 @@ int detectRowT(const T* I, int W, const StripeEdgeDetector::Params& p, double sc
     const double lo = r.sign > 0 ? left : right, hi = r.sign > 0 ? right : left;
     const double contrast = (hi - lo) * inv;
     if (contrast < p.min_contrast_gl || contrast < p.min_modulation * (hi + lo) * inv) return;
-    double xe, slope;
-    if (left_ok && right_ok) {
+    double xe = 0, slope = 0;
+    bool use_peak = !(left_ok && right_ok);
+    if (!use_peak) {
       // Midpoint crossing nearest to the gradient peak.
       const double m = 0.5 * (lo + hi);
       int best = -1, best_d = 1 << 30;
@@ -168,9 +187,16 @@ int detectRowT(const T* I, int W, const StripeEdgeDetector::Params& p, double sc
       }
       if (best < 0) return;
       xe = crossing(I, W, best, m);
+      // A blurred step is antisymmetric about its midpoint; one that is not holds a second step
+      // (a silhouette just beside the edge), whose level has leaked into the plateau.
+      const double q1 = lo + 0.25 * (hi - lo), q3 = lo + 0.75 * (hi - lo);
+      const double d_lo = std::abs(xe - levelCrossing(I, t0, t1, q1, r.sign, xe));
+      const double d_hi = std::abs(levelCrossing(I, t0, t1, q3, r.sign, xe) - xe);
+      if (std::abs(d_hi - d_lo) > p.max_asymmetry_px) use_peak = true;
       // The peak of the 2-pixel gradient is a steadier slope estimate than one sample pair.
       slope = std::max({1e-3, std::abs(double(I[best + 1]) - double(I[best])) * inv, grad(r.peak) * 0.5 * inv});
-    } else {
+    }
+    if (use_peak) {
       // A neighbour too close for the levels (a silhouette beside the edge): the gradient peak
       // (Gaussian fit through three samples) does not depend on them, and the neighbour's
       // gradient has died out D pixels away. Its uncertainty is taken as twice the crossing's.
@@ -219,7 +245,7 @@ int detectRowT(const T* I, int W, const StripeEdgeDetector::Params& p, double sc
       ++b;
       if (sg(b) > sg(peak)) peak = b;
     }
-    const int tail = std::max(std::max(1, gmin / 2), sg(peak) / 10);
+    const double tail = std::max(0.5 * gmin, 0.1 * sg(peak));
     const int floor_a = cur.a >= 0 ? cur.b + 1 : 1;
     while (a - 1 >= floor_a && sg(a - 1) >= tail) --a;
     while (b + 1 < W - 1 && sg(b + 1) >= tail) ++b;
@@ -235,7 +261,7 @@ int detectRowT(const T* I, int W, const StripeEdgeDetector::Params& p, double sc
         int dip = k;
         for (int q = k; q < next_peak; ++q)
           if (grad(q) < grad(dip)) dip = q;
-        if (grad(dip) * 5 < grad(next_peak) * 3 && grad(next_peak) >= gmin) {
+        if (grad(dip) * 5 < grad(next_peak) * 3 && grad(next_peak) >= gmin) {  // 0.6 of both
           emit(Run{start, std::max(start, dip - 1), sign, pk});
           start = dip + 1;
           pk = start;
@@ -266,7 +292,7 @@ double StripeEdgeDetector::gradientThreshold(double noise_sigma_gl) const {
 int StripeEdgeDetector::detectRow(const cv::Mat& image, int row, StripeEdge* out, int capacity,
                                   double noise_sigma_gl) const {
   const double scale = image.depth() == CV_8U ? 1.0 : 257.0;
-  const int gmin = static_cast<int>(std::ceil(gradientThreshold(noise_sigma_gl) * scale));
+  const double gmin = gradientThreshold(noise_sigma_gl) * scale;
   if (image.depth() == CV_8U)
     return detectRowT(image.ptr<std::uint8_t>(row), image.cols, params_, scale, gmin, out, capacity);
   return detectRowT(image.ptr<std::uint16_t>(row), image.cols, params_, scale, gmin, out, capacity);

@@ -50,8 +50,10 @@ cv::Mat required(const cv::FileStorage& fs, const std::string& key, int rows, in
   const cv::FileNode n = fs[key];
   if (n.empty()) throw RigError(key, "missing");
   cv::Mat m = readMatrix(n, key);
-  // Vectors may be stored as rows or columns.
-  if ((rows == 1 || cols == 1) && m.total() == static_cast<size_t>(rows * cols)) m = m.reshape(1, rows);
+  // Vectors may be stored as rows or columns, and a plain list of numbers holds a matrix row by
+  // row ("M1: [fx, 0, cx, 0, fy, cy, 0, 0, 1]").
+  const bool flat = n.isSeq() || m.rows == 1 || m.cols == 1;
+  if (flat && m.total() == static_cast<size_t>(rows * cols)) m = m.reshape(1, rows);
   if (m.rows != rows || m.cols != cols)
     throw RigError(key, "expected a " + std::to_string(rows) + "x" + std::to_string(cols) +
                             " matrix, got " + shape(m));

@@ -107,7 +107,8 @@ cv::Mat colorizeDepth(const cv::Mat& depth, double z_min, double z_max, int dila
       const float z = depth.at<float>(v, u);
       if (!std::isfinite(z)) continue;
       const double t = std::min(1.0, std::max(0.0, (z - z_min) / (z_max - z_min)));
-      gray.at<std::uint8_t>(v, u) = static_cast<std::uint8_t>(std::lround(255 * (1.0 - t)));  // near = warm
+      // near = warm; the darkest ends of TURBO are skipped so that points stand out on black
+      gray.at<std::uint8_t>(v, u) = static_cast<std::uint8_t>(std::lround(30 + 200 * (1.0 - t)));
       mask.at<std::uint8_t>(v, u) = 255;
     }
   if (dilate_px > 0) {
@@ -119,6 +120,33 @@ cv::Mat colorizeDepth(const cv::Mat& depth, double z_min, double z_max, int dila
   cv::applyColorMap(gray, color, cv::COLORMAP_TURBO);
   color.setTo(cv::Scalar(0, 0, 0), ~mask);
   return color;
+}
+
+namespace {
+cv::Mat toBgr8(const cv::Mat& m) {
+  cv::Mat g = m;
+  if (m.depth() == CV_16U) m.convertTo(g, CV_8U, 1.0 / 257.0);
+  cv::Mat out;
+  if (g.channels() == 1) cv::cvtColor(g, out, cv::COLOR_GRAY2BGR);
+  else out = g.clone();
+  return out;
+}
+void label(cv::Mat& img, const std::string& text) {
+  const double scale = std::max(0.5, img.cols / 900.0);
+  cv::putText(img, text, {10, static_cast<int>(28 * scale)}, cv::FONT_HERSHEY_SIMPLEX, scale, {0, 0, 0}, 4, cv::LINE_AA);
+  cv::putText(img, text, {10, static_cast<int>(28 * scale)}, cv::FONT_HERSHEY_SIMPLEX, scale, {255, 255, 255}, 1,
+              cv::LINE_AA);
+}
+}  // namespace
+
+cv::Mat makePreview(const cv::Mat& left, const cv::Mat& right, const cv::Mat& depth_color, const std::string& caption) {
+  cv::Mat l = toBgr8(left), r = toBgr8(right), d = depth_color.empty() ? cv::Mat::zeros(l.size(), CV_8UC3) : toBgr8(depth_color);
+  label(l, "left camera");
+  label(r, "right camera");
+  label(d, caption.empty() ? "depth (near = red)" : caption);
+  cv::Mat panel;
+  cv::hconcat(std::vector<cv::Mat>{l, r, d}, panel);
+  return panel;
 }
 
 }  // namespace moire_pcl

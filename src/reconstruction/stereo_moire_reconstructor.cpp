@@ -125,8 +125,24 @@ void StereoMoireReconstructor::match(const cv::Mat& left_in, const cv::Mat& righ
     s.order_conflicts += c.order;
     s.shared_conflicts += c.shared;
   }
+  // Whole edge curves first (conflict resolution below would cut them into pieces), then the
+  // per-row constraints on what is left.
   if (params_.max_curve_bias_px > 0) s.biased_curves = rejectBiasedCurves(ws);
-  s.matched = ws.matches_.size();
+  auto& m = ws.matches_;
+  size_t out = 0;
+  Workspace::RowCounts rc{0, 0, 0, 0, 0};
+  for (size_t i = 0; i < m.size();) {
+    size_t j = i;
+    while (j < m.size() && m[j].row == m[i].row) ++j;
+    const int kept = resolveRow(m.data() + i, static_cast<int>(j - i), rc);
+    std::copy(m.begin() + i, m.begin() + i + kept, m.begin() + out);
+    out += kept;
+    i = j;
+  }
+  m.resize(out);
+  s.order_conflicts += rc.order;
+  s.shared_conflicts += rc.shared;
+  s.matched = m.size();
 }
 
 size_t StereoMoireReconstructor::rejectBiasedCurves(Workspace& ws) const {
@@ -204,9 +220,7 @@ void StereoMoireReconstructor::matchRow(int v, Workspace& ws) const {
   const double W1 = rect_.imageSize().width - 1;
   const double gate = params_.gate_sigmas, tmin = params_.min_tolerance_px, tmax = params_.max_tolerance_px;
   const float ratio = static_cast<float>(params_.max_level_ratio);
-  // Left edge index of each provisional match, for the uniqueness check.
-  int left_of[4096];
-  const int max_keep = std::min(cap, 4096);
+  const int max_keep = cap;
 
   for (int j = 0; j < nr; ++j) {
     const StripeEdge& er = re[j];
@@ -243,7 +257,7 @@ void StereoMoireReconstructor::matchRow(int v, Workspace& ws) const {
           kbest = k;
         }
       }
-      if (kbest < 0) continue;
+      if (kbest < 0 || dbest > tmax) continue;  // cheap reject: no gate is this wide
       // The paper's intensity check: a Lambertian point looks alike from both cameras.
       const StripeEdge& el = le[kbest];
       if (el.contrast > ratio * er.contrast || er.contrast > ratio * el.contrast || el.bright > ratio * er.bright ||
@@ -308,25 +322,42 @@ void StereoMoireReconstructor::matchRow(int v, Workspace& ws) const {
                                                         : -(c.ny * Y + c.nz * Z + c.d) / c.nx;
     const Eigen::Vector3d P = rect_.pointToLeft(Eigen::Vector3d(X, Y, Z));
     m.point_mm = P.cast<float>();
-    left_of[n] = best_left;
     ++n;
   }
 
-  // Uniqueness: a left edge claimed by two right edges is trusted for neither.
+  ws.row_count_[v] = n;
+}
+
+int StereoMoireReconstructor::resolveRow(EdgeMatch* m, int n, Workspace::RowCounts& counts) const {
   char drop[4096];
+  n = std::min(n, 4096);
   std::fill(drop, drop + n, 0);
+  // Uniqueness: a left edge claimed by two right edges is trusted for neither.
   for (int i = 0; i < n; ++i)
     for (int k = i + 1; k < n; ++k)
-      if (left_of[k] == left_of[i]) {
+      if (m[k].x_left == m[i].x_left) {
         if (!drop[i]) ++counts.shared;
         if (!drop[k]) ++counts.shared;
         drop[i] = drop[k] = 1;
       }
+  // One light plane does not make two consecutive edges along a row (between two crossings of a
+  // surface with a plane the surface crosses its neighbours): of such a pair, the one further
+  // from its prediction (in sigmas) is not a light-plane edge.
+  for (int i = 0; i + 1 < n; ++i) {
+    if (drop[i]) continue;
+    int j = i + 1;
+    while (j < n && drop[j]) ++j;
+    if (j >= n || m[i].plane != m[j].plane) continue;
+    const float si = std::abs(m[i].residual_px) / m[i].tolerance_px;
+    const float sj = std::abs(m[j].residual_px) / m[j].tolerance_px;
+    drop[si > sj ? i : j] = 1;
+    ++counts.shared;
+  }
   // Ordering (C2): right edges are in increasing x; their left partners must be as well.
   if (params_.enforce_ordering) {
     for (int i = 0; i + 1 < n; ++i) {
       if (drop[i] || drop[i + 1]) continue;
-      if (!(out[i].x_left < out[i + 1].x_left)) {
+      if (!(m[i].x_left < m[i + 1].x_left)) {
         drop[i] = drop[i + 1] = 1;
         counts.order += 2;
       }
@@ -334,8 +365,8 @@ void StereoMoireReconstructor::matchRow(int v, Workspace& ws) const {
   }
   int kept = 0;
   for (int i = 0; i < n; ++i)
-    if (!drop[i]) out[kept++] = out[i];
-  ws.row_count_[v] = kept;
+    if (!drop[i]) m[kept++] = m[i];
+  return kept;
 }
 
 // Explicit instantiations.

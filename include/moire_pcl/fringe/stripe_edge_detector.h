@@ -75,6 +75,9 @@ class StripeEdgeDetector {
     int plateau_offset_px = 3;
     int plateau_width_px = 3;        ///< samples averaged for each plateau level
     double noise_sigma_gl = 0.0;     ///< image noise; 0 = measure it on each image
+    /// A transition whose 25 % and 75 % crossings lie unequally far from its midpoint (by more
+    /// than this) holds a second step; its edge is then located by the gradient peak.
+    double max_asymmetry_px = 0.35;
   };
 
   StripeEdgeDetector() = default;

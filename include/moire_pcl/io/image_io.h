@@ -32,4 +32,9 @@ void writeImageAtomic(const std::string& path, const cv::Mat& image);
 /// z range: [z_min, z_max], or the data's 1st-99th percentile when z_min >= z_max.
 cv::Mat colorizeDepth(const cv::Mat& depth_m, double z_min = 0, double z_max = 0, int dilate_px = 1);
 
+/// A side-by-side panel for a quick look at a frame: left image | right image | depth map, each
+/// labelled (8-bit BGR). `depth_color` comes from colorizeDepth().
+cv::Mat makePreview(const cv::Mat& left, const cv::Mat& right, const cv::Mat& depth_color,
+                    const std::string& caption = "");
+
 }  // namespace moire_pcl

@@ -50,7 +50,7 @@ struct ReconstructionStats {
   size_t unconfirmed = 0;      ///< candidates in range, none confirmed by the left image
   size_t out_of_range = 0;     ///< no candidate inside the working range and the left image
   size_t order_conflicts = 0;  ///< matches dropped by the ordering constraint (C2)
-  size_t shared_conflicts = 0; ///< matches dropped because two right edges claimed one left edge
+  size_t shared_conflicts = 0; ///< dropped: two right edges claimed one left edge or one plane
   size_t biased_curves = 0;    ///< matches dropped because their edge curve is off its plane
   float noise_left_gl = 0, noise_right_gl = 0;  ///< measured image noise
 };
@@ -162,6 +162,7 @@ class StereoMoireReconstructor {
   };
   void matchRow(int v, Workspace& ws) const;
   size_t rejectBiasedCurves(Workspace& ws) const;
+  int resolveRow(EdgeMatch* m, int n, Workspace::RowCounts& counts) const;
 
   StereoMoireRig rig_;
   Params params_;

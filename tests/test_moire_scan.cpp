@@ -1,0 +1,210 @@
+// moire_scan as a user runs it: the virtual rig, the same frame from files on disk, and bad
+// input that must end in a clear message, a non-zero exit and no output file.
+#include "moire_pcl/io/cloud_io.h"
+#include "moire_pcl/simulation/paper_scenes.h"
+#include "test_util.h"
+
+#include <gtest/gtest.h>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <sys/wait.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+
+using namespace moire_pcl;
+namespace fs = std::filesystem;
+
+namespace {
+
+struct CmdResult {
+  int code;
+  std::string output;
+};
+
+CmdResult scan(const std::string& args) {
+  const std::string cmd = std::string(MOIRE_BIN_DIR) + "/moire_scan " + args + " 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return {-1, "popen failed"};
+  std::string out;
+  char buf[4096];
+  while (size_t n = fread(buf, 1, sizeof buf, p)) out.append(buf, n);
+  const int status = pclose(p);
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+}
+
+// The simulated env2 frame saved to disk once: left.png, right.png, reference_*.png, rig.yml.
+const std::string& savedFrame() {
+  static TempDir dir;
+  static bool done = false;
+  if (!done) {
+    const CmdResult r = scan("--simulate paper-env2 -q --save-images " + dir.path() + " --out " + dir.file("sim.pcd"));
+    if (r.code != 0) throw std::runtime_error("simulation failed: " + r.output);
+    done = true;
+  }
+  return dir.path();
+}
+
+std::string in(const std::string& name) { return (fs::path(savedFrame()) / name).string(); }
+
+// RMS distance of a cloud's points to the true surfaces of paper-env2, mm.
+double rmsToTruth(const pcl::PointCloud<pcl::PointXYZI>& cloud, size_t* n = nullptr) {
+  const SimulatedSetup s = makePaperScene("paper-env2");
+  double s2 = 0;
+  size_t k = 0;
+  for (const auto& p : cloud) {
+    if (!std::isfinite(p.z)) continue;
+    const double d = s.scene.distance(Eigen::Vector3d(p.x, p.y, p.z) * 1000.0);
+    s2 += d * d;
+    ++k;
+  }
+  if (n) *n = k;
+  return k ? std::sqrt(s2 / k) : 1e9;
+}
+
+void expectFailure(const std::string& args, const std::string& out_file, const std::string& fragment) {
+  const CmdResult r = scan(args + " --out " + out_file);
+  EXPECT_NE(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find(fragment), std::string::npos) << "message was: " << r.output;
+  EXPECT_NE(r.output.find("moire_scan: "), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(out_file)) << "a failed run left " << out_file;
+  EXPECT_FALSE(fs::exists(out_file + ".tmp.pcd"));
+}
+
+}  // namespace
+
+TEST(MoireScan, HelpAndUsageErrors) {
+  const CmdResult h = scan("--help");
+  EXPECT_EQ(h.code, 0);
+  EXPECT_NE(h.output.find("--simulate"), std::string::npos);
+  EXPECT_NE(h.output.find("paper-env2"), std::string::npos);
+  const CmdResult u = scan("--frobnicate");
+  EXPECT_EQ(u.code, 2);
+  EXPECT_NE(u.output.find("frobnicate"), std::string::npos);
+  EXPECT_EQ(scan("--simulate paper-env2").code, 2);  // no --out
+}
+
+TEST(MoireScan, SimulateWritesAnOrganizedBinaryCloudAndReportsAccuracy) {
+  TempDir d;
+  const CmdResult r = scan("--simulate paper-env2 --out " + d.file("env2.pcd") + " --depth-png " + d.file("depth.png") +
+                           " --preview " + d.file("preview.png"));
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("vs ground truth"), std::string::npos);
+  const auto cloud = loadPCD<pcl::PointXYZI>(d.file("env2.pcd"));
+  EXPECT_EQ(cloud->width, 640u);
+  EXPECT_EQ(cloud->height, 480u);
+  EXPECT_FALSE(cloud->is_dense);
+  size_t n = 0;
+  EXPECT_LT(rmsToTruth(*cloud, &n), 0.5);
+  EXPECT_GT(n, 4000u);
+  std::ifstream pcd(d.file("env2.pcd"));
+  std::string line;
+  bool binary = false;
+  while (std::getline(pcd, line))
+    if (line.rfind("DATA", 0) == 0) {
+      binary = line == "DATA binary";
+      break;
+    }
+  EXPECT_TRUE(binary);
+  const cv::Mat png = cv::imread(d.file("depth.png"));
+  EXPECT_EQ(png.cols, 640);
+  EXPECT_EQ(png.type(), CV_8UC3);
+  const cv::Mat preview = cv::imread(d.file("preview.png"));
+  EXPECT_EQ(preview.cols, 3 * 640);
+  EXPECT_EQ(preview.rows, 480);
+}
+
+TEST(MoireScan, SameFrameFromFilesAsAUserWould) {
+  TempDir d;
+  const CmdResult r = scan("--rig " + in("rig.yml") + " --left " + in("left.png") + " --right " + in("right.png") +
+                     " --out " + d.file("files.pcd"));
+  ASSERT_EQ(r.code, 0) << r.output;
+  const auto from_files = loadPCD<pcl::PointXYZI>(d.file("files.pcd"));
+  const auto from_sim = loadPCD<pcl::PointXYZI>(in("sim.pcd"));
+  size_t n = 0;
+  EXPECT_LT(rmsToTruth(*from_files, &n), 0.5);
+  EXPECT_GT(n, 4000u);
+  // The very same images through the very same code: the very same cloud.
+  ASSERT_EQ(from_files->size(), from_sim->size());
+  for (size_t i = 0; i < from_sim->size(); ++i) {
+    if (std::isfinite((*from_sim)[i].z)) EXPECT_FLOAT_EQ((*from_files)[i].z, (*from_sim)[i].z);
+    else EXPECT_FALSE(std::isfinite((*from_files)[i].z));
+  }
+}
+
+TEST(MoireScan, ColourAnd16BitImagesWork) {
+  TempDir d;
+  const cv::Mat l = cv::imread(in("left.png"), cv::IMREAD_UNCHANGED), r = cv::imread(in("right.png"), cv::IMREAD_UNCHANGED);
+  cv::Mat lc, rc, l16, r16;
+  cv::cvtColor(l, lc, cv::COLOR_GRAY2BGR);
+  cv::cvtColor(r, rc, cv::COLOR_GRAY2BGR);
+  l.convertTo(l16, CV_16U, 257);
+  r.convertTo(r16, CV_16U, 257);
+  cv::imwrite(d.file("lc.png"), lc);
+  cv::imwrite(d.file("rc.png"), rc);
+  cv::imwrite(d.file("l16.png"), l16);
+  cv::imwrite(d.file("r16.png"), r16);
+  const std::string rig = " --rig " + in("rig.yml");
+  const CmdResult c = scan(rig + " --left " + d.file("lc.png") + " --right " + d.file("rc.png") + " --out " + d.file("c.pcd"));
+  ASSERT_EQ(c.code, 0) << c.output;
+  const CmdResult w = scan(rig + " --left " + d.file("l16.png") + " --right " + d.file("r16.png") + " --out " + d.file("w.pcd"));
+  ASSERT_EQ(w.code, 0) << w.output;
+  size_t nc = 0, nw = 0;
+  EXPECT_LT(rmsToTruth(*loadPCD<pcl::PointXYZI>(d.file("c.pcd")), &nc), 0.5);
+  EXPECT_LT(rmsToTruth(*loadPCD<pcl::PointXYZI>(d.file("w.pcd")), &nw), 0.5);
+  EXPECT_GT(nc, 4000u);
+  EXPECT_GT(nw, 4000u);
+}
+
+TEST(MoireScan, PlainMoireFromFilesNeedsAReference) {
+  TempDir d;
+  const std::string base = "--rig " + in("rig.yml") + " --left " + in("left.png") + " --right " + in("right.png") +
+                           " --method moire";
+  expectFailure(base, d.file("m.pcd"), "--reference");
+  const CmdResult ok = scan(base + " --reference " + in("reference_left.png") + " --out " + d.file("m.pcd"));
+  EXPECT_EQ(ok.code, 0) << ok.output;
+}
+
+TEST(MoireScan, BadInputGivesAClearErrorAndNoOutput) {
+  TempDir d;
+  const std::string out = d.file("out.pcd");
+  const std::string rig = "--rig " + in("rig.yml");
+  const std::string L = " --left " + in("left.png"), R = " --right " + in("right.png");
+
+  expectFailure(rig + " --left " + d.file("missing.png") + R, out, "missing.png");
+  expectFailure("--rig " + d.file("missing.yml") + L + R, out, "missing.yml");
+
+  std::ofstream(d.file("empty.png")).close();
+  expectFailure(rig + " --left " + d.file("empty.png") + R, out, "empty");
+
+  std::ofstream(d.file("text.png")) << "this is not an image";
+  expectFailure(rig + " --left " + d.file("text.png") + R, out, "cannot decode");
+
+  const cv::Mat l = cv::imread(in("left.png"), cv::IMREAD_UNCHANGED);
+  cv::imwrite(d.file("small.png"), l(cv::Rect(0, 0, 320, 240)).clone());
+  expectFailure(rig + " --left " + d.file("small.png") + R, out, "320x240");
+  expectFailure(rig + " --left " + d.file("small.png") + " --right " + d.file("small.png"), out, "rig file says 640x480");
+
+  cv::Mat l16;
+  l.convertTo(l16, CV_16U, 257);
+  cv::imwrite(d.file("l16.png"), l16);
+  expectFailure(rig + " --left " + d.file("l16.png") + R, out, "bit depth");
+
+  expectFailure(rig + L + " --right " + in("right.png") + "," + in("right.png"), out, "same number");
+
+  std::ofstream(d.file("bad_rig.yml")) << "%YAML:1.0\n---\nimage_width: 640\nimage_height: 480\n";
+  expectFailure("--rig " + d.file("bad_rig.yml") + L + R, out, "'M1': missing");
+
+  expectFailure(rig + L + R + " --depth sideways", out, "depth mode");
+  expectFailure("--simulate paper-env9", out, "unknown scene");
+
+  // Output into a directory that does not exist: error, nothing half-written anywhere.
+  const CmdResult r = scan(rig + L + R + " --out " + d.file("no/such/dir/out.pcd"));
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.output.find("cannot write"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(d.file("no")));
+}

@@ -1,0 +1,291 @@
+// End to end on the virtual rig: every built-in scene against its true surfaces, the seed's
+// 2-pi failure of plain moire, depth modes, the cloud's PCL contract, and hard rigs.
+#include "moire_pcl/common/exceptions.h"
+#include "moire_pcl/evaluation/ground_truth_evaluator.h"
+#include "moire_pcl/reconstruction/moire_profilometry.h"
+#include "moire_pcl/reconstruction/stereo_moire_reconstructor.h"
+#include "test_util.h"
+
+#include <gtest/gtest.h>
+
+#include <pcl/point_types.h>
+
+#include <algorithm>
+#include <cmath>
+
+using namespace moire_pcl;
+
+namespace {
+
+struct Result {
+  AccuracyReport all;
+  ReconstructionStats stats;
+  std::vector<EdgeMatch> matches;
+};
+
+Result run(const test::RenderedScene& s, DepthMode mode = DepthMode::Fused, const std::set<int>& surfaces = {}) {
+  StereoMoireReconstructor::Params p;
+  p.depth = mode;
+  StereoMoireReconstructor rec(s.setup.rig, p);
+  StereoMoireReconstructor::Workspace ws;
+  rec.match(s.frame.left[0], s.frame.right[0], ws);
+  GroundTruthEvaluator ev(*s.rig, rec.rectification());
+  return {ev.evaluate(ws.matches(), surfaces), ws.stats(), ws.matches()};
+}
+
+// Median signed distance to the reference plane of the points on one true surface, mm.
+double medianHeight(const test::RenderedScene& s, const std::vector<EdgeMatch>& matches, int surface) {
+  const Eigen::Vector4d rp = *s.setup.rig.referencePlane();
+  GroundTruthEvaluator ev(*s.rig, StereoRectification(s.setup.rig));
+  std::vector<double> h;
+  for (const EdgeMatch& m : matches) {
+    Eigen::Vector2d px;
+    Hit hit;
+    if (s.setup.rig.left().project(m.point_mm.cast<double>(), px) && s.rig->castPixel(CameraId::Left, px, hit) &&
+        hit.surface == surface)
+      h.push_back(rp.head<3>().dot(m.point_mm.cast<double>()) + rp[3]);
+  }
+  if (h.empty()) return std::nan("");
+  std::nth_element(h.begin(), h.begin() + h.size() / 2, h.end());
+  return h[h.size() / 2];
+}
+
+}  // namespace
+
+// The acceptance figures, on the seed rig with noise sigma = 2 grey levels.
+TEST(StereoMoire, PaperEnv2MeetsTheFoundationTargets) {
+  const auto& s = test::rendered("paper-env2");
+  const Result r = run(s);
+  EXPECT_LE(r.all.rms_mm, 0.5);
+  EXPECT_LE(r.all.rms_mm, 0.1) << "regression: this scene measured ~0.025 mm";
+  EXPECT_LE(r.all.wrongOrderRatio(), 0.001);
+  EXPECT_GE(r.all.coverage(), 0.90);
+  EXPECT_GE(r.all.coverage(), 0.97) << "regression: this scene measured ~99 %";
+  EXPECT_EQ(r.all.off_plane, 0u);
+  // The step reads 140 mm.
+  const double h = medianHeight(s, r.matches, s.setup.scene.surfaceId("box", 4));
+  EXPECT_NEAR(h, 140.0, 0.5);
+  RecordProperty("fused_rms_mm", std::to_string(r.all.rms_mm));
+}
+
+TEST(StereoMoire, PaperEnv2StereoDepthIsReportedNotHidden) {
+  // Eq. (4) with a 13 mm baseline: errors of a few tenths to a few mm, as in the seed (2-5 mm);
+  // the fringe order still comes out right.
+  const auto& s = test::rendered("paper-env2");
+  const Result st = run(s, DepthMode::Stereo), pr = run(s, DepthMode::Projector), fu = run(s, DepthMode::Fused);
+  std::printf("paper-env2 depth error RMS: stereo %.3f mm, projector %.3f mm, fused %.3f mm\n", st.all.rms_mm,
+              pr.all.rms_mm, fu.all.rms_mm);
+  RecordProperty("stereo_rms_mm", std::to_string(st.all.rms_mm));
+  EXPECT_GT(st.all.rms_mm, 0.2);   // z^2 / (f T) * 0.03 px: cannot be better
+  EXPECT_LT(st.all.rms_mm, 3.0);
+  EXPECT_EQ(st.all.wrong_order, 0u);
+  EXPECT_LT(pr.all.rms_mm, 0.1);
+  EXPECT_LT(fu.all.rms_mm, pr.all.rms_mm);  // two cameras beat one
+  EXPECT_LT(fu.all.rms_mm * 10, st.all.rms_mm);
+}
+
+TEST(StereoMoire, EveryBuiltInSceneWithinTolerance) {
+  for (const std::string& name : paperSceneNames()) {
+    const auto& s = test::rendered(name);
+    const Result r = run(s);
+    SCOPED_TRACE(name);
+    std::printf("%-15s rms %.3f mm  p99 %.3f mm  wrong order %zu  coverage %.1f %%\n", name.c_str(), r.all.rms_mm,
+                r.all.p99_mm, r.all.wrong_order, 100 * r.all.coverage());
+    EXPECT_LE(r.all.rms_mm, 0.15);
+    EXPECT_LE(r.all.max_mm, 1.0);
+    EXPECT_LE(r.all.wrongOrderRatio(), 0.001);
+    EXPECT_GE(r.all.coverage(), 0.90);
+    EXPECT_GT(r.stats.matched, 3000u);
+  }
+}
+
+TEST(StereoMoire, PlaneDistancesOfFig8) {
+  for (double z : {400.0, 650.0, 900.0}) {
+    PaperSceneParams p;
+    p.plane_distance_mm = z;
+    const auto& s = test::rendered("paper-plane", p, "z" + std::to_string(z));
+    const Result r = run(s);
+    SCOPED_TRACE(z);
+    // Error grows with distance (z^2), but stays far under the seed's 2-5 mm.
+    EXPECT_LE(r.all.rms_mm, 0.4 * (z / 900) * (z / 900) + 0.05);
+    EXPECT_EQ(r.all.wrong_order, 0u);
+    EXPECT_GE(r.all.coverage(), 0.97);
+  }
+}
+
+TEST(StereoMoire, TableIIIBaselinesAndTableIIFringeWidths) {
+  for (auto [baseline, width] : {std::pair{7.0, 70.0}, std::pair{25.0, 70.0}, std::pair{13.0, 40.0}, std::pair{13.0, 130.0}}) {
+    PaperSceneParams p;
+    p.rig.baseline_mm = baseline;
+    p.rig.fringe_width_mm = width;
+    for (const char* name : {"paper-env2", "paper-env3"}) {
+      const auto& s = test::rendered(name, p, std::to_string(baseline) + "/" + std::to_string(width));
+      const Result r = run(s);
+      SCOPED_TRACE(std::string(name) + " baseline " + std::to_string(baseline) + " width " + std::to_string(width));
+      EXPECT_LE(r.all.rms_mm, 0.2);
+      EXPECT_LE(r.all.wrongOrderRatio(), 0.001);
+      EXPECT_GE(r.all.coverage(), 0.85);
+    }
+  }
+}
+
+TEST(StereoMoire, AlbedoEdgesAreNotTakenForLightPlanes) {
+  // Banded albedo on the box adds strong edges both cameras see; none may become points.
+  PaperSceneParams p;
+  auto setup = makePaperScene("paper-env2", p);
+  Scene scene;
+  AlbedoTexture bands;
+  bands.kind = AlbedoTexture::Kind::VerticalBands;
+  bands.albedo = 0.85;
+  bands.albedo2 = 0.35;
+  bands.period_mm = 37;
+  for (const auto& o : setup.scene.objects()) scene.add(o.name, o.shape, o.name == "box" ? bands : o.albedo);
+  test::RenderedScene s;
+  s.setup = setup;
+  s.setup.scene = scene;
+  s.rig = std::make_unique<VirtualRig>(s.setup.rig, scene, s.setup.imaging);
+  s.frame = s.rig->render(0);
+  const Result r = run(s);
+  EXPECT_LE(r.all.rms_mm, 0.15);
+  EXPECT_LE(r.all.wrongOrderRatio(), 0.001);
+  EXPECT_LE(r.all.off_plane, r.all.points / 1000);
+  EXPECT_GE(r.all.coverage(), 0.85);
+}
+
+TEST(StereoMoire, AmbiguousEdgesAreCountedNotGuessed) {
+  // A 2 mm baseline with 40 mm fringes puts neighbouring fringe orders ~0.4 px apart in the
+  // left image: most edges cannot be told apart and must be left out, not guessed.
+  PaperSceneParams p;
+  p.rig.baseline_mm = 2.0;
+  p.rig.fringe_width_mm = 40.0;
+  const auto& s = test::rendered("paper-env2", p, "b2");
+  const Result r = run(s);
+  EXPECT_GT(r.stats.ambiguous, r.stats.right_edges / 2);
+  EXPECT_LE(r.all.wrong_order, std::max<size_t>(2, r.all.points / 100));
+}
+
+TEST(StereoMoire, RigWithDistortionAndRotationIsRectified) {
+  PaperSceneParams p;
+  p.rig.distortion = {-0.12, 0.03, 0.0005, -0.0004, 0.0};
+  auto setup = makePaperScene("paper-env1", p);
+  const Eigen::Matrix3d R = Eigen::AngleAxisd(0.012, Eigen::Vector3d(0.2, 1.0, -0.3).normalized()).toRotationMatrix();
+  setup.rig.setCameras(setup.rig.left(), setup.rig.right(), R, Eigen::Vector3d(-13.0, 0.3, -0.2));
+  test::RenderedScene s;
+  s.setup = setup;
+  s.rig = std::make_unique<VirtualRig>(setup.rig, setup.scene, setup.imaging);
+  s.frame = s.rig->render(0);
+  StereoMoireReconstructor rec(setup.rig);
+  ASSERT_FALSE(rec.rectification().isIdentity());
+  const Result r = run(s);
+  // Resampling costs some accuracy; it must stay far under the seed's errors.
+  EXPECT_LE(r.all.rms_mm, 0.3);
+  EXPECT_LE(r.all.wrongOrderRatio(), 0.001);
+  EXPECT_GT(r.stats.matched, 3000u);
+}
+
+TEST(StereoMoire, CloudFollowsThePclContract) {
+  const auto& s = test::rendered("paper-env2");
+  StereoMoireReconstructor rec(s.setup.rig);
+  StereoMoireReconstructor::Workspace ws;
+  StereoFrame frame = s.frame;
+  frame.stamp_us = 1700000000123456ull;
+  frame.seq = 42;
+  frame.sensor_origin = Eigen::Vector4f(1, 2, 3, 1);
+  pcl::PointCloud<pcl::PointXYZI> cloud;
+  rec.reconstruct(frame, cloud, ws);
+  EXPECT_EQ(cloud.width, 640u);
+  EXPECT_EQ(cloud.height, 480u);
+  EXPECT_TRUE(cloud.isOrganized());
+  EXPECT_FALSE(cloud.is_dense);
+  EXPECT_EQ(cloud.header.stamp, frame.stamp_us);
+  EXPECT_EQ(cloud.header.seq, 42u);
+  EXPECT_EQ(cloud.header.frame_id, "moire_left");
+  EXPECT_TRUE(cloud.sensor_origin_.isApprox(frame.sensor_origin));
+  size_t finite = 0;
+  for (int v = 0; v < 480; ++v)
+    for (int u = 0; u < 640; ++u) {
+      const auto& p = cloud.at(u, v);
+      if (!std::isfinite(p.z)) continue;
+      ++finite;
+      // Metres, on the pixel grid: the point projects to its own pixel (within the edge's
+      // sub-pixel offset).
+      EXPECT_GT(p.z, 0.3f);
+      EXPECT_LT(p.z, 0.6f);
+      Eigen::Vector2d px;
+      ASSERT_TRUE(s.setup.rig.left().project(Eigen::Vector3d(p.x, p.y, p.z) * 1000.0, px));
+      EXPECT_NEAR(px.x(), u, 0.6);
+      EXPECT_NEAR(px.y(), v, 0.6);
+      EXPECT_GT(p.intensity, 20.0f);  // the edge's bright level
+    }
+  EXPECT_EQ(finite, ws.stats().matched);
+  // XYZ and an unorganized cloud carry the same points.
+  StereoMoireReconstructor::Params up;
+  up.organized = false;
+  StereoMoireReconstructor rec2(s.setup.rig, up);
+  pcl::PointCloud<pcl::PointXYZ> flat;
+  rec2.reconstruct(frame, flat, ws);
+  EXPECT_EQ(flat.size(), finite);
+  EXPECT_EQ(flat.height, 1u);
+  EXPECT_TRUE(flat.is_dense);
+}
+
+TEST(StereoMoire, WorkspaceReuseGivesIdenticalResults) {
+  const auto& s = test::rendered("paper-env1");
+  StereoMoireReconstructor rec(s.setup.rig);
+  StereoMoireReconstructor::Workspace ws;
+  pcl::PointCloud<pcl::PointXYZ> a, b;
+  rec.reconstruct(s.frame, a, ws);
+  rec.reconstruct(test::rendered("paper-env2").frame, b, ws);  // a different frame between
+  rec.reconstruct(s.frame, b, ws);
+  ASSERT_EQ(a.size(), b.size());
+  for (size_t i = 0; i < a.size(); ++i)
+    if (std::isfinite(a[i].z)) EXPECT_EQ(a[i].z, b[i].z);
+    else EXPECT_FALSE(std::isfinite(b[i].z));
+}
+
+TEST(StereoMoire, BadInputsThrowTypedErrors) {
+  const auto& s = test::rendered("paper-env1");
+  StereoMoireReconstructor rec(s.setup.rig);
+  StereoMoireReconstructor::Workspace ws;
+  EXPECT_THROW(rec.match(cv::Mat(), s.frame.right[0], ws), ImageError);
+  EXPECT_THROW(rec.match(cv::Mat(480, 640, CV_8UC3), s.frame.right[0], ws), ImageError);
+  EXPECT_THROW(rec.match(cv::Mat(240, 320, CV_8U), s.frame.right[0], ws), ImageError);
+  cv::Mat deep;
+  s.frame.left[0].convertTo(deep, CV_16U, 257);
+  EXPECT_THROW(rec.match(deep, s.frame.right[0], ws), ImageError);
+  StereoMoireRig cams = s.setup.rig;
+  cams.clearProjector();
+  EXPECT_THROW(StereoMoireReconstructor{cams}, RigError);
+  StereoMoireReconstructor::Params p;
+  p.min_depth_mm = 800;
+  p.max_depth_mm = 300;
+  EXPECT_THROW(StereoMoireReconstructor(s.setup.rig, p), ParameterError);
+}
+
+TEST(PlainMoire, WrapsThe140mmStepTo38mmLikeTheSeed) {
+  const auto& s = test::rendered("paper-env2");
+  MoireProfilometry m(s.setup.rig);
+  VirtualRig ref(s.setup.rig, s.setup.reference_scene, s.setup.imaging);
+  m.setReference(ref.renderImage(CameraId::Left, 0, 777));
+  MoireProfilometry::Workspace ws;
+  m.match(s.frame.left[0], ws);
+  const double wrapped = medianHeight(s, ws.matches(), s.setup.scene.surfaceId("box", 4));
+  std::printf("plain moire reads the 140 mm step as %.2f mm (seed: 38)\n", wrapped);
+  RecordProperty("moire_step_mm", std::to_string(wrapped));
+  EXPECT_NEAR(wrapped, 38.0, 5.0);
+  // Below one order it is right: object 1 (50 mm) reads 50.
+  const auto& e1 = test::rendered("paper-env1");
+  MoireProfilometry::Workspace ws1;
+  m.match(e1.frame.left[0], ws1);
+  EXPECT_NEAR(medianHeight(e1, ws1.matches(), e1.setup.scene.surfaceId("box", 4)), 50.0, 0.5);
+}
+
+TEST(PlainMoire, NeedsAReference) {
+  const auto& s = test::rendered("paper-env1");
+  MoireProfilometry m(s.setup.rig);
+  MoireProfilometry::Workspace ws;
+  EXPECT_THROW(m.match(s.frame.left[0], ws), ParameterError);
+  StereoMoireRig no_ref = s.setup.rig;
+  no_ref.setReferencePlane(std::nullopt);
+  EXPECT_THROW(MoireProfilometry{no_ref}, RigError);
+}
