@@ -6,6 +6,11 @@
 
 #include <gtest/gtest.h>
 
+#include <pcl/PolygonMesh.h>
+#include <pcl/conversions.h>
+#include <pcl/io/ply_io.h>
+#include <pcl/point_types.h>
+
 #include <opencv2/imgproc.hpp>
 
 #include <cmath>
@@ -46,6 +51,33 @@ TEST(Scene, IntersectionsAndClosestPoints) {
   EXPECT_TRUE(scene.occluded({0, 0, 0}, {0, 0, 600}));
   EXPECT_FALSE(scene.occluded({0, 200, 0}, {0, 200, 600}));
   EXPECT_THROW(scene.surfaceId("nothing"), SceneError);
+}
+
+TEST(Scene, MeshFromPlyFileThroughPcl) {
+  // A unit square (two triangles) written as PLY in metres, loaded in mm and placed at 500 mm.
+  pcl::PointCloud<pcl::PointXYZ> v;
+  v.push_back({-0.1f, -0.1f, 0.f});
+  v.push_back({0.1f, -0.1f, 0.f});
+  v.push_back({0.1f, 0.1f, 0.f});
+  v.push_back({-0.1f, 0.1f, 0.f});
+  pcl::PolygonMesh mesh;
+  pcl::toPCLPointCloud2(v, mesh.cloud);
+  pcl::Vertices a, b;
+  a.vertices = {0, 1, 2};
+  b.vertices = {0, 2, 3};
+  mesh.polygons = {a, b};
+  TempDir d;
+  ASSERT_EQ(pcl::io::savePLYFile(d.file("square.ply"), mesh), 0);
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+  pose.translation() = Eigen::Vector3d(0, 0, 500);
+  const auto shape = MeshShape::load(d.file("square.ply"), 1000.0, pose);
+  EXPECT_EQ(shape->triangleCount(), 2u);
+  Hit h;
+  ASSERT_TRUE(shape->intersect(Ray{Eigen::Vector3d::Zero(), Eigen::Vector3d(0.1, 0.1, 1)}, 0, 1e9, h));
+  EXPECT_NEAR(h.point.z(), 500, 1e-6);
+  EXPECT_FALSE(shape->intersect(Ray{Eigen::Vector3d::Zero(), Eigen::Vector3d(0.3, 0, 1)}, 0, 1e9, h));
+  EXPECT_THROW(MeshShape::load(d.file("none.ply")), SceneError);
+  EXPECT_THROW(MeshShape::load(d.file("square.stl")), SceneError);
 }
 
 TEST(VirtualRig, GroundTruthDepthOnAPlane) {
