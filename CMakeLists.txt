@@ -14,8 +14,9 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 option(MOIRE_PCL_BUILD_TESTS "Build the unit and end-to-end tests" ON)
 option(MOIRE_PCL_BUILD_APPS "Build the moire_* command-line apps" ON)
 option(MOIRE_PCL_BUILD_BENCH "Build the Google Benchmark programs" ON)
+option(MOIRE_PCL_BUILD_EXAMPLES "Build the example programs" ON)
 
-find_package(PCL 1.12 REQUIRED COMPONENTS common io filters sample_consensus segmentation features search kdtree)
+find_package(PCL 1.12 REQUIRED COMPONENTS common io filters sample_consensus segmentation features search kdtree registration)
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d videoio)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(Boost REQUIRED COMPONENTS program_options)
@@ -36,6 +37,13 @@ set(MOIRE_PCL_SOURCES
   src/evaluation/ground_truth_evaluator.cpp
   src/io/image_io.cpp
   src/io/cloud_io.cpp
+  src/io/frame_source.cpp
+  src/io/dataset.cpp
+  src/io/simulated_source.cpp
+  src/io/video_capture_source.cpp
+  src/io/stereo_moire_grabber.cpp
+  src/io/stereo_moire_file_grabber.cpp
+  src/filters/filters.cpp
 )
 add_library(moire_pcl ${MOIRE_PCL_SOURCES})
 add_library(moire_pcl::moire_pcl ALIAS moire_pcl)
@@ -53,6 +61,9 @@ endif()
 # ---------------------------------------------------------------------------------------------
 if(MOIRE_PCL_BUILD_APPS)
   add_subdirectory(apps)
+endif()
+if(MOIRE_PCL_BUILD_EXAMPLES)
+  add_subdirectory(examples)
 endif()
 if(MOIRE_PCL_BUILD_TESTS)
   find_package(GTest REQUIRED)

@@ -421,6 +421,25 @@ std::shared_ptr<MeshShape> MeshShape::load(const std::string& path, double scale
 }
 
 // ---------------------------------------------------------------------------------------------
+TransformedShape::TransformedShape(std::shared_ptr<const Shape> shape, const Eigen::Isometry3d& pose)
+    : shape_(std::move(shape)), pose_(pose), inv_(pose.inverse()) {
+  if (!shape_) throw SceneError("transformed shape without a shape");
+}
+
+bool TransformedShape::intersect(const Ray& ray, double t_min, double t_max, Hit& hit) const {
+  // Rigid motion keeps ray parameters: t along the mapped ray is t along the original one.
+  const Ray local{inv_ * ray.origin, inv_.linear() * ray.dir};
+  if (!shape_->intersect(local, t_min, t_max, hit)) return false;
+  hit.point = pose_ * hit.point;
+  hit.normal = pose_.linear() * hit.normal;
+  return true;
+}
+
+Eigen::Vector3d TransformedShape::closestPoint(const Eigen::Vector3d& X, int* face) const {
+  return pose_ * shape_->closestPoint(inv_ * X, face);
+}
+
+// ---------------------------------------------------------------------------------------------
 double AlbedoTexture::value(const Eigen::Vector3d& X) const {
   switch (kind) {
     case Kind::Uniform: return albedo;
@@ -443,6 +462,19 @@ int Scene::add(const std::string& name, std::shared_ptr<const Shape> shape, cons
   surface_count_ += o.shape->faceCount();
   objects_.push_back(std::move(o));
   return static_cast<int>(objects_.size()) - 1;
+}
+
+Scene Scene::transformed(const Eigen::Isometry3d& T) const {
+  Scene out = *this;
+  for (auto& o : out.objects_) o.shape = std::make_shared<TransformedShape>(o.shape, T);
+  return out;
+}
+
+void Scene::setShape(int index, std::shared_ptr<const Shape> shape) {
+  if (index < 0 || index >= static_cast<int>(objects_.size())) throw SceneError("no object " + std::to_string(index));
+  if (!shape || shape->faceCount() != objects_[index].shape->faceCount())
+    throw SceneError("object '" + objects_[index].name + "': the new shape must have the same faces");
+  objects_[index].shape = std::move(shape);
 }
 
 int Scene::objectOfSurface(int surface) const {

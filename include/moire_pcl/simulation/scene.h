@@ -117,6 +117,21 @@ class MeshShape : public Shape {
   std::vector<Node> nodes_;
 };
 
+/// A shape moved by a rigid transform (X_outer = pose * X_shape), for moving objects and for
+/// seeing a world scene from a moving rig.
+class TransformedShape : public Shape {
+ public:
+  TransformedShape(std::shared_ptr<const Shape> shape, const Eigen::Isometry3d& pose);
+  bool intersect(const Ray& ray, double t_min, double t_max, Hit& hit) const override;
+  Eigen::Vector3d closestPoint(const Eigen::Vector3d& X, int* face = nullptr) const override;
+  int faceCount() const override { return shape_->faceCount(); }
+  std::string faceName(int face) const override { return shape_->faceName(face); }
+
+ private:
+  std::shared_ptr<const Shape> shape_;
+  Eigen::Isometry3d pose_, inv_;
+};
+
 /// A surface texture: albedo as a function of the 3D point (lets tests add albedo edges).
 struct AlbedoTexture {
   enum class Kind { Uniform, VerticalBands, Checker } kind = Kind::Uniform;
@@ -152,6 +167,13 @@ class Scene {
   int objectOfSurface(int surface) const;
   /// The surface id of `face` of the named object (throws SceneError when unknown).
   int surfaceId(const std::string& object, int face = 0) const;
+
+  /// The same scene with every object moved by `T` (X' = T X), e.g. a world scene expressed in
+  /// the frame of a rig at pose T^-1. Surface ids and names are kept. Textures are evaluated in
+  /// the frame the scene is rendered in, so they stay put while objects move.
+  Scene transformed(const Eigen::Isometry3d& T) const;
+  /// Replaces the shape of object `index` (same face count), keeping its id, name and albedo.
+  void setShape(int index, std::shared_ptr<const Shape> shape);
 
   /// Nearest hit, with `object` set to the object index. False when the ray escapes.
   bool intersect(const Ray& ray, double t_min, double t_max, Hit& hit, int* object = nullptr) const;

@@ -1,0 +1,189 @@
+// moire_grab: any frame source through the grabber to a PCD sequence (and/or a recorded
+// dataset), with a progress line and the measured rate at the end.
+#include "moire_pcl/common/exceptions.h"
+#include "moire_pcl/io/cloud_io.h"
+#include "moire_pcl/io/dataset.h"
+#include "moire_pcl/io/image_io.h"
+#include "moire_pcl/io/simulated_source.h"
+#include "moire_pcl/io/stereo_moire_grabber.h"
+#include "moire_pcl/io/video_capture_source.h"
+#include "moire_pcl/simulation/paper_scenes.h"
+
+#include <boost/program_options.hpp>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <iomanip>
+#include <iostream>
+#include <mutex>
+#include <sstream>
+#include <thread>
+
+namespace po = boost::program_options;
+namespace fs = std::filesystem;
+using namespace moire_pcl;
+
+namespace {
+
+struct Options {
+  std::string simulate, dataset, video, rig, out_dir, record, point_type = "xyzi";
+  bool mapping_demo = false, quiet = false;
+  std::size_t frames = 0;
+  double fps = 0;
+  PaperSceneParams scene;
+};
+
+FrameSource::Ptr makeSource(const Options& o) {
+  const int kinds = !o.simulate.empty() + o.mapping_demo + !o.dataset.empty() + !o.video.empty();
+  if (kinds != 1) throw ParameterError("give exactly one source: --simulate SCENE, --mapping-demo, --dataset DIR or --video L,R");
+  SimulatedSource::Params sp;
+  sp.frames = o.frames ? o.frames : 10;  // simulated sources are endless otherwise
+  if (o.fps > 0) sp.fps = o.fps;
+  if (!o.simulate.empty()) {
+    const SimulatedSetup s = makePaperScene(o.simulate, o.scene);
+    return std::make_shared<SimulatedSource>(s.rig, s.scene, s.imaging, sp);
+  }
+  if (o.mapping_demo) {
+    const MappingDemo d = makeMappingDemo(sp.frames);
+    auto src = std::make_shared<SimulatedSource>(d.rig, d.world, d.imaging, sp);
+    src->setRigPath(d.path);
+    return src;
+  }
+  if (!o.dataset.empty()) return std::make_shared<ImageSequenceSource>(o.dataset);
+  const auto lr = splitList(o.video);
+  if (lr.size() != 2) throw ParameterError("--video takes two inputs: LEFT,RIGHT (device indices or video files)");
+  if (o.rig.empty()) throw ParameterError("--video needs --rig RIG.yml");
+  return std::make_shared<VideoCaptureSource>(lr[0], lr[1], StereoMoireRig::load(o.rig));
+}
+
+int run(const Options& o) {
+  if (o.point_type != "xyz" && o.point_type != "xyzi") throw ParameterError("--point-type must be 'xyz' or 'xyzi'");
+  if (o.out_dir.empty() && o.record.empty()) throw ParameterError("nothing to write: give --out-dir DIR and/or --record DIR");
+  if (!o.out_dir.empty()) {
+    std::error_code ec;
+    fs::create_directories(o.out_dir, ec);
+    if (ec || !fs::is_directory(o.out_dir)) throw IoError("cannot create output folder '" + o.out_dir + "'");
+  }
+  FrameSource::Ptr inner = makeSource(o);
+  // Simulated frames count themselves; others are limited here. --fps paces recorded sources.
+  const bool simulated = !o.simulate.empty() || o.mapping_demo;
+  auto source = std::make_shared<ThrottledSource>(inner, simulated ? 0 : o.frames, simulated ? 0.0 : o.fps);
+  std::unique_ptr<DatasetWriter> writer;
+  if (!o.record.empty()) writer = std::make_unique<DatasetWriter>(o.record, source->rig());
+
+  StereoMoireGrabber::Params gp;
+  gp.drop = StereoMoireGrabber::Params::Drop::Never;  // a recording run keeps every frame
+  StereoMoireGrabber grabber(source, gp);
+  std::mutex m;
+  std::string error;
+  std::size_t written = 0, points = 0;
+  const std::size_t total = source->size();
+  const auto t0 = std::chrono::steady_clock::now();
+  auto progress = [&](std::uint32_t seq, std::size_t n) {
+    if (o.quiet) return;
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    std::cout << "frame " << (seq + 1);
+    if (total) std::cout << "/" << total;
+    std::cout << ": " << n << " points, " << std::fixed << std::setprecision(1) << (written / std::max(s, 1e-9)) << " fps"
+              << std::endl;
+  };
+  auto pcdName = [&](std::uint32_t seq) {
+    std::ostringstream s;
+    s << "cloud_" << std::setw(6) << std::setfill('0') << seq << ".pcd";
+    return (fs::path(o.out_dir) / s.str()).string();
+  };
+  if (writer)
+    grabber.connect<StereoMoireGrabber::sig_cb_moire_images>([&](const StereoMoireGrabber::FrameConstPtr& f) { writer->write(*f); });
+  if (!o.out_dir.empty()) {
+    if (o.point_type == "xyzi")
+      grabber.connect<StereoMoireGrabber::sig_cb_moire_point_cloud_i>([&](const pcl::PointCloud<pcl::PointXYZI>::ConstPtr& c) {
+        savePCDAtomic(pcdName(c->header.seq), *c);
+        std::size_t n = 0;
+        for (const auto& p : *c) n += std::isfinite(p.z);
+        std::lock_guard<std::mutex> l(m);
+        ++written;
+        points += n;
+        progress(c->header.seq, n);
+      });
+    else
+      grabber.connect<StereoMoireGrabber::sig_cb_moire_point_cloud>([&](const pcl::PointCloud<pcl::PointXYZ>::ConstPtr& c) {
+        savePCDAtomic(pcdName(c->header.seq), *c);
+        std::size_t n = 0;
+        for (const auto& p : *c) n += std::isfinite(p.z);
+        std::lock_guard<std::mutex> l(m);
+        ++written;
+        points += n;
+        progress(c->header.seq, n);
+      });
+  } else {
+    grabber.connect<StereoMoireGrabber::sig_cb_moire_images>([&](const StereoMoireGrabber::FrameConstPtr& f) {
+      std::lock_guard<std::mutex> l(m);
+      ++written;
+      progress(f->seq, 0);
+    });
+  }
+  grabber.connect<StereoMoireGrabber::sig_cb_moire_error>([&](const std::string& e) {
+    std::lock_guard<std::mutex> l(m);
+    error = e;
+  });
+  grabber.start();
+  while (grabber.isRunning()) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  grabber.stop();
+  if (writer) writer->close();
+  if (!error.empty()) throw Error(error);
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (!o.quiet)
+    std::cout << grabber.framesPublished() << " frames in " << std::fixed << std::setprecision(2) << secs << " s: "
+              << std::setprecision(1) << grabber.framesPublished() / std::max(secs, 1e-9) << " fps measured, "
+              << grabber.getDroppedFrameCount() << " dropped" << (o.out_dir.empty() ? "" : ", clouds in " + o.out_dir)
+              << (o.record.empty() ? "" : ", dataset in " + o.record) << std::endl;
+  return grabber.framesPublished() > 0 ? 0 : 1;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Options o;
+  po::options_description opts("moire_grab options");
+  opts.add_options()
+      ("help,h", "print this help")
+      ("simulate", po::value(&o.simulate), "built-in virtual scene (see moire_scan --help)")
+      ("mapping-demo", po::bool_switch(&o.mapping_demo), "the virtual rig sliding past a few objects")
+      ("dataset", po::value(&o.dataset), "recorded dataset folder (dataset.yml, rig.yml, images)")
+      ("video", po::value(&o.video), "two video inputs LEFT,RIGHT: device indices or video files")
+      ("rig", po::value(&o.rig), "rig file (for --video)")
+      ("frames", po::value(&o.frames)->default_value(0), "frames to grab (0 = all; 10 for simulated sources)")
+      ("fps", po::value(&o.fps)->default_value(0), "virtual clock of simulated sources / playback pace of recorded ones (0 = as fast as possible)")
+      ("out-dir", po::value(&o.out_dir), "write cloud_NNNNNN.pcd here")
+      ("record", po::value(&o.record), "record the frames as a dataset folder")
+      ("point-type", po::value(&o.point_type)->default_value(o.point_type), "xyz | xyzi")
+      ("noise", po::value(&o.scene.imaging.read_noise_gl)->default_value(o.scene.imaging.read_noise_gl), "simulated read noise, grey levels")
+      ("quiet,q", po::bool_switch(&o.quiet), "print nothing but errors");
+  try {
+    po::variables_map vm;
+    po::store(po::parse_command_line(argc, argv, opts), vm);
+    if (vm.count("help")) {
+      std::cout << "moire_grab: frames from a source through the stereo-moire grabber.\n\n"
+                   "  moire_grab --mapping-demo --frames 12 --out-dir clouds\n"
+                   "  moire_grab --simulate paper-env2 --frames 5 --record env2_dataset\n"
+                   "  moire_grab --dataset env2_dataset --out-dir clouds\n"
+                   "  moire_grab --video 0,1 --rig rig.yml --frames 100 --out-dir clouds\n\n"
+                << opts;
+      return 0;
+    }
+    po::notify(vm);
+  } catch (const po::error& e) {
+    std::cerr << "moire_grab: " << e.what() << " (see --help)\n";
+    return 2;
+  }
+  try {
+    return run(o);
+  } catch (const ParameterError& e) {
+    std::cerr << "moire_grab: " << e.what() << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "moire_grab: " << e.what() << "\n";
+    return 1;
+  }
+}

@@ -1,0 +1,15 @@
+# Example programs. grabber_lambda includes only the public headers; moire_mapping needs OctoMap.
+add_executable(grabber_lambda grabber_lambda.cpp)
+target_link_libraries(grabber_lambda PRIVATE moire_pcl)
+
+find_package(octomap QUIET)
+if(octomap_FOUND OR OCTOMAP_FOUND)
+  add_executable(moire_mapping moire_mapping.cpp)
+  target_include_directories(moire_mapping SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
+  target_link_libraries(moire_mapping PRIVATE moire_pcl Boost::program_options ${OCTOMAP_LIBRARIES})
+  set(MOIRE_HAVE_OCTOMAP ON PARENT_SCOPE)
+  set(OCTOMAP_INCLUDE_DIRS ${OCTOMAP_INCLUDE_DIRS} PARENT_SCOPE)
+  set(OCTOMAP_LIBRARIES ${OCTOMAP_LIBRARIES} PARENT_SCOPE)
+else()
+  message(STATUS "OctoMap not found: the moire_mapping example is skipped")
+endif()

@@ -1,0 +1,36 @@
+#pragma once
+#include "moire_pcl/io/stereo_moire_file_grabber.h"
+
+namespace moire_pcl {
+
+template <typename PointT>
+void StereoMoireFileGrabberBase::cloudAt(std::size_t idx, pcl::PointCloud<PointT>& cloud) const {
+  StereoMoireReconstructor::Workspace ws;
+  reconstructor_.reconstruct(source_.load(idx), cloud, ws);
+}
+
+template <typename PointT>
+StereoMoireFileGrabber<PointT>::StereoMoireFileGrabber(const std::string& dir, float fps, bool repeat)
+    : StereoMoireFileGrabber(dir, fps, repeat, StereoMoireReconstructor::Params()) {}
+
+template <typename PointT>
+StereoMoireFileGrabber<PointT>::StereoMoireFileGrabber(const std::string& dir, float fps, bool repeat,
+                                                       const StereoMoireReconstructor::Params& params)
+    : StereoMoireFileGrabberBase(dir, fps, repeat, params) {
+  sig_cloud_ = this->template createSignal<sig_cb_moire_file_cloud>();
+}
+
+template <typename PointT>
+const typename pcl::PointCloud<PointT>::ConstPtr StereoMoireFileGrabber<PointT>::operator[](std::size_t idx) const {
+  typename pcl::PointCloud<PointT>::Ptr cloud(new pcl::PointCloud<PointT>);
+  cloudAt(idx, *cloud);
+  return cloud;
+}
+
+template <typename PointT>
+void StereoMoireFileGrabber<PointT>::publish(std::size_t idx) {
+  if (sig_file_name_->num_slots() > 0) (*sig_file_name_)(getLeftFileNameAtIndex(idx));
+  if (sig_cloud_->num_slots() > 0) (*sig_cloud_)((*this)[idx]);
+}
+
+}  // namespace moire_pcl

@@ -1,0 +1,429 @@
+// The pcl::Grabber contract of StereoMoireGrabber and StereoMoireFileGrabber, and the frame
+// sources (simulated with motion, recorded datasets, video files). No fixed sleeps: waits are on
+// conditions with timeouts.
+#include "moire_pcl/common/exceptions.h"
+#include "moire_pcl/io/dataset.h"
+#include "moire_pcl/io/simulated_source.h"
+#include "moire_pcl/io/stereo_moire_file_grabber.h"
+#include "moire_pcl/io/stereo_moire_grabber.h"
+#include "moire_pcl/io/video_capture_source.h"
+#include "test_util.h"
+
+#include <gtest/gtest.h>
+
+#include <opencv2/videoio.hpp>
+#include <pcl/common/transforms.h>
+
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <filesystem>
+#include <mutex>
+
+using namespace moire_pcl;
+using namespace std::chrono_literals;
+
+namespace {
+
+// Frames from memory: fast, optionally endless (cycling), optionally failing at frame `fail_at`.
+class MemorySource : public FrameSource {
+ public:
+  MemorySource(std::vector<StereoFrame> frames, StereoMoireRig rig, bool endless = false, bool recorded = true,
+               long fail_at = -1)
+      : frames_(std::move(frames)), rig_(std::move(rig)), endless_(endless), recorded_(recorded), fail_at_(fail_at) {}
+  bool grab(StereoFrame& f) override {
+    if (fail_at_ >= 0 && static_cast<long>(i_) == fail_at_) throw IoError("camera unplugged");
+    if (!endless_ && i_ >= frames_.size()) return false;
+    f = frames_[i_ % frames_.size()];
+    f.seq = static_cast<std::uint32_t>(i_);
+    f.stamp_us = 1000 * i_;
+    ++i_;
+    return true;
+  }
+  const StereoMoireRig& rig() const override { return rig_; }
+  std::string name() const override { return "MemorySource"; }
+  std::size_t size() const override { return endless_ ? 0 : frames_.size(); }
+  bool rewind() override {
+    i_ = 0;
+    return true;
+  }
+  bool isRecorded() const override { return recorded_; }
+
+ private:
+  std::vector<StereoFrame> frames_;
+  StereoMoireRig rig_;
+  bool endless_, recorded_;
+  long fail_at_;
+  std::size_t i_ = 0;
+};
+
+std::shared_ptr<MemorySource> memorySource(std::size_t n, bool endless = false, bool recorded = true, long fail_at = -1) {
+  const auto& a = test::rendered("paper-env1");
+  const auto& b = test::rendered("paper-env2");
+  std::vector<StereoFrame> frames;
+  for (std::size_t i = 0; i < n; ++i) frames.push_back(i % 2 ? b.frame : a.frame);
+  return std::make_shared<MemorySource>(frames, a.setup.rig, endless, recorded, fail_at);
+}
+
+// Counts callbacks and lets a test wait for a condition on them.
+struct Counter {
+  std::mutex m;
+  std::condition_variable cv;
+  std::size_t n = 0;
+  std::vector<std::uint32_t> seqs;
+  std::vector<std::string> errors;
+  void hit(std::uint32_t seq) {
+    std::lock_guard<std::mutex> l(m);
+    ++n;
+    seqs.push_back(seq);
+    cv.notify_all();
+  }
+  void error(const std::string& e) {
+    std::lock_guard<std::mutex> l(m);
+    errors.push_back(e);
+    cv.notify_all();
+  }
+  template <typename P>
+  bool waitFor(P pred, std::chrono::milliseconds timeout = 20000ms) {
+    std::unique_lock<std::mutex> l(m);
+    return cv.wait_for(l, timeout, pred);
+  }
+};
+
+bool waitUntilStopped(const pcl::Grabber& g, std::chrono::milliseconds timeout = 20000ms) {
+  const auto end = std::chrono::steady_clock::now() + timeout;
+  while (g.isRunning() && std::chrono::steady_clock::now() < end) std::this_thread::yield();
+  return !g.isRunning();
+}
+
+using G = StereoMoireGrabber;
+
+}  // namespace
+
+TEST(StereoMoireGrabber, FollowsThePclGrabberInterface) {
+  G g(memorySource(2));
+  EXPECT_EQ(g.getName(), "StereoMoireGrabber");
+  EXPECT_TRUE(g.providesCallback<G::sig_cb_moire_point_cloud>());
+  EXPECT_TRUE(g.providesCallback<G::sig_cb_moire_point_cloud_i>());
+  EXPECT_TRUE(g.providesCallback<G::sig_cb_moire_images>());
+  EXPECT_TRUE(g.providesCallback<G::sig_cb_moire_point_cloud_images>());
+  EXPECT_TRUE(g.providesCallback<G::sig_cb_moire_error>());
+  EXPECT_FALSE(g.providesCallback<void(int)>());
+  EXPECT_THROW(g.registerCallback<void(int)>(std::function<void(int)>([](int) {})), pcl::IOException);
+  EXPECT_FALSE(g.isRunning());
+  EXPECT_EQ(g.getFramesPerSecond(), 0.0f);
+  EXPECT_THROW(G(nullptr), ParameterError);
+}
+
+TEST(StereoMoireGrabber, TriggerIsSynchronousAndCarriesTheHeader) {
+  G g(memorySource(3));
+  Counter c;
+  pcl::PointCloud<pcl::PointXYZI>::ConstPtr last;
+  g.connect<G::sig_cb_moire_point_cloud_i>([&](const pcl::PointCloud<pcl::PointXYZI>::ConstPtr& cloud) {
+    last = cloud;
+    c.hit(cloud->header.seq);
+  });
+  for (std::size_t i = 0; i < 3; ++i) {
+    ASSERT_TRUE(g.trigger());
+    EXPECT_EQ(c.n, i + 1) << "the slot ran before trigger() returned";
+    EXPECT_EQ(last->header.seq, i);
+    EXPECT_EQ(last->header.stamp, 1000 * i);
+    EXPECT_EQ(last->header.frame_id, "moire_left");
+    EXPECT_EQ(last->width, 640u);
+  }
+  EXPECT_FALSE(g.trigger());  // end of the stream
+  EXPECT_EQ(g.getFramesPerSecond(), 0.0f);
+  pcl::PointCloud<pcl::PointXYZI> cloud;
+  EXPECT_FALSE(g.grabSingleCloud(cloud));
+}
+
+TEST(StereoMoireGrabber, CallbackCountEqualsFramesProducedOnEverySignal) {
+  G g(memorySource(6));
+  Counter xyz, xyzi, images, both;
+  g.connect<G::sig_cb_moire_point_cloud>([&](const pcl::PointCloud<pcl::PointXYZ>::ConstPtr& c) { xyz.hit(c->header.seq); });
+  g.connect<G::sig_cb_moire_point_cloud_i>([&](const pcl::PointCloud<pcl::PointXYZI>::ConstPtr& c) { xyzi.hit(c->header.seq); });
+  g.connect<G::sig_cb_moire_images>([&](const G::FrameConstPtr& f) { images.hit(f->seq); });
+  g.connect<G::sig_cb_moire_point_cloud_images>([&](const pcl::PointCloud<pcl::PointXYZI>::ConstPtr& c, const G::FrameConstPtr& f) {
+    EXPECT_EQ(c->header.seq, f->seq);
+    both.hit(f->seq);
+  });
+  g.start();
+  ASSERT_TRUE(waitUntilStopped(g)) << "a finite source must end the run";
+  g.stop();
+  EXPECT_EQ(g.framesCaptured(), 6u);
+  EXPECT_EQ(g.framesPublished(), 6u);
+  EXPECT_EQ(g.getDroppedFrameCount(), 0u);  // recorded source: nothing dropped
+  for (Counter* c : {&xyz, &xyzi, &images, &both}) {
+    EXPECT_EQ(c->n, 6u);
+    EXPECT_EQ(c->seqs, (std::vector<std::uint32_t>{0, 1, 2, 3, 4, 5}));
+  }
+}
+
+TEST(StereoMoireGrabber, StartStopHundredTimesWithSlotsConnected) {
+  G g(memorySource(2, /*endless=*/true, /*recorded=*/false));
+  Counter c;
+  g.connect<G::sig_cb_moire_point_cloud_i>([&](const pcl::PointCloud<pcl::PointXYZI>::ConstPtr& cl) { c.hit(cl->header.seq); });
+  for (int i = 0; i < 100; ++i) {
+    const std::size_t before = c.n;
+    g.start();
+    EXPECT_TRUE(g.isRunning());
+    if (i % 10 == 0) ASSERT_TRUE(c.waitFor([&] { return c.n > before; })) << "no cloud on run " << i;
+    g.stop();
+    EXPECT_FALSE(g.isRunning());
+  }
+  EXPECT_GE(c.n, 10u);
+}
+
+TEST(StereoMoireGrabber, MeasuresFpsAndCountsDropsOfALiveSource) {
+  G g(memorySource(2, true, /*recorded=*/false));
+  Counter c;
+  // A slow consumer: the live source keeps producing, the queue keeps the newest frames.
+  g.connect<G::sig_cb_moire_point_cloud>([&](const pcl::PointCloud<pcl::PointXYZ>::ConstPtr& cl) {
+    std::this_thread::sleep_for(5ms);
+    c.hit(cl->header.seq);
+  });
+  g.start();
+  ASSERT_TRUE(c.waitFor([&] { return c.n >= 8; }));
+  EXPECT_GT(g.getFramesPerSecond(), 1.0f);
+  g.stop();
+  EXPECT_EQ(g.getFramesPerSecond(), 0.0f);
+  EXPECT_GT(g.getDroppedFrameCount(), 0u);
+  // Every captured frame was either published, dropped, or still queued at stop (<= capacity + 1).
+  EXPECT_LE(g.framesPublished() + g.getDroppedFrameCount(), g.framesCaptured());
+  EXPECT_GE(g.framesPublished() + g.getDroppedFrameCount() + 3, g.framesCaptured());
+}
+
+TEST(StereoMoireGrabber, SourceThatThrowsEndsInTheErrorSignal) {
+  G g(memorySource(5, false, true, /*fail_at=*/3));
+  Counter clouds, errors;
+  g.connect<G::sig_cb_moire_point_cloud_i>([&](const pcl::PointCloud<pcl::PointXYZI>::ConstPtr& cl) { clouds.hit(cl->header.seq); });
+  g.connect<G::sig_cb_moire_error>([&](const std::string& e) { errors.error(e); });
+  g.start();
+  ASSERT_TRUE(errors.waitFor([&] { return !errors.errors.empty(); }));
+  EXPECT_NE(errors.errors[0].find("camera unplugged"), std::string::npos) << errors.errors[0];
+  ASSERT_TRUE(waitUntilStopped(g));
+  g.stop();
+  EXPECT_LE(clouds.n, 3u);
+}
+
+TEST(StereoMoireGrabber, DestructorJoinsWhileRunningWithSlotsConnected) {
+  Counter c;
+  {
+    G g(memorySource(2, true, false));
+    g.connect<G::sig_cb_moire_point_cloud_i>([&](const pcl::PointCloud<pcl::PointXYZI>::ConstPtr& cl) { c.hit(cl->header.seq); });
+    g.start();
+    ASSERT_TRUE(c.waitFor([&] { return c.n >= 2; }));
+  }  // ~StereoMoireGrabber stops and joins here; a hang would time the test out
+  SUCCEED();
+}
+
+TEST(StereoMoireGrabber, StopFromInsideACallbackDoesNotDeadlock) {
+  G g(memorySource(2, true, false));
+  Counter c;
+  g.connect<G::sig_cb_moire_point_cloud_i>([&](const pcl::PointCloud<pcl::PointXYZI>::ConstPtr& cl) {
+    g.stop();
+    c.hit(cl->header.seq);
+  });
+  g.start();
+  ASSERT_TRUE(c.waitFor([&] { return c.n >= 1; }));
+  ASSERT_TRUE(waitUntilStopped(g));
+  g.stop();  // joins what is left
+}
+
+TEST(SimulatedSource, MovingRigFramesLandOnTheWorld) {
+  const MappingDemo demo = makeMappingDemo(3);
+  SimulatedSource::Params p;
+  p.frames = 3;
+  p.fps = 10;
+  auto source = std::make_shared<SimulatedSource>(demo.rig, demo.world, demo.imaging, p);
+  source->setRigPath(demo.path);
+  G g(source);
+  std::vector<pcl::PointCloud<pcl::PointXYZI>::ConstPtr> clouds;
+  g.connect<G::sig_cb_moire_point_cloud_i>([&](const pcl::PointCloud<pcl::PointXYZI>::ConstPtr& c) { clouds.push_back(c); });
+  while (g.trigger()) {
+  }
+  ASSERT_EQ(clouds.size(), 3u);
+  for (std::size_t i = 0; i < 3; ++i) {
+    const auto& c = *clouds[i];
+    EXPECT_EQ(c.header.stamp, 100000u * i);  // 10 fps virtual clock
+    // The sensor pose is the rig's path; with it the cloud lands on the world's surfaces.
+    EXPECT_NEAR(c.sensor_origin_.x(), source->rigPose(i).translation().x() * 1e-3, 1e-6);
+    Eigen::Affine3f T = Eigen::Translation3f(c.sensor_origin_.head<3>()) * c.sensor_orientation_;
+    pcl::PointCloud<pcl::PointXYZI> world;
+    pcl::transformPointCloud(c, world, T);
+    double s2 = 0;
+    std::size_t n = 0;
+    for (const auto& q : world) {
+      if (!std::isfinite(q.z)) continue;
+      const double d = demo.world.distance(Eigen::Vector3d(q.x, q.y, q.z) * 1000.0);
+      s2 += d * d;
+      ++n;
+    }
+    EXPECT_GT(n, 2000u);
+    EXPECT_LT(std::sqrt(s2 / n), 0.3) << "frame " << i;
+  }
+  // Moving objects move.
+  SimulatedSource s2(demo.rig, demo.world, demo.imaging, p);
+  s2.setObjectMotion("box_a", [](double t) {
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.translation().x() = 100 * t;
+    return T;
+  });
+  const Scene later = s2.worldAt(2);  // t = 0.2 s: box_a 20 mm to the right
+  EXPECT_NEAR(later.distance(Eigen::Vector3d(-140, 40, 600)), 0.0, 1e-9);  // its old right face was at x = -160
+  EXPECT_THROW(s2.setObjectMotion("nothing", nullptr), SceneError);
+}
+
+TEST(Dataset, WriteReadRoundTripAndErrors) {
+  TempDir d;
+  const auto& a = test::rendered("paper-env1");
+  {
+    DatasetWriter w(d.path(), a.setup.rig);
+    StereoFrame f = a.frame;
+    for (std::uint32_t i = 0; i < 3; ++i) {
+      f.seq = i;
+      f.stamp_us = 1700000000000000ull + 33333ull * i;
+      f.sensor_origin = Eigen::Vector4f(0.01f * i, 0, 0, 1);
+      w.write(f);
+    }
+  }
+  ImageSequenceSource s(d.path());
+  ASSERT_EQ(s.size(), 3u);
+  EXPECT_TRUE(s.isRecorded());
+  StereoFrame f;
+  for (std::uint32_t i = 0; i < 3; ++i) {
+    ASSERT_TRUE(s.grab(f));
+    EXPECT_EQ(f.seq, i);
+    EXPECT_EQ(f.stamp_us, 1700000000000000ull + 33333ull * i);
+    EXPECT_NEAR(f.sensor_origin.x(), 0.01f * i, 1e-6);
+    EXPECT_EQ(cv::norm(f.left[0], a.frame.left[0], cv::NORM_INF), 0.0);
+  }
+  EXPECT_FALSE(s.grab(f));
+  EXPECT_THROW(s.load(3), IoError);
+  EXPECT_THROW(ImageSequenceSource("/nonexistent"), IoError);
+  std::filesystem::remove(s.path(s.entry(1).right[0]));
+  EXPECT_THROW(s.load(1), ImageError);
+}
+
+TEST(StereoMoireFileGrabber, IndexedAccessEqualsWhatTheCallbackDelivered) {
+  TempDir d;
+  const auto& a = test::rendered("paper-env1");
+  const auto& b = test::rendered("paper-env2");
+  {
+    DatasetWriter w(d.path(), a.setup.rig);
+    StereoFrame f;
+    for (std::uint32_t i = 0; i < 3; ++i) {
+      f = i == 1 ? b.frame : a.frame;
+      f.seq = i;
+      f.stamp_us = 100 + 10 * i;
+      w.write(f);
+    }
+  }
+  using FG = StereoMoireFileGrabber<pcl::PointXYZI>;
+  FG g(d.path());
+  EXPECT_EQ(g.getName(), "StereoMoireFileGrabber");
+  EXPECT_EQ(g.size(), 3u);
+  EXPECT_EQ(g.numFrames(), 3u);
+  EXPECT_TRUE(g.providesCallback<FG::sig_cb_moire_file_cloud>());
+  EXPECT_TRUE(g.providesCallback<FG::sig_cb_moire_file_name>());
+  std::vector<pcl::PointCloud<pcl::PointXYZI>::ConstPtr> got;
+  std::vector<std::string> names;
+  g.connect([&](const pcl::PointCloud<pcl::PointXYZI>::ConstPtr& c) { got.push_back(c); });
+  g.registerCallback<FG::sig_cb_moire_file_name>(std::function<FG::sig_cb_moire_file_name>([&](const std::string& n) { names.push_back(n); }));
+  // Trigger mode (fps = 0): synchronous, one frame per trigger() or start().
+  EXPECT_TRUE(g.trigger());
+  EXPECT_EQ(got.size(), 1u);
+  g.start();
+  EXPECT_EQ(got.size(), 2u);
+  EXPECT_TRUE(g.trigger());
+  EXPECT_FALSE(g.trigger());  // no repeat
+  ASSERT_EQ(got.size(), 3u);
+  for (std::size_t i = 0; i < 3; ++i) {
+    const auto indexed = g[i];
+    ASSERT_EQ(indexed->size(), got[i]->size());
+    for (std::size_t k = 0; k < indexed->size(); ++k) {
+      const float z0 = (*indexed)[k].z, z1 = (*got[i])[k].z;
+      if (std::isfinite(z0)) EXPECT_EQ(z0, z1);
+      else EXPECT_FALSE(std::isfinite(z1));
+    }
+    EXPECT_EQ(got[i]->header.stamp, 100u + 10 * i);
+    EXPECT_EQ(g.getTimestampAtIndex(i), 100u + 10 * i);
+    EXPECT_EQ(names[i], g.getLeftFileNameAtIndex(i));
+  }
+  EXPECT_THROW(g.at(3), pcl::IOException);
+  pcl::PCLPointCloud2 blob;
+  Eigen::Vector4f origin;
+  Eigen::Quaternionf orientation;
+  EXPECT_TRUE(g.getCloudAt(1, blob, origin, orientation));
+  EXPECT_EQ(blob.width, 640u);
+  EXPECT_FALSE(g.getCloudAt(5, blob, origin, orientation));
+  g.rewind();
+  EXPECT_TRUE(g.trigger());
+  EXPECT_EQ(got.back()->header.stamp, 100u);
+  // Repeat and timed playback: all frames then the first again, then stop.
+  FG r(d.path(), 200.0f, true);
+  std::size_t n = 0;
+  std::mutex m;
+  std::condition_variable cv;
+  r.connect([&](const pcl::PointCloud<pcl::PointXYZI>::ConstPtr&) {
+    std::lock_guard<std::mutex> l(m);
+    ++n;
+    cv.notify_all();
+  });
+  EXPECT_TRUE(r.isRepeatOn());
+  r.start();
+  EXPECT_TRUE(r.isRunning() || n >= 4);
+  {
+    std::unique_lock<std::mutex> l(m);
+    ASSERT_TRUE(cv.wait_for(l, 20s, [&] { return n >= 4; }));
+  }
+  EXPECT_GT(r.getFramesPerSecond(), 0.0f);
+  r.stop();
+  EXPECT_FALSE(r.isRunning());
+  EXPECT_EQ(r.getFramesPerSecond(), 0.0f);
+}
+
+TEST(VideoCaptureSource, PairsTwoVideoFilesByFrameIndex) {
+  TempDir d;
+  const auto& a = test::rendered("paper-env2");
+  const cv::Size size(640, 480);
+  for (const char* side : {"left", "right"}) {
+    cv::VideoWriter w(d.file(std::string(side) + ".avi"), cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 10.0, size, false);
+    ASSERT_TRUE(w.isOpened());
+    w.set(cv::VIDEOWRITER_PROP_QUALITY, 100);
+    for (int i = 0; i < 4; ++i) w.write(std::string(side) == "left" ? a.frame.left[0] : a.frame.right[0]);
+  }
+  auto src = std::make_shared<VideoCaptureSource>(d.file("left.avi"), d.file("right.avi"), a.setup.rig);
+  EXPECT_TRUE(src->isRecorded());
+  StereoFrame f;
+  ASSERT_TRUE(src->grab(f));
+  ASSERT_EQ(f.left[0].type(), CV_8UC1);
+  // MJPEG is lossy: close to the rendered frame, not equal.
+  EXPECT_LT(cv::norm(f.left[0], a.frame.left[0], cv::NORM_L1) / (640.0 * 480.0), 2.0);
+  EXPECT_LT(cv::norm(f.right[0], a.frame.right[0], cv::NORM_L1) / (640.0 * 480.0), 2.0);
+  // Through the grabber, every frame reconstructs.
+  ASSERT_TRUE(src->rewind());
+  G g(src);
+  std::size_t clouds = 0, points = 0;
+  g.connect<G::sig_cb_moire_point_cloud>([&](const pcl::PointCloud<pcl::PointXYZ>::ConstPtr& c) {
+    ++clouds;
+    for (const auto& p : *c) points += std::isfinite(p.z);
+  });
+  while (g.trigger()) {
+  }
+  EXPECT_EQ(clouds, 4u);
+  EXPECT_GT(points, 4u * 4000u);
+  // Clear errors for what cannot be opened or does not fit the rig.
+  try {
+    VideoCaptureSource bad(d.file("left.avi"), d.file("missing.avi"), a.setup.rig);
+    FAIL() << "expected IoError";
+  } catch (const IoError& e) {
+    EXPECT_NE(std::string(e.what()).find("missing.avi"), std::string::npos) << e.what();
+  }
+  {
+    cv::VideoWriter w(d.file("small.avi"), cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 10.0, cv::Size(320, 240), false);
+    w.write(a.frame.left[0](cv::Rect(0, 0, 320, 240)).clone());
+  }
+  VideoCaptureSource small(d.file("small.avi"), d.file("small.avi"), a.setup.rig);
+  EXPECT_THROW(small.grab(f), ImageError);
+}
