@@ -31,14 +31,19 @@ set(MOIRE_PCL_SOURCES
   src/fringe/stripe_edge_detector.cpp
   src/reconstruction/stereo_moire_reconstructor.cpp
   src/reconstruction/moire_profilometry.cpp
+  src/reconstruction/stripe_stereo_reconstructor.cpp
+  src/reconstruction/gray_code_stereo.cpp
+  src/fringe/gray_code_decoder.cpp
   src/simulation/scene.cpp
   src/simulation/virtual_rig.cpp
   src/simulation/paper_scenes.cpp
   src/evaluation/ground_truth_evaluator.cpp
+  src/evaluation/disparity_comparison.cpp
   src/io/image_io.cpp
   src/io/cloud_io.cpp
   src/io/frame_source.cpp
   src/io/dataset.cpp
+  src/io/dataset_layout.cpp
   src/io/simulated_source.cpp
   src/io/video_capture_source.cpp
   src/io/stereo_moire_grabber.cpp

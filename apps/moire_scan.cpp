@@ -2,10 +2,12 @@
 // virtual rig (--simulate). See ../shared/CONVENTIONS.md "Command line".
 #include "moire_pcl/common/exceptions.h"
 #include "moire_pcl/evaluation/ground_truth_evaluator.h"
+#include "moire_pcl/fringe/gray_code_decoder.h"
 #include "moire_pcl/io/cloud_io.h"
 #include "moire_pcl/io/image_io.h"
 #include "moire_pcl/reconstruction/moire_profilometry.h"
 #include "moire_pcl/reconstruction/stereo_moire_reconstructor.h"
+#include "moire_pcl/reconstruction/stripe_stereo_reconstructor.h"
 #include "moire_pcl/simulation/paper_scenes.h"
 
 #include <boost/program_options.hpp>
@@ -25,6 +27,7 @@ namespace {
 struct Options {
   std::string rig, left, right, out, simulate, method = "stereo-moire", depth = "fused";
   std::string reference, moire_camera = "left", depth_png, preview, save_images, point_type = "xyzi";
+  std::string white, black;  // "L.png,R.png"
   bool ascii = false, unorganized = false, quiet = false;
   double min_depth = 150, max_depth = 3000, gate_sigmas = 4.0;
   PaperSceneParams scene;
@@ -92,6 +95,13 @@ int run(const Options& o) {
     rig = StereoMoireRig::load(o.rig);
     if (o.left.empty() || o.right.empty()) throw ParameterError("--left and --right images are required");
     frame = loadStereoFrame(splitList(o.left), splitList(o.right), rig.left().imageSize());
+    if (!o.white.empty() || !o.black.empty()) {
+      const auto w = splitList(o.white), b = splitList(o.black);
+      if (w.size() != 2 || b.size() != 2)
+        throw ParameterError("--white and --black each take LEFT.png,RIGHT.png (both are needed to normalise)");
+      for (auto& img : frame.left) img = normalizeStripes(img, readGrayImage(w[0]), readGrayImage(b[0]));
+      for (auto& img : frame.right) img = normalizeStripes(img, readGrayImage(w[1]), readGrayImage(b[1]));
+    }
     if (moire) {
       if (o.reference.empty()) throw ParameterError("--method moire needs --reference REF.png (the bare reference plane)");
       reference = readGrayImage(o.reference);
@@ -116,6 +126,24 @@ int run(const Options& o) {
     else m.reconstruct(frame, cloud, ws);
     matches = ws.matches();
     rect = std::make_unique<StereoRectification>(rig, p.rectification);
+  } else if (rig.lightPlanes().empty()) {
+    // A rig whose projector is not calibrated: cameras-only stripe stereo, eq. (4) depth.
+    StripeStereoReconstructor::Params p;
+    p.min_depth_mm = o.min_depth;
+    p.max_depth_mm = o.max_depth;
+    p.organized = !o.unorganized;
+    StripeStereoReconstructor rec(rig, p);
+    StripeStereoReconstructor::Workspace ws;
+    if (o.point_type == "xyzi") rec.reconstruct(frame, cloud_i, ws);
+    else rec.reconstruct(frame, cloud, ws);
+    matches = ws.matches();
+    rect = std::make_unique<StereoRectification>(rec.rectification());
+    const auto& s = ws.stats();
+    if (!o.quiet)
+      std::cout << "cameras only (the rig has no projector): edges " << s.left_edges << " left, " << s.right_edges
+                << " right; matched " << s.matched << ", ambiguous " << s.ambiguous << ", no candidate "
+                << s.no_candidate << ", conflicts " << s.conflicts << "; disparity window [" << rec.minDisparity()
+                << ", " << rec.maxDisparity() << "] px\n";
   } else {
     StereoMoireReconstructor::Params p;
     p.depth = depthModeFromString(o.depth);
@@ -137,9 +165,12 @@ int run(const Options& o) {
                 << "; noise " << s.noise_left_gl << "/" << s.noise_right_gl << " gl\n";
   }
   const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-  if (!o.quiet) printSummary(moire ? "plain moire" : "stereo-moire (" + o.depth + " depth)", matches, ms);
+  const std::string what = moire ? "plain moire"
+                           : rig.lightPlanes().empty() ? "stripe stereo (eq. 4 depth)"
+                                                       : "stereo-moire (" + o.depth + " depth)";
+  if (!o.quiet) printSummary(what, matches, ms);
 
-  if (sim && !o.quiet) {
+  if (sim && !o.quiet && vr->rig().hasProjector()) {
     GroundTruthEvaluator ev(*vr, *rect);
     const AccuracyReport r = ev.evaluate(matches);
     std::printf("vs ground truth: distance to the true surface RMS %.3f mm, median %.3f mm, p99 %.3f mm, "
@@ -163,7 +194,7 @@ int run(const Options& o) {
       }
       if (!o.preview.empty()) {
         writeImageAtomic(o.preview, makePreview(frame.left.front(), frame.right.front(), depth,
-                                                (moire ? "plain moire depth" : "stereo-moire depth") + std::string(" (near = red)")));
+                                                what + std::string(", depth (near = red)")));
         outputs.add(o.preview);
       }
     }
@@ -191,6 +222,8 @@ int main(int argc, char** argv) {
       ("method", po::value(&o.method)->default_value(o.method), "stereo-moire | moire (plain projection moire)")
       ("depth", po::value(&o.depth)->default_value(o.depth), "fused | projector | stereo (eq. 4)")
       ("reference", po::value(&o.reference), "plain moire: image of the bare reference plane")
+      ("white", po::value(&o.white), "white frames LEFT.png,RIGHT.png: normalise the stripes (with --black)")
+      ("black", po::value(&o.black), "black frames LEFT.png,RIGHT.png")
       ("moire-camera", po::value(&o.moire_camera)->default_value(o.moire_camera), "plain moire: left | right")
       ("depth-png", po::value(&o.depth_png), "also write a colour-mapped depth image (PNG)")
       ("preview", po::value(&o.preview), "also write a panel: left | right | depth (PNG)")

@@ -7,6 +7,7 @@ function(moire_test name)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(${name} PRIVATE
     MOIRE_SHARED_DATA_DIR="${CMAKE_SOURCE_DIR}/../shared/data/real"
+    MOIRE_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
     MOIRE_BIN_DIR="$<TARGET_FILE_DIR:moire_scan>")
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT ${MOIRE_TEST_TIMEOUT})
 endfunction()

@@ -6,6 +6,9 @@
 
 #include <algorithm>
 #include <array>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 #include <cmath>
 #include <cstdint>
 
@@ -133,6 +136,48 @@ inline double levelCrossing(const T* I, int t0, int t1, double level, int sign, 
   return best;
 }
 
+// First x >= x0 with |I[x+1] - I[x-1]| >= t (W - 1 if none). SSE2 on x86-64 (part of its
+// baseline, so no -march flags); a plain loop elsewhere.
+inline int skipQuiet(const std::uint8_t* I, int x0, int W, int t) {
+  int x = x0;
+#if defined(__SSE2__)
+  if (t >= 1 && t <= 255) {
+    const __m128i th = _mm_set1_epi8(static_cast<char>(t - 1));
+    for (; x + 16 < W; x += 16) {
+      const __m128i a = _mm_loadu_si128(reinterpret_cast<const __m128i*>(I + x + 1));
+      const __m128i b = _mm_loadu_si128(reinterpret_cast<const __m128i*>(I + x - 1));
+      const __m128i d = _mm_or_si128(_mm_subs_epu8(a, b), _mm_subs_epu8(b, a));  // |a - b|
+      const __m128i over = _mm_subs_epu8(d, th);                                  // > 0 where |a - b| >= t
+      const int quiet = _mm_movemask_epi8(_mm_cmpeq_epi8(over, _mm_setzero_si128()));
+      if (quiet != 0xFFFF) return x + __builtin_ctz(~quiet & 0xFFFF);
+    }
+  }
+#endif
+  for (; x < W - 1; ++x)
+    if (std::abs(int(I[x + 1]) - int(I[x - 1])) >= t) return x;
+  return x;
+}
+
+inline int skipQuiet(const std::uint16_t* I, int x0, int W, int t) {
+  int x = x0;
+#if defined(__SSE2__)
+  if (t >= 1 && t <= 65535) {
+    const __m128i th = _mm_set1_epi16(static_cast<short>(t - 1));
+    for (; x + 8 < W; x += 8) {
+      const __m128i a = _mm_loadu_si128(reinterpret_cast<const __m128i*>(I + x + 1));
+      const __m128i b = _mm_loadu_si128(reinterpret_cast<const __m128i*>(I + x - 1));
+      const __m128i d = _mm_or_si128(_mm_subs_epu16(a, b), _mm_subs_epu16(b, a));
+      const __m128i over = _mm_subs_epu16(d, th);
+      const int quiet = _mm_movemask_epi8(_mm_cmpeq_epi16(over, _mm_setzero_si128()));  // 2 bits per lane
+      if (quiet != 0xFFFF) return x + __builtin_ctz(~quiet & 0xFFFF) / 2;
+    }
+  }
+#endif
+  for (; x < W - 1; ++x)
+    if (std::abs(int(I[x + 1]) - int(I[x - 1])) >= t) return x;
+  return x;
+}
+
 template <typename T>
 int detectRowT(const T* I, int W, const StripeEdgeDetector::Params& p, double scale, double gmin, StripeEdge* out,
                int cap) {
@@ -231,10 +276,14 @@ int detectRowT(const T* I, int W, const StripeEdgeDetector::Params& p, double sc
     prev = cur;
     cur = r;
   };
+  // Integer samples: |g| >= gmin  <=>  |g| >= ceil(gmin).
+  const int gi = static_cast<int>(std::ceil(gmin));
   int x = 1;
   while (x < W - 1) {
+    x = skipQuiet(I, x, W, gi);  // most of a row is plateau: skip it 16 pixels at a time
+    if (x >= W - 1) break;
     const int g = int(I[x + 1]) - int(I[x - 1]);
-    if (g < gmin && g > -gmin) {
+    if (g < gi && g > -gi) {
       ++x;
       continue;
     }

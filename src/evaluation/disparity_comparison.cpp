@@ -1,0 +1,43 @@
+#include "moire_pcl/evaluation/disparity_comparison.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace moire_pcl {
+
+DisparityAgreement compareWithDisparity(const std::vector<EdgeMatch>& matches, const cv::Mat& disparity,
+                                        double order_error_px) {
+  CV_Assert(disparity.type() == CV_32F);
+  DisparityAgreement a;
+  a.matches = matches.size();
+  std::vector<double> err;
+  double sum = 0;
+  auto ref = [&](int v, int u) {
+    if (u < 0 || u >= disparity.cols || v < 0 || v >= disparity.rows) return std::nan("");
+    const float d = disparity.at<float>(v, u);
+    return std::isfinite(d) && d > 0 ? double(d) : std::nan("");
+  };
+  for (const EdgeMatch& m : matches) {
+    const int u0 = static_cast<int>(std::floor(m.x_left));
+    const double t = m.x_left - u0, r0 = ref(m.row, u0), r1 = ref(m.row, u0 + 1);
+    double r;
+    if (std::isfinite(r0) && std::isfinite(r1)) r = r0 + t * (r1 - r0);
+    else if (std::isfinite(r0)) r = r0;
+    else if (std::isfinite(r1)) r = r1;
+    else continue;
+    const double e = (m.x_left - m.x_right) - r;
+    ++a.compared;
+    sum += e;
+    err.push_back(std::abs(e));
+    if (std::abs(e) <= 1.0) ++a.within_1px;
+    if (std::abs(e) > order_error_px) ++a.order_errors;
+  }
+  if (!err.empty()) {
+    std::nth_element(err.begin(), err.begin() + err.size() / 2, err.end());
+    a.median_abs_px = err[err.size() / 2];
+    a.mean_px = sum / err.size();
+  }
+  return a;
+}
+
+}  // namespace moire_pcl

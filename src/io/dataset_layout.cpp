@@ -1,0 +1,111 @@
+#include "moire_pcl/io/dataset_layout.h"
+
+#include "moire_pcl/common/exceptions.h"
+#include "moire_pcl/fringe/gray_code_decoder.h"
+#include "moire_pcl/io/image_io.h"
+
+#include <opencv2/core/persistence.hpp>
+
+#include <cstdio>
+#include <filesystem>
+
+namespace fs = std::filesystem;
+
+namespace moire_pcl {
+
+namespace {
+std::string format(const std::string& pattern, int frame) {
+  char buf[1024];
+  std::snprintf(buf, sizeof buf, pattern.c_str(), frame);
+  return buf;
+}
+double number(const cv::FileNode& n, const std::string& key) {
+  if (n.empty() || !(n.isReal() || n.isInt())) throw RigError(key, "missing or not a number (layout file)");
+  return static_cast<double>(n);
+}
+}  // namespace
+
+DatasetLayout DatasetLayout::load(const std::string& path) {
+  cv::FileStorage f;
+  try {
+    if (!f.open(path, cv::FileStorage::READ)) throw IoError("cannot open layout '" + path + "'");
+  } catch (const cv::Exception& e) {
+    throw IoError("cannot parse layout '" + path + "': " + e.msg);
+  }
+  DatasetLayout l;
+  l.name_ = f["name"].empty() ? fs::path(path).stem().string() : static_cast<std::string>(f["name"]);
+  l.left_ = static_cast<std::string>(f["left"]);
+  l.right_ = static_cast<std::string>(f["right"]);
+  if (l.left_.find('%') == std::string::npos || l.right_.find('%') == std::string::npos)
+    throw IoError("layout '" + path + "': 'left' and 'right' must be printf patterns with the frame number");
+  if (!f["white"].empty()) l.white_ = static_cast<int>(f["white"]);
+  if (!f["black"].empty()) l.black_ = static_cast<int>(f["black"]);
+  const cv::FileNode shots = f["shots"];
+  if (shots.isMap())
+    for (const auto& s : shots) l.shots_[s.name()] = static_cast<int>(s);
+  if (!f["gray_normal"].empty()) f["gray_normal"] >> l.gray_normal_;
+  if (!f["gray_inverse"].empty()) f["gray_inverse"] >> l.gray_inverse_;
+  if (l.gray_normal_.size() != l.gray_inverse_.size())
+    throw IoError("layout '" + path + "': gray_normal and gray_inverse need the same length");
+  if (!f["rig"].empty()) {
+    l.rig_ = StereoMoireRig::load((fs::path(path).parent_path() / static_cast<std::string>(f["rig"])).string());
+  } else {
+    const int w = static_cast<int>(number(f["image_width"], "image_width"));
+    const int h = static_cast<int>(number(f["image_height"], "image_height"));
+    Eigen::Matrix3d K;
+    K << number(f["fx"], "fx"), 0, number(f["cx"], "cx"), 0, number(f["fy"], "fy"), number(f["cy"], "cy"), 0, 0, 1;
+    const double b = number(f["baseline_mm"], "baseline_mm");
+    l.rig_ = StereoMoireRig(CameraModel(K, {}, {w, h}), CameraModel(K, {}, {w, h}), Eigen::Matrix3d::Identity(),
+                            Eigen::Vector3d(-b, 0, 0));
+    l.rig_.validate();
+  }
+  return l;
+}
+
+std::string DatasetLayout::leftPath(const std::string& root, int frame) const {
+  return (fs::path(root) / format(left_, frame)).string();
+}
+std::string DatasetLayout::rightPath(const std::string& root, int frame) const {
+  return (fs::path(root) / format(right_, frame)).string();
+}
+
+int DatasetLayout::frameOf(const std::string& name) const {
+  const auto it = shots_.find(name);
+  if (it != shots_.end()) return it->second;
+  try {
+    size_t used = 0;
+    const int k = std::stoi(name, &used);
+    if (used == name.size()) return k;
+  } catch (...) {
+  }
+  std::string known;
+  for (const auto& [n, k] : shots_) known += " " + n;
+  throw ParameterError("layout '" + name_ + "' has no shot '" + name + "' (named shots:" + known + ", or give a frame number)");
+}
+
+StereoFrame DatasetLayout::shot(const std::string& root, const std::string& name, bool normalize) const {
+  const int k = frameOf(name);
+  StereoFrame f = loadStereoFrame({leftPath(root, k)}, {rightPath(root, k)}, rig_.left().imageSize());
+  f.seq = static_cast<std::uint32_t>(k);
+  if (normalize) {
+    if (!hasWhiteBlack()) throw ParameterError("layout '" + name_ + "' has no white/black frames to normalise with");
+    f.left[0] = normalizeStripes(f.left[0], readGrayImage(leftPath(root, white_)), readGrayImage(leftPath(root, black_)));
+    f.right[0] = normalizeStripes(f.right[0], readGrayImage(rightPath(root, white_)), readGrayImage(rightPath(root, black_)));
+  }
+  return f;
+}
+
+GrayCodeSequence DatasetLayout::grayCode(const std::string& root, bool left) const {
+  if (!hasGrayCode()) throw ParameterError("layout '" + name_ + "' has no Gray-code frames");
+  GrayCodeSequence s;
+  auto path = [&](int k) { return left ? leftPath(root, k) : rightPath(root, k); };
+  for (int k : gray_normal_) s.normal.push_back(readGrayImage(path(k)));
+  for (int k : gray_inverse_) s.inverse.push_back(readGrayImage(path(k)));
+  if (hasWhiteBlack()) {
+    s.white = readGrayImage(path(white_));
+    s.black = readGrayImage(path(black_));
+  }
+  return s;
+}
+
+}  // namespace moire_pcl
