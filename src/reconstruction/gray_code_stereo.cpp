@@ -46,6 +46,7 @@ cv::Mat GrayCodeStereo::disparity(const GrayCodeSequence& left_in, const GrayCod
   const float nan = std::numeric_limits<float>::quiet_NaN();
   cv::Mat disp(cl.size(), CV_32F, cv::Scalar(nan));
   const float max_gap = static_cast<float>(params_.max_gap_px);
+  const float max_jump = 0.5f, max_slope = 0.5f;  // px, and px of disparity per px along the row
   for (int v = 0; v < cl.rows; ++v) {
     const auto bl = dec.boundaries(cl, L.normal, L.inverse, v);
     const auto br = dec.boundaries(cr, R.normal, R.inverse, v);
@@ -57,19 +58,26 @@ cv::Mat GrayCodeStereo::disparity(const GrayCodeSequence& left_in, const GrayCod
       right[id(b)] = b.x;
       ++seen[id(b)];
     }
-    std::vector<std::pair<float, float>> pts;  // (x_left, disparity) at matched boundaries
+    struct Pt {
+      float x, d;
+      long id;
+    };
+    std::vector<Pt> pts;  // matched boundaries of this row
     for (const auto& b : bl) {
       const auto it = right.find(id(b));
-      if (it != right.end() && seen[id(b)] == 1) pts.emplace_back(b.x, b.x - it->second);
+      if (it != right.end() && seen[id(b)] == 1) pts.push_back({b.x, b.x - it->second, id(b)});
     }
-    // Interpolate between consecutive boundaries of one row.
+    // Bridge two boundaries only when they enclose one code (their ids are neighbours) and the
+    // disparity changes smoothly between them: no interpolation across a missing code or a jump.
     float* row = disp.ptr<float>(v);
     for (size_t k = 0; k + 1 < pts.size(); ++k) {
-      const auto [x0, d0] = pts[k];
-      const auto [x1, d1] = pts[k + 1];
-      if (x1 - x0 > 2 * max_gap || std::abs(d1 - d0) > 2.0f) continue;  // gap or a jump: no bridge
-      for (int x = static_cast<int>(std::ceil(x0)); x <= static_cast<int>(std::floor(x1)); ++x)
-        row[x] = d0 + (d1 - d0) * (x - x0) / (x1 - x0);
+      const Pt& p0 = pts[k];
+      const Pt& p1 = pts[k + 1];
+      const float gap = p1.x - p0.x;
+      if (std::abs((p1.id >> 1) - (p0.id >> 1)) != 1 || gap > max_gap || gap <= 0) continue;
+      if (std::abs(p1.d - p0.d) > max_jump + max_slope * gap) continue;
+      for (int x = static_cast<int>(std::ceil(p0.x)); x <= static_cast<int>(std::floor(p1.x)); ++x)
+        row[x] = p0.d + (p1.d - p0.d) * (x - p0.x) / gap;
     }
   }
   return disp;

@@ -31,8 +31,8 @@ class GrayCodeStereo {
     GrayCodeDecoder::Params decoder;
     StereoRectification::Params rectification;
     enum class Method { Boundaries, CodeCentroid } method = Method::Boundaries;
-    /// Pixels farther than this from both enclosing boundaries get no disparity (Boundaries).
-    double max_gap_px = 3.0;
+    /// Boundaries: neighbouring codes farther apart than this are not bridged.
+    double max_gap_px = 60.0;
   };
 
   explicit GrayCodeStereo(const StereoMoireRig& rig);

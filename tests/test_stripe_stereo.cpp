@@ -1,0 +1,191 @@
+// Cameras-only stripe stereo and Gray-code stereo on the virtual rig, against its truth: the same
+// code paths as the real data (test_real_data), with answers known to the last digit.
+#include "moire_pcl/common/exceptions.h"
+#include "moire_pcl/evaluation/disparity_comparison.h"
+#include "moire_pcl/evaluation/ground_truth_evaluator.h"
+#include "moire_pcl/fringe/gray_code_decoder.h"
+#include "moire_pcl/reconstruction/gray_code_stereo.h"
+#include "moire_pcl/reconstruction/stripe_stereo_reconstructor.h"
+#include "test_util.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+using namespace moire_pcl;
+
+namespace {
+
+// Gray bit b of the projector column as a stripe pattern: lit for columns n with
+// bit_b(gray(n)) = 1, i.e. [2^b - 0.5, 3 * 2^b - 0.5) modulo 2^(b + 2).
+FringePattern grayBit(int b, bool inverse) {
+  FringePattern f;
+  f.period_px = std::ldexp(1.0, b + 2);
+  f.duty = 0.5;
+  f.offset_px = std::ldexp(1.0, b) - 0.5 + (inverse ? 0.5 * f.period_px : 0.0);
+  return f;
+}
+
+struct GrayScene {
+  SimulatedSetup setup = makePaperScene("paper-env2");
+  GrayCodeSequence left, right;
+  cv::Mat truth;  // true disparity on the left grid (f B / z), NaN where the right camera cannot see
+  GrayScene() {
+    ImagingParams im = setup.imaging;
+    im.supersampling = 3;
+    const int top = 9, bottom = 3;  // the projector is 1024 columns wide: bit 9 is the MSB
+    for (int b = top; b >= bottom; --b)
+      for (bool inv : {false, true}) {
+        StereoMoireRig rig = setup.rig;
+        ProjectorModel p = rig.projector();
+        p.setPattern(grayBit(b, inv));
+        rig.setProjector(p);
+        VirtualRig vr(rig, setup.scene, im);
+        (inv ? left.inverse : left.normal).push_back(vr.renderImage(CameraId::Left, 0, 100 + 2 * b + inv));
+        (inv ? right.inverse : right.normal).push_back(vr.renderImage(CameraId::Right, 0, 200 + 2 * b + inv));
+      }
+    VirtualRig vr(setup.rig, setup.scene, im);
+    left.white = vr.renderUniform(CameraId::Left, 1.0, 7);
+    right.white = vr.renderUniform(CameraId::Right, 1.0, 8);
+    left.black = vr.renderUniform(CameraId::Left, 0.0, 9);
+    right.black = vr.renderUniform(CameraId::Right, 0.0, 10);
+    const CameraGroundTruth gt = vr.groundTruth(CameraId::Left);
+    truth = cv::Mat(gt.depth.size(), CV_32F, cv::Scalar(std::nanf("")));
+    const double fb = setup.rig.left().fx() * setup.rig.baseline();
+    for (int v = 0; v < truth.rows; ++v)
+      for (int u = 0; u < truth.cols; ++u) {
+        const cv::Vec3d X = gt.point.at<cv::Vec3d>(v, u);
+        if (gt.lit.at<std::uint8_t>(v, u) && vr.isVisible(CameraId::Right, {X[0], X[1], X[2]}))
+          truth.at<float>(v, u) = static_cast<float>(fb / gt.depth.at<double>(v, u));
+      }
+  }
+};
+
+const GrayScene& grayScene() {
+  static GrayScene s;
+  return s;
+}
+
+}  // namespace
+
+TEST(GrayCodeDecoder, DecodesProjectorColumnsOfTheVirtualRig) {
+  const GrayScene& g = grayScene();
+  const GrayCodeDecoder dec;
+  const cv::Mat codes = dec.decode(g.left.normal, g.left.inverse, g.left.white, g.left.black);
+  const VirtualRig vr(g.setup.rig, g.setup.scene, g.setup.imaging);
+  const CameraGroundTruth gt = vr.groundTruth(CameraId::Left);
+  // 7 bits (9..3) give the column in units of 8: code = floor((column + 0.5) / 8).
+  size_t lit = 0, right = 0;
+  for (int v = 0; v < codes.rows; v += 3)
+    for (int u = 0; u < codes.cols; u += 3) {
+      const double col = gt.projector_column.at<double>(v, u);
+      if (!gt.lit.at<std::uint8_t>(v, u)) continue;
+      ++lit;
+      const int expect = static_cast<int>(std::floor((col + 0.5) / 8.0));
+      right += codes.at<int>(v, u) == expect;
+    }
+  ASSERT_GT(lit, 5000u);
+  EXPECT_GE(right, lit * 97 / 100);  // the rest sit within blur of a code boundary
+  EXPECT_EQ(GrayCodeDecoder::fromGray(GrayCodeDecoder::toGray(1234)), 1234);
+  std::vector<cv::Mat> none;
+  EXPECT_THROW(dec.decode(g.left.normal, none), ImageError);
+}
+
+TEST(GrayCodeStereo, SubPixelDisparityAgainstTheTruth) {
+  const GrayScene& g = grayScene();
+  const GrayCodeStereo gs(g.setup.rig);
+  const cv::Mat d = gs.disparity(g.left, g.right);
+  std::vector<float> err;
+  size_t truth_n = 0;
+  for (int v = 0; v < d.rows; ++v)
+    for (int u = 0; u < d.cols; ++u) {
+      const float t = g.truth.at<float>(v, u), x = d.at<float>(v, u);
+      truth_n += std::isfinite(t);
+      if (std::isfinite(t) && std::isfinite(x)) err.push_back(std::abs(x - t));
+    }
+  ASSERT_FALSE(err.empty());
+  std::nth_element(err.begin(), err.begin() + err.size() / 2, err.end());
+  const float median = err[err.size() / 2];
+  std::nth_element(err.begin(), err.begin() + err.size() * 99 / 100, err.end());
+  std::printf("Gray-code disparity: median error %.3f px, p99 %.3f px, %zu of %zu pixels\n", median,
+              err[err.size() * 99 / 100], err.size(), truth_n);
+  EXPECT_LT(median, 0.05);
+  EXPECT_LT(err[err.size() * 99 / 100], 0.5);
+  // Each bit is unreadable within ~1 px of its own edges (|normal - inverse| small there).
+  EXPECT_GE(err.size(), truth_n * 65 / 100);
+  // The classic centroid matching is as coarse as a code is wide (8 columns: ~9 px here).
+  GrayCodeStereo::Params cp;
+  cp.method = GrayCodeStereo::Params::Method::CodeCentroid;
+  const cv::Mat c = GrayCodeStereo(g.setup.rig, cp).disparity(g.left, g.right);
+  std::vector<float> ce;
+  for (int v = 0; v < c.rows; v += 2)
+    for (int u = 0; u < c.cols; u += 2)
+      if (std::isfinite(g.truth.at<float>(v, u)) && std::isfinite(c.at<float>(v, u)))
+        ce.push_back(std::abs(c.at<float>(v, u) - g.truth.at<float>(v, u)));
+  std::nth_element(ce.begin(), ce.begin() + ce.size() / 2, ce.end());
+  EXPECT_LT(ce[ce.size() / 2], 0.3 * 9.0);
+  EXPECT_GT(ce[ce.size() / 2], median);  // sub-pixel boundaries beat integer centroids
+}
+
+TEST(StripeStereo, CamerasOnlyAgainstTheTruthAndTheGrayCode) {
+  const GrayScene& g = grayScene();
+  const auto& s = test::rendered("paper-env2");
+  StereoMoireRig cams = s.setup.rig;
+  cams.clearProjector();
+  StripeStereoReconstructor::Params p;
+  p.min_depth_mm = 300;  // disparity 13 .. 35 px: wider than one fringe order (~5 px)
+  p.max_depth_mm = 800;
+  const StripeStereoReconstructor rec(cams, p);
+  StripeStereoReconstructor::Workspace ws;
+  rec.match(s.frame.left[0], s.frame.right[0], ws);
+  GroundTruthEvaluator ev(*s.rig, rec.rectification());
+  const AccuracyReport r = ev.evaluate(ws.matches());
+  std::printf("cameras-only stripe stereo on paper-env2: %zu points, RMS %.3f mm, ambiguous %zu\n", r.points, r.rms_mm,
+              ws.stats().ambiguous);
+  EXPECT_GT(r.points, 4000u);
+  // Eq. (4) with a 13 mm baseline: about 1 mm, like the stereo-moire `stereo` depth mode.
+  EXPECT_LT(r.rms_mm, 2.0);
+  EXPECT_LT(r.max_mm, 15.0);
+  // Against the dense Gray-code stereo of the same scene: within a pixel, no stripe off.
+  const cv::Mat d = GrayCodeStereo(g.setup.rig).disparity(g.left, g.right);
+  const DisparityAgreement a = compareWithDisparity(ws.matches(), d, 3.0);
+  EXPECT_GE(a.withinRatio(), 0.97);
+  EXPECT_EQ(a.order_errors, 0u);
+}
+
+TEST(StripeStereo, AmbiguityIsCountedAndNeverGuessed) {
+  // A working range of 120 mm .. 5 m holds ~15 same-type candidates per edge on the seed rig
+  // (stripes ~100 px apart, disparities 2 .. 87 px): only the neighbours' evidence may decide.
+  const auto& s = test::rendered("paper-env1");
+  StereoMoireRig cams = s.setup.rig;
+  cams.clearProjector();
+  StripeStereoReconstructor::Params p;
+  p.min_depth_mm = 120;
+  p.max_depth_mm = 5000;
+  const StripeStereoReconstructor rec(cams, p);
+  StripeStereoReconstructor::Workspace ws;
+  rec.match(s.frame.left[0], s.frame.right[0], ws);
+  GroundTruthEvaluator ev(*s.rig, rec.rectification());
+  const AccuracyReport r = ev.evaluate(ws.matches());
+  size_t far = 0;
+  for (const EdgeMatch& m : ws.matches()) far += ev.truthOf(m).distance_mm > 20.0;  // a stripe off: ~50+ mm
+  EXPECT_EQ(far, 0u);
+  EXPECT_GT(ws.stats().ambiguous + ws.stats().matched, ws.stats().right_edges / 2);
+  std::printf("wide window: %zu points, RMS %.3f mm, p99 %.3f mm, max %.3f mm, ambiguous %zu\n", r.points, r.rms_mm,
+              r.p99_mm, r.max_mm, ws.stats().ambiguous);
+  // Eq. (4) with 13 mm: ~0.6 mm on faces, several mm at the box's silhouettes, where the two
+  // cameras see different backgrounds beside the edge (measured 2.4 mm RMS, 10 mm max).
+  EXPECT_LT(r.rms_mm, 3.0);
+}
+
+TEST(StripeStereo, BadInputs) {
+  const auto& s = test::rendered("paper-env1");
+  StripeStereoReconstructor rec(s.setup.rig);
+  StripeStereoReconstructor::Workspace ws;
+  EXPECT_THROW(rec.match(cv::Mat(), s.frame.right[0], ws), ImageError);
+  EXPECT_THROW(rec.match(cv::Mat(10, 10, CV_8U), s.frame.right[0], ws), ImageError);
+  StripeStereoReconstructor::Params p;
+  p.max_candidates = 0;
+  EXPECT_THROW(StripeStereoReconstructor(s.setup.rig, p), ParameterError);
+  EXPECT_THROW(normalizeStripes(s.frame.left[0], cv::Mat(), cv::Mat()), ImageError);
+}
