@@ -33,6 +33,9 @@ set(MOIRE_PCL_SOURCES
   src/simulation/scene.cpp
   src/simulation/virtual_rig.cpp
   src/simulation/paper_scenes.cpp
+  src/simulation/calibration_targets.cpp
+  src/calibration/stereo_calibrator.cpp
+  src/calibration/projector_calibrator.cpp
   src/evaluation/ground_truth_evaluator.cpp
   src/io/image_io.cpp
   src/io/cloud_io.cpp

@@ -421,7 +421,9 @@ std::shared_ptr<MeshShape> MeshShape::load(const std::string& path, double scale
 }
 
 // ---------------------------------------------------------------------------------------------
-double AlbedoTexture::value(const Eigen::Vector3d& X) const {
+double AlbedoTexture::value(const Eigen::Vector3d& P) const {
+  if (kind == Kind::Uniform) return albedo;
+  const Eigen::Vector3d X = local_frame ? Eigen::Vector3d((P - origin).dot(axis_u), (P - origin).dot(axis_v), 0.0) : P;
   switch (kind) {
     case Kind::Uniform: return albedo;
     case Kind::VerticalBands: {

@@ -41,6 +41,13 @@ class SceneError : public Error {
   using Error::Error;
 };
 
+/// A calibration cannot be computed from its input (no board found, too few usable views, stripe
+/// correspondence between plane views ambiguous, ...).
+class CalibrationError : public Error {
+ public:
+  using Error::Error;
+};
+
 /// Reading or writing a file failed.
 class IoError : public Error {
  public:

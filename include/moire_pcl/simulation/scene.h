@@ -123,6 +123,12 @@ struct AlbedoTexture {
   double albedo = 0.8;      ///< base albedo in [0, 1]
   double albedo2 = 0.4;     ///< second albedo of bands / checker
   double period_mm = 40.0;  ///< band / checker period
+  /// Optional frame of the pattern on the surface (a tilted calibration board): when set, the
+  /// pattern is a function of ((X - origin).axis_u, (X - origin).axis_v) instead of (X.x, X.y).
+  /// A checker with period 2 s then has square corners at origin + i s axis_u + j s axis_v.
+  bool local_frame = false;
+  Eigen::Vector3d origin = Eigen::Vector3d::Zero();
+  Eigen::Vector3d axis_u = Eigen::Vector3d::UnitX(), axis_v = Eigen::Vector3d::UnitY();
   double value(const Eigen::Vector3d& X) const;
 };
 
