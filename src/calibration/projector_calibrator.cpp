@@ -548,7 +548,7 @@ std::string ProjectorCalibrationResult::report() const {
                 "pinhole projector: model RMS %.4f mm -> %s\n  centre (%.2f, %.2f, %.2f) mm, stripe axis (%.4f, %.4f, "
                 "%.4f), optical axis (%.4f, %.4f, %.4f)\n  %dx%d px, fx %.2f px%s, cx %.2f px; pattern period %.3f px, "
                 "duty %.3f, offset %.3f px\n",
-                model_rms_mm, pinhole ? "written as the rig's projector" : "does not fit: the rig gets the light planes",
+                model_rms_mm, pinhole ? "written as the rig's projector" : "not used: the rig gets the light planes",
                 c.x(), c.y(), c.z(), axis_direction.x(), axis_direction.y(), axis_direction.z(), projector.axis().x(),
                 projector.axis().y(), projector.axis().z(), projector.width(), projector.height(), projector.K()(0, 0),
                 focal_given ? "" : " (assumed)", projector.K()(0, 2), f.period_px, f.duty, f.offset_px);
@@ -888,8 +888,17 @@ ProjectorCalibrationResult ProjectorCalibrator::calibrate(const StereoMoireRig& 
       }
     res.views[v].model_rms_mm = n > 0 ? std::sqrt(s / n) : kNaN;
   }
-  res.pinhole = res.model_rms_mm <= P.max_model_rms_mm && pat.period_px > 0 && pat.duty > 0 && pat.duty < 1 && inside &&
-                res.projector.axis().z() > 0;
+  const bool valid = pat.period_px > 0 && pat.duty > 0 && pat.duty < 1 && inside && res.projector.axis().z() > 0;
+  res.pinhole = valid && res.model_rms_mm <= P.max_model_rms_mm;
+  if (P.output == Params::Output::Pinhole) {
+    if (!valid)
+      throw CalibrationError("the pinhole projector model cannot describe these light planes (period " +
+                             fmt("%.3f", pat.period_px) + " px, duty " + fmt("%.3f", pat.duty) +
+                             (inside ? "" : ", stripes outside the projector image: give its focal length") + ")");
+    res.pinhole = true;
+  } else if (P.output == Params::Output::LightPlanes) {
+    res.pinhole = false;
+  }
 
   res.rig = cameras;
   res.rig.clearProjector();

@@ -138,9 +138,9 @@ StereoCalibrator::StereoCalibrator(const Params& p) : params_(p) {
   (void)check;
   if (!(p.square_mm > 0)) throw ParameterError("square size must be positive, got " + std::to_string(p.square_mm));
   if (p.min_views < 3) throw ParameterError("min_views must be at least 3");
-  if (p.distortion_coefficients != 0 && p.distortion_coefficients != 2 && p.distortion_coefficients != 5 &&
-      p.distortion_coefficients != 8)
-    throw ParameterError("distortion_coefficients must be 0, 2, 5 or 8");
+  if (p.distortion_coefficients != 0 && p.distortion_coefficients != 2 && p.distortion_coefficients != 4 &&
+      p.distortion_coefficients != 5 && p.distortion_coefficients != 8)
+    throw ParameterError("distortion_coefficients must be 0, 2, 4, 5 or 8");
   if (!(p.outlier_factor > 1) || p.outlier_min_px < 0) throw ParameterError("outlier_factor > 1, outlier_min_px >= 0");
   if (p.max_iterations < 1) throw ParameterError("max_iterations must be positive");
 }
@@ -223,6 +223,7 @@ StereoCalibrationResult StereoCalibrator::calibrate(const std::vector<cv::Mat>& 
   if (P.distortion_coefficients == 0)
     flags |= cv::CALIB_FIX_K1 | cv::CALIB_FIX_K2 | cv::CALIB_FIX_K3 | cv::CALIB_ZERO_TANGENT_DIST;
   if (P.distortion_coefficients == 2) flags |= cv::CALIB_FIX_K3 | cv::CALIB_ZERO_TANGENT_DIST;
+  if (P.distortion_coefficients == 4) flags |= cv::CALIB_FIX_K3;
   if (P.distortion_coefficients == 8) flags |= cv::CALIB_RATIONAL_MODEL;
   if (P.zero_tangent_distortion) flags |= cv::CALIB_ZERO_TANGENT_DIST;
   if (P.fix_aspect_ratio) flags |= cv::CALIB_FIX_ASPECT_RATIO;

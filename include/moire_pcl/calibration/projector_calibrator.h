@@ -130,6 +130,8 @@ class ProjectorCalibrator {
     double projector_focal_px = 0;
     double pattern_period_px = 0;    ///< known stripe period, px (0 = estimate)
     double max_model_rms_mm = 0.1;   ///< the pinhole model is used when it fits this well
+    /// What goes into the rig: Auto = the pinhole model when it fits, else the light planes.
+    enum class Output { Auto, Pinhole, LightPlanes } output = Output::Auto;
   };
 
   ProjectorCalibrator();

@@ -76,9 +76,12 @@ class StereoCalibrator {
     ChessboardDetector::Params board;
     double square_mm = 25.0;  ///< side of one square
     int min_views = 3;        ///< usable pairs needed (OpenCV needs at least 3 for a full model)
-    /// Distortion model: 0 (none), 2 (k1 k2), 5 (k1 k2 p1 p2 k3, OpenCV's default) or 8
-    /// (rational).
-    int distortion_coefficients = 5;
+    /// Distortion model: 0 (none), 2 (k1 k2), 4 (k1 k2 p1 p2: k3 fixed at 0, as OpenCV's
+    /// stereo_calib does and recommends for ordinary lenses), 5 (k1 k2 p1 p2 k3, calibrateCamera's
+    /// default; k3 is easily overfitted where no corner was seen, e.g. the image corners) or 8
+    /// (rational, for wide-angle lenses). On the virtual rig (no distortion) 5 coefficients
+    /// lose 3-10 % of the reconstructed edges at the image borders; 4 lose none.
+    int distortion_coefficients = 4;
     bool fix_aspect_ratio = false;     ///< fx = fy
     bool zero_tangent_distortion = false;
     /// Refine both cameras' intrinsics together with R, T in stereoCalibrate (uses the stereo
