@@ -111,7 +111,7 @@ TEST(StereoCalibration, RecoversLensDistortion) {
   sp.distortion = {-0.15, 0.08, 0, 0, 0};
   const StereoMoireRig truth = makeSeedRig(sp);
   ImagingParams im = test::calibrationImaging(41);
-  im.supersampling = 2;
+  im.supersampling = 2;  // distorted rendering undistorts every ray, the slow part (1 aliases too much)
   const Pairs p = renderBoards(truth, 10, 9, im);
   const StereoCalibrationResult r = StereoCalibrator().calibrate(p.left, p.right);
   std::printf("%s", r.report().c_str());

@@ -677,7 +677,7 @@ ProjectorCalibrationResult ProjectorCalibrator::calibrate(const StereoMoireRig& 
   }
 
   // 2. Stripe correspondence: a beam search over the index shift of each view.
-  std::vector<int> count(V, 0), first(V, -1), max_ord(V, 0);
+  std::vector<int> count(V, 0), max_ord(V, 0);
   std::vector<EdgeType> type0(V, EdgeType::Rising);
   for (const Line& l : lines) {
     ++count[l.view];
