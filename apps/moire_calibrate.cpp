@@ -116,7 +116,7 @@ int stereo(const std::vector<std::string>& args) {
 }
 
 int projector(const std::vector<std::string>& args) {
-  std::string rig_path, out, board = "9x6", projector_size, model = "auto";
+  std::string rig_path, out, board = "9x6", projector_size, model = "auto", near;
   std::vector<std::string> planes;
   double square = 25.0;
   int reference = 0;
@@ -137,6 +137,10 @@ int projector(const std::vector<std::string>& args) {
       ("projector-focal", po::value(&p.projector_focal_px), "projector focal length, px (default: from --pattern-period, else the width)")
       ("pattern-period", po::value(&p.pattern_period_px), "known stripe period, projector px (then the focal length is found)")
       ("max-model-rms", po::value(&p.max_model_rms_mm)->default_value(p.max_model_rms_mm), "use the pinhole model when its RMS is at most this, mm")
+      ("projector-near", po::value(&near), "rough projector centre X,Y,Z in the left-camera frame, mm: decides plane sets "
+       "that geometry cannot (two parallel planes)")
+      ("projector-near-tolerance", po::value(&p.centre_hint_tolerance_mm)->default_value(p.centre_hint_tolerance_mm),
+       "how far the projector may be from --projector-near, mm")
       ("model", po::value(&model)->default_value(model), "auto | pinhole | planes: what to write into the rig")
       ("reference", po::value(&reference)->default_value(reference), "make plane view N (1-based) the rig's reference plane (0 = keep)")
       ("quiet,q", po::bool_switch(&quiet), "print nothing but errors");
@@ -157,6 +161,16 @@ int projector(const std::vector<std::string>& args) {
     const cv::Size s = parseSize(projector_size, "--projector-size");
     p.projector_width = s.width;
     p.projector_height = s.height;
+  }
+  if (!near.empty()) {
+    const std::vector<std::string> c = splitList(near);
+    char* end = nullptr;
+    if (c.size() != 3) throw ParameterError("--projector-near must be X,Y,Z in mm, got '" + near + "'");
+    for (int i = 0; i < 3; ++i) {
+      p.centre_hint_mm[i] = std::strtod(c[i].c_str(), &end);
+      if (end == c[i].c_str() || *end != '\0') throw ParameterError("--projector-near must be X,Y,Z in mm, got '" + near + "'");
+    }
+    p.use_centre_hint = true;
   }
   if (model == "auto") p.output = ProjectorCalibrator::Params::Output::Auto;
   else if (model == "pinhole") p.output = ProjectorCalibrator::Params::Output::Pinhole;

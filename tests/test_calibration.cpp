@@ -254,6 +254,24 @@ TEST(ProjectorCalibration, ThreePlaneDistancesGiveTheSeedProjector) {
   // Two parallel planes cannot tell stripe orders apart on this rig: refused, not guessed.
   const std::string two = errorOf([&] { ProjectorCalibrator().calibrate(truth, {obs[0], obs[2]}); });
   EXPECT_NE(two.find("ambiguous"), std::string::npos) << two;
+  // ... unless the projector's rough position is known. The issue's example, 550 and 650 mm:
+  // the alternatives lie z1 z2 b / (z2 - z1) = 454 mm apart, a hint within 150 mm decides.
+  std::vector<PlaneObservation> issue;
+  for (double z : {550.0, 650.0}) {
+    const StereoFrame f = renderPlaneView(truth, planeAtDistance(z), test::calibrationImaging(60 + z));
+    issue.push_back({std::to_string(int(z)) + " mm", planeAtDistance(z), f.left[0], f.right[0]});
+  }
+  EXPECT_NE(errorOf([&] { ProjectorCalibrator().calibrate(truth, issue); }).find("ambiguous"), std::string::npos);
+  ProjectorCalibrator::Params hint = p;
+  hint.output = ProjectorCalibrator::Params::Output::Auto;
+  hint.use_centre_hint = true;
+  hint.centre_hint_mm = Eigen::Vector3d(350, 50, -60);  // ~100 mm off the true (262, 0, 0)
+  const ProjectorCalibrationResult two_hinted = ProjectorCalibrator(hint).calibrate(truth, issue);
+  EXPECT_TRUE(two_hinted.pinhole);
+  EXPECT_LT((two_hinted.projector.centre() - tp.centre()).norm(), 1.0);
+  EXPECT_LT(std::abs(two_hinted.projector.pattern().period_px / tp.pattern().period_px - 1), 1e-3);
+  std::printf("two planes with a centre hint: centre error %.3f mm, margin %.1f\n",
+              (two_hinted.projector.centre() - tp.centre()).norm(), two_hinted.correspondence_margin);
   const std::string one = errorOf([&] { ProjectorCalibrator().calibrate(truth, {obs[0]}); });
   EXPECT_NE(one.find("at least two"), std::string::npos) << one;
 }

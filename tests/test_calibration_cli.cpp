@@ -129,6 +129,9 @@ TEST(MoireCalibrateCli, BadInputGivesAClearErrorAndNoRigFile) {
   expectFailure("projector --rig " + d.file("cams.yml") + " --plane 500:" + d.file("L.png") + "," + d.file("R.png") +
                     " --plane 600:" + d.file("L.png") + "," + d.file("R.png"),
                 out, "stripe lines found");
+  expectFailure("projector --rig " + d.file("cams.yml") + " --plane 500:" + d.file("L.png") + " --plane 600:" +
+                    d.file("L.png") + " --projector-near 262,0",
+                out, "--projector-near must be X,Y,Z");
   expectFailure("projector --rig " + d.file("cams.yml") + " --plane board=" + d.file("L.png") + ":" + d.file("L.png") +
                     " --plane 600:" + d.file("L.png"),
                 out, "no 9x6 chessboard found in the board image");

@@ -358,10 +358,15 @@ SpacingFit fitSpacing(const std::map<int, Group>& groups, const Pencil& pc, int 
   return s;
 }
 
-// Pencil plus even spacing, as an RMS distance of the points to their planes (mm).
-double hypothesisScore(const std::map<int, Group>& groups, int r0) {
+// Pencil plus even spacing, as an RMS distance of the points to their planes (mm); infinite when
+// the pencil axis misses the hinted projector position.
+double hypothesisScore(const std::map<int, Group>& groups, int r0, const ProjectorCalibrator::Params& P) {
   const Pencil pc = fitPencil(groups);
   if (!pc.ok) return kInf;
+  if (P.use_centre_hint) {
+    const Eigen::Vector3d r = P.centre_hint_mm - pc.C;
+    if ((r - r.dot(pc.a) * pc.a).norm() > P.centre_hint_tolerance_mm) return kInf;
+  }
   const SpacingFit sf = fitSpacing(groups, pc, r0);
   if (!sf.ok) return kInf;
   return std::sqrt((pc.sse + sf.sse) / pc.n);
@@ -563,6 +568,8 @@ ProjectorCalibrator::ProjectorCalibrator(const Params& p) : params_(p) {
     throw ParameterError("projector calibration: min_line_rows >= 3, max_link_step_px > 0, max_link_gap_rows >= 0");
   if (!(p.outlier_sigmas > 0) || !(p.merge_distance_mm > 0) || p.beam_width < 2 || p.min_common_lines < 1)
     throw ParameterError("projector calibration: outlier_sigmas, merge_distance_mm > 0, beam_width >= 2, min_common_lines >= 1");
+  if (p.use_centre_hint && (!p.centre_hint_mm.allFinite() || !(p.centre_hint_tolerance_mm > 0)))
+    throw ParameterError("projector calibration: the centre hint must be finite with a positive tolerance");
   if (!(p.min_correspondence_margin >= 1) || !(p.max_pencil_rms_mm > 0) || !(p.max_model_rms_mm > 0))
     throw ParameterError("projector calibration: min_correspondence_margin >= 1, max_pencil_rms_mm and max_model_rms_mm > 0");
   if (p.projector_width <= 0 || p.projector_height <= 0 || p.projector_focal_px < 0 || p.pattern_period_px < 0)
@@ -723,15 +730,17 @@ ProjectorCalibrationResult ProjectorCalibrator::calibrate(const StereoMoireRig& 
         nh.delta[v] = d;
         std::vector<char> act = active;
         act[v] = 1;
-        nh.score = hypothesisScore(makeGroups(lines, nh.delta, act), r0);
+        nh.score = hypothesisScore(makeGroups(lines, nh.delta, act), r0, P);
         if (!std::isfinite(nh.score)) continue;
         cand.push_back(std::move(nh));
       }
     }
     if (cand.empty())
       throw CalibrationError("plane view '" + res.views[v].name + "' shares fewer than " +
-                             std::to_string(P.min_common_lines) +
-                             " stripe lines with the other views under any correspondence; use planes closer together");
+                             std::to_string(P.min_common_lines) + " stripe lines with the other views under any " +
+                             (P.use_centre_hint ? "correspondence that puts the projector near the given position"
+                                                : "correspondence") +
+                             "; use planes closer together");
     std::sort(cand.begin(), cand.end(), [](const Hyp& a, const Hyp& b) { return a.score < b.score; });
     if (static_cast<int>(cand.size()) > P.beam_width) cand.resize(P.beam_width);
     beam.swap(cand);
@@ -747,8 +756,8 @@ ProjectorCalibrationResult ProjectorCalibrator::calibrate(const StereoMoireRig& 
     throw CalibrationError("the stripe correspondence between the plane views is ambiguous: the best two candidates fit "
                            "nearly alike (RMS " + fmt("%.4f", beam[0].score) + " vs " + fmt("%.4f", beam[1].score) +
                            " mm). Parallel planes at two distances (or three in simple ratios such as 400/500/600) "
-                           "cannot tell stripe orders apart; add a plane at another distance (e.g. 420, 500, 610 mm) "
-                           "or a tilted plane");
+                           "cannot tell stripe orders apart; add a plane at another distance (e.g. 420, 500, 610 mm), "
+                           "a tilted plane, or give the projector's rough position");
 
   // 3. Light planes, one by one and as a pencil.
   std::map<int, Group> groups = makeGroups(lines, best.delta, std::vector<char>(V, 1));

@@ -18,8 +18,8 @@
 /// Note: two parallel planes cannot decide it when the projector's axis is parallel to their
 /// normal (a shifted index gives another perfect pencil, with a centre ~1/2 m away); the same
 /// holds for some distance triples in simple ratios (400/500/600 mm). Use three or more
-/// distances not in simple ratios (e.g. 420, 500, 610 mm) or tilt a plane; an ambiguous set is
-/// reported, never guessed.
+/// distances not in simple ratios (e.g. 420, 500, 610 mm), tilt a plane, or give a rough
+/// projector position (Params::centre_hint_mm); an ambiguous set is reported, never guessed.
 ///
 /// The light planes of stripe edges seen in two or more views are fitted one by one (the
 /// residuals are the "plane fit" figures). Then the pinhole projector model is fitted to all
@@ -123,6 +123,15 @@ class ProjectorCalibrator {
     /// The chosen correspondence must fit this many times better (RMS) than the runner-up.
     double min_correspondence_margin = 2.0;
     double max_pencil_rms_mm = 1.0;  ///< a correspondence worse than this is no correspondence
+    /// Optional rough projector position (left frame, mm; e.g. measured with a tape): stripe
+    /// correspondences whose projector axis passes farther than centre_hint_tolerance_mm from it
+    /// are not considered. Decides sets that geometry alone cannot (two parallel planes at z1, z2:
+    /// the alternatives' centres lie z1 z2 b / (z2 - z1) apart, b = stripe period / projector
+    /// focal length; 454 mm for 550/650 mm on the seed rig, 171 mm for 420/610 mm). The
+    /// tolerance must stay below half that spacing.
+    bool use_centre_hint = false;
+    Eigen::Vector3d centre_hint_mm = Eigen::Vector3d::Zero();
+    double centre_hint_tolerance_mm = 150.0;
     // The pinhole model.
     int projector_width = 1024, projector_height = 768;  ///< projector resolution, px
     /// Projector focal length, px; 0 = from pattern_period_px when that is given, else
