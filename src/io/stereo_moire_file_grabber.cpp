@@ -63,6 +63,7 @@ void StereoMoireFileGrabberBase::start() {
     publishNext();
     return;
   }
+  std::lock_guard<std::mutex> lifecycle(lifecycle_mutex_);
   if (running_) return;
   if (thread_.joinable()) thread_.join();
   stop_requested_ = false;
@@ -72,11 +73,15 @@ void StereoMoireFileGrabberBase::start() {
 
 void StereoMoireFileGrabberBase::stop() {
   stop_requested_ = true;
-  if (thread_.joinable() && thread_.get_id() != std::this_thread::get_id()) thread_.join();
+  // From a slot on the playback thread: only ask it to end (see StereoMoireGrabber::stop).
+  if (std::this_thread::get_id() == play_id_.load()) return;
+  std::lock_guard<std::mutex> lifecycle(lifecycle_mutex_);
+  if (thread_.joinable()) thread_.join();
   running_ = false;
 }
 
 void StereoMoireFileGrabberBase::playLoop() {
+  play_id_ = std::this_thread::get_id();
   using clock = std::chrono::steady_clock;
   const auto period = std::chrono::duration_cast<clock::duration>(std::chrono::duration<double>(1.0 / fps_));
   auto next = clock::now();

@@ -39,6 +39,7 @@ StereoMoireGrabber::~StereoMoireGrabber() noexcept {
 }
 
 void StereoMoireGrabber::start() {
+  std::lock_guard<std::mutex> lifecycle(lifecycle_mutex_);
   if (running_) return;
   // A run that ended by itself (end of stream, error) still has its threads to join.
   if (capture_thread_.joinable()) capture_thread_.join();
@@ -58,10 +59,13 @@ void StereoMoireGrabber::start() {
 void StereoMoireGrabber::stop() {
   stop_requested_ = true;
   queue_.stop();
+  // A slot may call stop() on one of our own threads: there it only asks the threads to end
+  // (they do by themselves; joining or locking here could deadlock against another stop()).
   const auto self = std::this_thread::get_id();
-  // A slot may call stop() from the reconstruction thread: that thread ends by itself.
-  if (capture_thread_.joinable() && capture_thread_.get_id() != self) capture_thread_.join();
-  if (process_thread_.joinable() && process_thread_.get_id() != self) process_thread_.join();
+  if (self == capture_id_.load() || self == process_id_.load()) return;
+  std::lock_guard<std::mutex> lifecycle(lifecycle_mutex_);
+  if (capture_thread_.joinable()) capture_thread_.join();
+  if (process_thread_.joinable()) process_thread_.join();
   running_ = false;
 }
 
@@ -78,6 +82,7 @@ void StereoMoireGrabber::fail(const std::string& what) {
 }
 
 void StereoMoireGrabber::captureLoop() {
+  capture_id_ = std::this_thread::get_id();
   try {
     while (!stop_requested_) {
       auto frame = std::make_shared<StereoFrame>();
@@ -99,6 +104,7 @@ void StereoMoireGrabber::captureLoop() {
 }
 
 void StereoMoireGrabber::processLoop() {
+  process_id_ = std::this_thread::get_id();
   StereoMoireReconstructor::Workspace ws;
   while (!stop_requested_) {
     auto frame = queue_.pop();

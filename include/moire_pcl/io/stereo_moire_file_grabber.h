@@ -69,8 +69,10 @@ class StereoMoireFileGrabberBase : public pcl::Grabber {
   float fps_;
   bool repeat_;
   std::size_t next_ = 0;
-  std::mutex mutex_;  // serialises publishing (trigger vs the playback thread)
+  std::mutex mutex_;            // serialises publishing (trigger vs the playback thread)
+  std::mutex lifecycle_mutex_;  // start() / stop() from outside the playback thread
   std::thread thread_;
+  std::atomic<std::thread::id> play_id_{};
   std::atomic<bool> running_{false}, stop_requested_{false};
 };
 

@@ -92,7 +92,9 @@ class StereoMoireGrabber : public pcl::Grabber {
   LatestQueue<FrameConstPtr> queue_;
   StereoMoireReconstructor::Workspace sync_ws_;  // for trigger() / grabSingleCloud()
   std::mutex source_mutex_;                      // one reader of the source at a time
+  std::mutex lifecycle_mutex_;                   // start() / stop() from outside our threads
   std::thread capture_thread_, process_thread_;
+  std::atomic<std::thread::id> capture_id_{}, process_id_{};
   std::atomic<bool> running_{false}, stop_requested_{false};
   std::atomic<std::size_t> captured_{0}, published_{0}, dropped_before_{0};
   mutable std::mutex fps_mutex_;
