@@ -34,6 +34,9 @@ set(MOIRE_PCL_SOURCES
   src/simulation/virtual_rig.cpp
   src/simulation/paper_scenes.cpp
   src/evaluation/ground_truth_evaluator.cpp
+  src/measurement/plane_measurement.cpp
+  src/measurement/cylinder_measurement.cpp
+  src/measurement/shape_measurement.cpp
   src/io/image_io.cpp
   src/io/cloud_io.cpp
 )

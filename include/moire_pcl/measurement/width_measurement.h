@@ -1,0 +1,82 @@
+#pragma once
+/// \file Width of an object across a direction (the seed's Table II: widths and diameters
+/// across X), from the object's points, i.e. after the reference plane is removed.
+///
+/// The cloud is cut into slices across the direction (the rows of an organized cloud, or bands
+/// `slice_m` thick along `slice_axis`); in each slice the points' positions along the direction
+/// are merged into distinct samples (one per stripe edge) and their span is measured. The width
+/// is the median span over the slices.
+///
+/// Sparse stripe sampling limits it: a stripe-edge cloud samples X only where an edge falls, every
+/// `s` (the sampling interval, ~half the fringe period on the surface). An object of width W
+/// holds the samples a, a + s, ..., so the span misses between 0 and 2 s of it (a part < s at
+/// each side): W lies in [span, span + 2 s], and span + s is the unbiased estimate for a random
+/// stripe phase (error up to +-s). The result carries all three; an object narrower than s may
+/// hold a single sample per slice (span 0). Parts of the object that the projector does not light
+/// (the shadowed side of a cylinder) hold no samples at all, which no sampling correction fixes.
+#include "moire_pcl/measurement/measurement_common.h"
+
+#include <pcl/pcl_base.h>
+#include <pcl/point_cloud.h>
+
+#include <Eigen/Core>
+
+#include <string>
+
+namespace moire_pcl {
+
+struct WidthResult {
+  bool success = false;
+  std::string reason;
+  Eigen::Vector3f direction = Eigen::Vector3f::Constant(kNaNf);  ///< unit direction of the width
+  double width_m = kNaN;              ///< median span of the samples over the slices
+  double sampling_interval_m = kNaN;  ///< median distance between neighbouring samples (stripe edges)
+  double width_estimate_m = kNaN;     ///< width_m + interval (unbiased for a random stripe phase)
+  double width_max_m = kNaN;          ///< width_m + 2 interval: the widest object the samples allow
+  double span_min_m = kNaN, span_max_m = kNaN;  ///< smallest and largest span over the slices
+  double samples_per_slice = kNaN;    ///< median number of distinct samples in a slice
+  std::size_t slices = 0;             ///< slices measured
+  std::size_t points = 0;             ///< finite points used
+};
+
+/// Settings of WidthMeasurement (cloud units: metres).
+struct WidthMeasurementParams {
+  /// Direction of the width (normalised). ShapeMeasurement sets it to the cloud's x axis
+  /// projected onto the reference plane.
+  Eigen::Vector3f direction = Eigen::Vector3f::UnitX();
+  /// Unorganized clouds: slices are bands `slice_m` thick along this axis (made orthogonal to
+  /// `direction`). Organized clouds are sliced by image row.
+  Eigen::Vector3f slice_axis = Eigen::Vector3f::UnitY();
+  double slice_m = 2e-3;
+  bool slice_by_row = true;  ///< organized clouds: one slice per image row
+  double merge_m = 1e-3;     ///< positions closer than this are one sample (one stripe edge)
+  std::size_t min_slices = 5;  ///< fewer slices with points: "not found"
+};
+
+template <typename PointT>
+class WidthMeasurement : public pcl::PCLBase<PointT> {
+ public:
+  using Params = WidthMeasurementParams;
+
+  WidthMeasurement();
+  explicit WidthMeasurement(const Params& params);
+
+  const Params& params() const { return params_; }
+  void setParams(const Params& params);
+
+  /// Width of the input's finite points (indices if set) across `direction`.
+  WidthResult compute() const;
+
+ protected:
+  using pcl::PCLBase<PointT>::input_;
+  using pcl::PCLBase<PointT>::indices_;
+  using pcl::PCLBase<PointT>::fake_indices_;
+
+  Params params_;
+};
+
+}  // namespace moire_pcl
+
+#ifdef MOIRE_PCL_NO_PRECOMPILE
+#include "moire_pcl/measurement/impl/width_measurement.hpp"
+#endif
