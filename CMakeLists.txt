@@ -36,6 +36,7 @@ set(MOIRE_PCL_SOURCES
   src/evaluation/ground_truth_evaluator.cpp
   src/measurement/plane_measurement.cpp
   src/measurement/cylinder_measurement.cpp
+  src/measurement/width_measurement.cpp
   src/measurement/shape_measurement.cpp
   src/io/image_io.cpp
   src/io/cloud_io.cpp

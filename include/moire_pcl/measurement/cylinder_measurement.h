@@ -4,7 +4,10 @@
 /// SACMODEL_CYLINDER, then a refinement that does not trust PCL's radius: PCL's optimiser can
 /// return a negative radius (PCL #5633) and a radius biased towards sqrt(r^2 + sigma^2)
 /// (PR #6338), so the radius is taken as |r| and then re-estimated as the mean radial distance of
-/// the inliers (selected by point distance alone) from the Levenberg-Marquardt-refined axis.
+/// the inliers (selected by point distance alone) from an axis refined by least squares in
+/// double precision (PCL's own optimiser works in float and stops ~0.1 mm short). On sparse
+/// stripe clouds the normals are poor, so the cross-section is also fitted as a circle
+/// (SACMODEL_CIRCLE2D) along the RANSAC axis, and the better-supported cylinder is kept.
 ///
 /// A cylinder is "found" only when its radius is determined: the inliers must cover an arc of
 /// the cross-section with points inside it, not just its two ends. Sparse stripe clouds sample a
@@ -81,9 +84,10 @@ struct CylinderMeasurementParams {
   /// where integral-image normals are undefined).
   double integral_min_fill = 0.5;
   bool refine_radius = true;   ///< |r|, LM on distance-selected inliers, mean radial distance
-/// With refine_radius: also try a least-squares fit over all candidates (the segment), started
-/// from the RANSAC model, and keep it when it has more inliers (see the implementation).
-bool segment_least_squares = true;
+/// With refine_radius: also fit the cross-section along the RANSAC axis as a circle
+/// (SACMODEL_CIRCLE2D) and keep that cylinder when it has more inliers; this is what finds
+/// the radius on sparse stripe clouds, whose normals make poor two-point hypotheses.
+bool cross_section_circle = true;
   std::size_t min_inliers = 30;
   double min_inlier_ratio = 0.1;
   double min_arc_rad = 0.26;   ///< 15 degrees of the cross-section must be covered

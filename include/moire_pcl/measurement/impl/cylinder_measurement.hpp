@@ -13,6 +13,9 @@
 #include <pcl/search/kdtree.h>
 #include <pcl/segmentation/sac_segmentation.h>
 
+#include <unsupported/Eigen/NonLinearOptimization>
+#include <unsupported/Eigen/NumericalDiff>
+
 #include <algorithm>
 #include <cmath>
 #include <memory>
@@ -50,6 +53,65 @@ inline double gridDensity(const pcl::Indices& idx, std::uint32_t width) {
     if (right && down) ++dense;
   }
   return static_cast<double>(dense) / static_cast<double>(idx.size());
+}
+
+/// Least squares cylinder in double precision on a minimal parametrisation around a current
+/// model (axis point c0, unit direction d0): x = (a, b, alpha, beta, r), c = c0 + a u + b v,
+/// d = normalise(d0 + alpha u + beta v); residual_i = |(p_i - c) x d| - r. PCL's own optimiser
+/// works in float on the 7 redundant coefficients and stops ~0.1 mm from the optimum on
+/// clouds half a metre from the origin; this is Eigen's Levenberg-Marquardt on 5 parameters.
+struct CylinderFunctor {
+  using Scalar = double;
+  enum { InputsAtCompileTime = Eigen::Dynamic, ValuesAtCompileTime = Eigen::Dynamic };
+  using InputType = Eigen::VectorXd;
+  using ValueType = Eigen::VectorXd;
+  using JacobianType = Eigen::MatrixXd;
+  CylinderFunctor(const std::vector<Eigen::Vector3d>& pts, const Eigen::Vector3d& c0_, const Eigen::Vector3d& d0_)
+      : p(pts), c0(c0_), d0(d0_), u(d0_.unitOrthogonal()), v(d0_.cross(u)) {}
+  int inputs() const { return 5; }
+  int values() const { return static_cast<int>(p.size()); }
+  void model(const Eigen::VectorXd& x, Eigen::Vector3d& c, Eigen::Vector3d& d) const {
+    c = c0 + x[0] * u + x[1] * v;
+    d = (d0 + x[2] * u + x[3] * v).normalized();
+  }
+  int operator()(const Eigen::VectorXd& x, Eigen::VectorXd& f) const {
+    Eigen::Vector3d c, d;
+    model(x, c, d);
+    for (std::size_t i = 0; i < p.size(); ++i) f[static_cast<Eigen::Index>(i)] = (p[i] - c).cross(d).norm() - x[4];
+    return 0;
+  }
+  const std::vector<Eigen::Vector3d>& p;
+  Eigen::Vector3d c0, d0, u, v;
+};
+
+/// Refines model m (7 PCL coefficients) on the points `in`; returns false when it cannot.
+template <typename PointT>
+bool refineCylinder(const pcl::PointCloud<PointT>& cloud, const pcl::Indices& in, Eigen::VectorXf& m) {
+  if (in.size() < 6) return false;
+  std::vector<Eigen::Vector3d> pts;
+  pts.reserve(in.size());
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (pcl::index_t i : in) {
+    pts.push_back(cloud.points[static_cast<std::size_t>(i)].getVector3fMap().template cast<double>());
+    mean += pts.back();
+  }
+  mean /= static_cast<double>(pts.size());
+  Eigen::Vector3d d0 = m.segment<3>(3).cast<double>().normalized();
+  Eigen::Vector3d c0 = m.head<3>().cast<double>();
+  c0 += d0 * d0.dot(mean - c0);  // axis point nearest the points' centroid
+  CylinderFunctor f(pts, c0, d0);
+  Eigen::NumericalDiff<CylinderFunctor> nd(f);
+  Eigen::LevenbergMarquardt<Eigen::NumericalDiff<CylinderFunctor>> lm(nd);
+  Eigen::VectorXd x(5);
+  x << 0, 0, 0, 0, std::abs(static_cast<double>(m[6]));
+  lm.minimize(x);
+  Eigen::Vector3d c, d;
+  f.model(x, c, d);
+  if (!x.allFinite() || !c.allFinite() || !d.allFinite()) return false;
+  m.head<3>() = c.cast<float>();
+  m.segment<3>(3) = d.cast<float>();
+  m[6] = static_cast<float>(std::abs(x[4]));
+  return true;
 }
 
 }  // namespace detail
@@ -209,20 +271,19 @@ CylinderResult CylinderMeasurement<PointT>::compute() const {
   };
   pcl::Indices inl;
   if (p.refine_radius) {
-    pcl::SampleConsensusModelCylinder<PointT, pcl::Normal> model(input_);  // LM on point distances only
-    // Alternating: select by distance, LM on the selection, radius = mean radial distance.
+    // Alternating: select by distance, least squares on the selection (double precision), radius =
+    // mean radial distance.
     auto polish = [&](Eigen::VectorXf m, pcl::Indices start) {
       pcl::Indices in = start.empty() ? selectInliers(m) : std::move(start);
-      for (int round = 0; round < 3; ++round) {
-        if (in.size() <= 7) break;
-        Eigen::VectorXf refined;
-        model.optimizeModelCoefficients(in, m, refined);
-        if (!refined.allFinite() || !(refined.segment<3>(3).norm() > 0)) break;
-        refined.segment<3>(3).normalize();
-        refined[6] = std::abs(refined[6]);
+      for (int round = 0; round < 4; ++round) {
+        Eigen::VectorXf refined = m;
+        if (!detail::refineCylinder(*input_, in, refined)) break;
         m = refined;
         m[6] = static_cast<float>(meanRadius(m, in));
-        in = selectInliers(m);
+        pcl::Indices next = selectInliers(m);
+        const bool same = next == in;
+        in = std::move(next);
+        if (same) break;
       }
       if (!in.empty()) m[6] = static_cast<float>(meanRadius(m, in));
       in = selectInliers(m);
@@ -231,11 +292,46 @@ CylinderResult CylinderMeasurement<PointT>::compute() const {
     auto best = polish(c, {});
     // RANSAC's hypotheses come from two points and their normals; on stripe clouds the normals
     // of the outer stripes are biased, and the best hypothesis may pass through two stripes only.
-    // A least-squares fit over the whole segment (the seed's surface fit), started from it,
-    // reaches the others; it is kept only when it explains more points.
-    if (p.segment_least_squares && best.second.size() < cand.size()) {
-      const auto alt = polish(best.first, cand);
-      if (alt.second.size() > best.second.size()) best = alt;
+    // Its axis direction is still good (normals rotated about the axis keep their cross product
+    // along it), so the cross-section is fitted on its own: the points projected along the axis,
+    // a circle by RANSAC (SACMODEL_CIRCLE2D; three stripes are three clusters on one circle).
+    // The result is kept when it explains more points.
+    if (p.cross_section_circle && best.second.size() < cand.size()) {
+      const Eigen::VectorXf& bm = best.first;
+      const Eigen::Vector3f d = Eigen::Vector3f(bm[3], bm[4], bm[5]).normalized(), u = d.unitOrthogonal(), v = d.cross(u);
+      Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+      for (pcl::index_t i : cand) mean += input_->points[static_cast<std::size_t>(i)].getVector3fMap().template cast<double>();
+      const Eigen::Vector3f o = (mean / static_cast<double>(cand.size())).cast<float>();
+      auto flat = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
+      flat->reserve(cand.size());
+      for (pcl::index_t i : cand) {
+        const Eigen::Vector3f q = input_->points[static_cast<std::size_t>(i)].getVector3fMap() - o;
+        flat->push_back(pcl::PointXYZ(q.dot(u), q.dot(v), 0.0f));
+      }
+      auto order2 = std::make_shared<pcl::Indices>(flat->size());
+      for (std::size_t i = 0; i < order2->size(); ++i) (*order2)[i] = static_cast<pcl::index_t>(i);
+      seedOrder(*order2, p.seed);
+      pcl::SACSegmentation<pcl::PointXYZ> circle;
+      circle.setModelType(pcl::SACMODEL_CIRCLE2D);
+      circle.setMethodType(pcl::SAC_RANSAC);
+      circle.setDistanceThreshold(p.distance_threshold_m);
+      circle.setMaxIterations(p.max_iterations);
+      circle.setProbability(p.probability);
+      circle.setRadiusLimits(p.radius_min_m, p.radius_max_m);
+      circle.setOptimizeCoefficients(true);
+      circle.setInputCloud(flat);
+      circle.setIndices(order2);
+      pcl::PointIndices cin;
+      pcl::ModelCoefficients cc;
+      circle.segment(cin, cc);
+      if (cc.values.size() == 3 && !cin.indices.empty() && std::isfinite(cc.values[2])) {
+        Eigen::VectorXf m(7);
+        m.head<3>() = o + cc.values[0] * u + cc.values[1] * v;
+        m.segment<3>(3) = d;
+        m[6] = std::abs(cc.values[2]);
+        const auto alt = polish(m, {});
+        if (alt.second.size() > best.second.size()) best = alt;
+      }
     }
     c = best.first;
     inl = std::move(best.second);
