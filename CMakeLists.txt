@@ -34,6 +34,8 @@ set(MOIRE_PCL_SOURCES
   src/simulation/virtual_rig.cpp
   src/simulation/paper_scenes.cpp
   src/evaluation/ground_truth_evaluator.cpp
+  src/evaluation/paper_experiments.cpp
+  src/evaluation/experiment_report.cpp
   src/measurement/plane_measurement.cpp
   src/measurement/cylinder_measurement.cpp
   src/measurement/width_measurement.cpp
