@@ -399,6 +399,12 @@ TEST(WidthMeasurement, StripeSampledBoxHasTheSamplingBounds) {
     }
   }
   ASSERT_GE(n_on_face, 2);
+  // A stray edge curve in front of the plane, far from the box (a shadow boundary taken for a
+  // light plane): it must not stretch the width.
+  for (int v = 40; v < 440; ++v) {
+    const double z = 0.52, x = -0.16, y = (v - cy) * z / f;
+    c->at(static_cast<int>(std::lround(f * x / z + cx)), v) = pt(Eigen::Vector3d(x, y, z));
+  }
   ShapeMeasurementParams p;
   p.width = true;
   ShapeMeasurement<pcl::PointXYZ> m(p);
@@ -409,6 +415,7 @@ TEST(WidthMeasurement, StripeSampledBoxHasTheSamplingBounds) {
   EXPECT_NEAR(r.width->sampling_interval_m, s, 1e-5);
   EXPECT_EQ(r.width->samples_per_slice, n_on_face);
   EXPECT_EQ(r.width->slices, 400u);
+  EXPECT_EQ(r.width->outlier_samples, 400u);  // the stray curve, one sample per row
   EXPECT_LE(r.width->width_m, W);
   EXPECT_GE(r.width->width_max_m, W);
   EXPECT_NEAR(r.width->width_estimate_m, W, s);

@@ -167,8 +167,16 @@ static void checkFigEight() {
   }
   for (auto& [method, v] : stdev) {
     std::sort(v.begin(), v.end());
-    for (std::size_t i = 1; i < v.size(); ++i) EXPECT_GT(v[i].second, v[i - 1].second) << method << ": std must grow with distance";
+    // eq. (4) grows with z^2 everywhere; fused depth may be worse very close in, where the bright
+    // plane saturates the camera, but the farthest plane is the least precise for both.
+    for (std::size_t i = 0; i + 1 < v.size(); ++i) {
+      EXPECT_GT(v.back().second, v[i].second) << method;
+      if (method == "stereo") EXPECT_GT(v[i + 1].second, v[i].second) << "eq. (4) std must grow with distance";
+    }
   }
+  const Row* near = find(rows, {{"method", "fused"}, {"distance_mm", "400.0"}});
+  ASSERT_TRUE(near);
+  EXPECT_GT(num(*near, "saturated_fraction"), 0.0);  // the reason it is given in the report
   for (std::size_t i = 0; i < stdev["fused"].size(); ++i) EXPECT_GT(stdev["stereo"][i].second, 5 * stdev["fused"][i].second);
 }
 

@@ -331,7 +331,8 @@ std::string markdown(const PaperExperimentResults& R, const std::string& assets_
        "is the point on the light plane that best explains both cameras;\n"
     << "- **stereo-moiré, eq. (4) depth** (`stereo`): the same correspondences, depth z = T f / d, the seed's own formula;\n\n"
     << "and measured by RANSAC (PCL `SACSegmentation`, `SACSegmentationFromNormals`): the rig's reference plane refitted "
-       "on the cloud, the object = the points off it by more than max(3 mm, 4 × its RMS), then the largest face "
+       "on the cloud, the object = the points in front of it by more than max(3 mm, 4 × its RMS) (for plain moiré "
+       "also those behind it, where its wrapped readings fall), then the largest face "
        "parallel to it (thickness, distance), a cylinder (radius |r| refined as the mean radial distance of its inliers), "
        "or the width across X (median span over image rows). Inlier thresholds follow each cloud's noise: 3 × the robust "
        "σ of the points near the reference plane, at least 1 mm for planes and 2 mm for cylinders. RANSAC runs with "
@@ -340,8 +341,8 @@ std::string markdown(const PaperExperimentResults& R, const std::string& assets_
   // ------------------------------------------------------------------------------ Fig. 8
   o << "## Fig. 8: a flat plane at " << md(R.fig8_distances_mm.front(), 0) << "–" << md(R.fig8_distances_mm.back(), 0) << " mm\n\n"
     << "![mean depth error and its standard deviation against the distance of a flat plane](" << asset("fig8.png") << ")\n\n"
-    << "| distance (mm) | eq. (4) mean error | eq. (4) std | fused mean error | fused std | plane fit error eq. (4) | plane fit error fused | points |\n"
-    << "|---|---|---|---|---|---|---|---|\n";
+    << "| distance (mm) | eq. (4) mean error | eq. (4) std | fused mean error | fused std | plane fit error eq. (4) | plane fit error fused | points | saturated pixels |\n"
+    << "|---|---|---|---|---|---|---|---|---|\n";
   auto fig8At = [&](double z, ExperimentMethod m) -> const Fig8Point* {
     for (const Fig8Point& p : R.fig8)
       if (p.distance_mm == z && p.method == m) return &p;
@@ -353,16 +354,19 @@ std::string markdown(const PaperExperimentResults& R, const std::string& assets_
     if (!s || !f) continue;
     o << "| " << md(z, 0) << " | " << signedMm(s->mean_error_mm, 3) << " | " << num(s->std_mm, 3) << " | " << signedMm(f->mean_error_mm, 3)
       << " | " << num(f->std_mm, 3) << " | " << signedMm(s->plane_error_mm, 3) << " | " << signedMm(f->plane_error_mm, 3) << " | "
-      << f->points << " |\n";
+      << f->points << " | " << num(100 * f->saturated, 1) << " % |\n";
   }
   {
     const double z0 = R.fig8_distances_mm.front(), z1 = R.fig8_distances_mm.back();
     const Fig8Point *s0 = fig8At(z0, ExperimentMethod::Stereo), *s1 = fig8At(z1, ExperimentMethod::Stereo);
     const Fig8Point *f0 = fig8At(z0, ExperimentMethod::Fused), *f1 = fig8At(z1, ExperimentMethod::Fused);
-    double max_mean = 0, max_plane = 0;
+    double max_se = 0, max_plane_fused = 0, max_plane_stereo = 0, fused_lo = INFINITY, fused_hi = -INFINITY;
     for (const Fig8Point& p : R.fig8) {
-      max_mean = std::max(max_mean, std::abs(p.mean_error_mm));
-      if (std::isfinite(p.plane_error_mm)) max_plane = std::max(max_plane, std::abs(p.plane_error_mm));
+      if (p.method == ExperimentMethod::Stereo && p.points > 1 && p.std_mm > 0)
+        max_se = std::max(max_se, std::abs(p.mean_error_mm) / (p.std_mm / std::sqrt(double(p.points))));
+      if (p.method == ExperimentMethod::Fused) fused_lo = std::min(fused_lo, p.mean_error_mm), fused_hi = std::max(fused_hi, p.mean_error_mm);
+      double& mp = p.method == ExperimentMethod::Fused ? max_plane_fused : max_plane_stereo;
+      if (std::isfinite(p.plane_error_mm)) mp = std::max(mp, std::abs(p.plane_error_mm));
     }
     o << "\n*Mean error* is the mean of (measured − true) depth along each point's pixel ray, *std* its standard deviation "
          "over the plane's points (both mm); *plane fit error* is the distance of the RANSAC plane minus the true distance.\n\n";
@@ -379,13 +383,27 @@ std::string markdown(const PaperExperimentResults& R, const std::string& assets_
         << "), and fused depth, which "
            "takes its accuracy from the projector "
         << rig.projector_offset_mm << " mm away instead of the " << rig.baseline_mm << " mm camera pair, from " << num(f0->std_mm, 3)
-        << " to " << num(f1->std_mm, 3) << " mm. Every mean stays within " << num(max_mean, 2)
-        << " mm of zero and every fitted plane within " << num(max_plane, 2)
-        << " mm of the true distance: the virtual rig has no calibration error, which on a real rig adds a bias that "
-           "averaging cannot remove. What is left at large distances is eq. (4)'s own: z = T f / d is convex in d, so "
-           "symmetric disparity noise gives a depth distribution with its mean beyond the true distance (eq. (4) mean "
-        << signedMm(s1->mean_error_mm, 2) << " mm at " << md(z1, 0)
-        << " mm) and its peak, which RANSAC finds, nearer (plane fit " << signedMm(s1->plane_error_mm, 2) << " mm).\n\n";
+        << " to " << num(f1->std_mm, 3) << " mm. Eq. (4)'s mean errors are within " << num(max_se, 1)
+        << " standard errors (std/√N) of zero, so no bias shows under its noise; fused depth has a small resolved bias of "
+        << signedMm(fused_lo, 3) << " to " << signedMm(fused_hi, 3)
+        << " mm, the reconstruction's own: the virtual rig has no calibration error, which on a real rig adds a bias that "
+           "averaging cannot remove. The planes fitted to the fused clouds are within "
+        << num(max_plane_fused, 2) << " mm of the true distance; those fitted to the eq. (4) clouds scatter by up to "
+        << num(max_plane_stereo, 2)
+        << " mm, because their inlier band (3σ of the cloud's noise) is wide and cuts a skewed distribution: z = T f / d "
+           "is convex in d, so symmetric disparity noise gives depths with a longer tail beyond the plane than before it.";
+    // Where fused depth is less precise closer in, say why (the near plane saturates the camera).
+    for (std::size_t k = 0; k + 1 < R.fig8_distances_mm.size(); ++k) {
+      const Fig8Point* a = fig8At(R.fig8_distances_mm[k], ExperimentMethod::Fused);
+      const Fig8Point* b = fig8At(R.fig8_distances_mm[k + 1], ExperimentMethod::Fused);
+      if (a && b && a->std_mm > b->std_mm && a->saturated > b->saturated)
+        o << " Fused depth is less precise at " << md(a->distance_mm, 0) << " mm (σ " << num(a->std_mm, 3) << " mm) than at "
+          << md(b->distance_mm, 0) << " mm (" << num(b->std_mm, 3) << " mm): that close the plane is bright enough to saturate "
+          << num(100 * a->saturated, 1) << " % of the camera's pixels (" << num(100 * b->saturated, 1)
+          << " %), which flattens the tops of the stripes and shifts their edges; the seed's sensor would need its exposure "
+             "set for the nearest object too.";
+    }
+    o << "\n\n";
   }
 
   // ------------------------------------------------------------------------------ Table I
@@ -530,7 +548,10 @@ std::string markdown(const PaperExperimentResults& R, const std::string& assets_
     o << "- **Diameter of the cylinder (70), span across X.** The projector, " << rig.projector_offset_mm
       << " mm to the right, lights only part of the front the cameras see: that part spans " << num(arc_x, 1)
       << " mm across X, so no sampling reaches 70. Spans " << joinValues(*wc) << " mm"
-      << (sweep ? ", mean span + s " + estimates(*wc) + " mm" : std::string()) << ", against the seed's " << joinSeed(*wc)
+      << (sweep ? ", mean span + s " + estimates(*wc) +
+                      " mm (the stripes' spacing across X varies over the curved surface, so span + s is only rough here)"
+                : std::string())
+      << ", against the seed's " << joinSeed(*wc)
       << ", which suggests the seed's cylinder was lit more fully (its projector position is not given).\n";
   if (fc) {
     std::vector<bool> found(fc->cells.size());
@@ -616,10 +637,10 @@ std::string markdown(const PaperExperimentResults& R, const std::string& assets_
 // ---------------------------------------------------------------------------------- CSV
 std::string fig8Csv(const PaperExperimentResults& R) {
   std::ostringstream o;
-  o << "distance_mm,method,points,mean_error_mm,std_mm,plane_error_mm\n";
+  o << "distance_mm,method,points,mean_error_mm,std_mm,plane_error_mm,saturated_fraction\n";
   for (const Fig8Point& p : R.fig8)
     o << num(p.distance_mm, 1) << "," << toString(p.method) << "," << p.points << "," << num(p.mean_error_mm, 4) << ","
-      << num(p.std_mm, 4) << "," << num(p.plane_error_mm, 4) << "\n";
+      << num(p.std_mm, 4) << "," << num(p.plane_error_mm, 4) << "," << num(p.saturated, 4) << "\n";
   return o.str();
 }
 
@@ -742,6 +763,12 @@ cv::Mat table2Plot(const PaperExperimentResults& R) {
   panels.push_back(widthPanel(findRow(R.table2, "paper-env1", "span across X"), "width of object 1 (80 mm)", nullptr));
   panels.push_back(widthPanel(findRow(R.table2, "paper-env2-94", "span across X"), "width of object 2, 94 mm variant", nullptr));
   Panel c = widthPanel(findRow(R.table2, "paper-cylinder", "span across X"), "diameter of the cylinder (70 mm)", nullptr);
+  {
+    const SeedRigParams rig;
+    Series lit = constSeries(xs, litVisibleExtentMm(0.5 * rig.baseline_mm, rig.reference_distance_mm - 95, 35, rig), "lit part");
+    lit.color = kMoire;
+    c.series.insert(c.series.begin() + 1, lit);
+  }
   if (const SweepRow* fit = findRow(R.table2, "paper-cylinder", "cylinder fit")) c.series.push_back(rowSeries(*fit, xs, "ours: 2r fit", kFit));
   panels.push_back(c);
   return drawGrid(panels, 3, cv::Size(470, 410));

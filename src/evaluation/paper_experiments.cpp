@@ -11,6 +11,8 @@
 
 #include <pcl/point_types.h>
 
+#include <opencv2/core.hpp>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -153,7 +155,8 @@ class Runner {
   }
 
   /// The measurement recipe (see the file comment of paper_experiments.h).
-  ShapeReport measure(const Frame& f, const Cloud::Ptr& cloud, bool thickness, bool cylinder, bool width) const {
+  ShapeReport measure(const Frame& f, const Cloud::Ptr& cloud, ExperimentMethod method, bool thickness, bool cylinder,
+                      bool width) const {
     const Eigen::Vector4d rp = *f.setup.rig.referencePlane();
     const Eigen::Vector4f prior(static_cast<float>(rp[0]), static_cast<float>(rp[1]), static_cast<float>(rp[2]),
                                 static_cast<float>(rp[3] * 1e-3));
@@ -163,7 +166,9 @@ class Runner {
     p.thickness = thickness;
     p.cylinder = cylinder;
     p.width = width;
-    p.object_both_sides = true;  // wrapped plain-moire readings lie behind the plane; nothing else does
+    // Plain moire puts the parts of an object more than half an order high behind the plane (the
+    // wrap); for it those points are part of what it measured. Nothing else lies there.
+    p.object_both_sides = method == ExperimentMethod::PlainMoire;
     p.plane.distance_threshold_m = std::clamp(3 * sigma, 1e-3, 15e-3);
     p.plane.reference_band_m = std::max(10e-3, 2 * p.plane.distance_threshold_m);
     p.cylinder_params.distance_threshold_m = std::max(2e-3, 3 * sigma);
@@ -190,6 +195,12 @@ class Runner {
         Fig8Point pt;
         pt.distance_mm = z;
         pt.method = m;
+        {
+          double top = 0;
+          cv::minMaxLoc(f.frame.left.front(), nullptr, &top);
+          const double full = f.frame.left.front().depth() == CV_16U ? 65535 : 255;
+          pt.saturated = top >= full ? cv::countNonZero(f.frame.left.front() == full) / static_cast<double>(f.frame.left.front().total()) : 0.0;
+        }
         double s = 0, s2 = 0;
         std::size_t n = 0;
         for (const EdgeMatch& em : matches) {
@@ -262,7 +273,7 @@ class Runner {
       row.seed_moire_mm = kSeedTable1[k][1];
       row.seed_proposed_mm = kSeedTable1[k][2];
       for (ExperimentMethod m : {ExperimentMethod::PlainMoire, ExperimentMethod::Fused, ExperimentMethod::Stereo}) {
-        const ShapeReport r = measure(f, reconstruct(f, m), k < 2, k == 2, false);
+        const ShapeReport r = measure(f, reconstruct(f, m), m, k < 2, k == 2, false);
         const MeasuredValue v = k < 2 ? thicknessOf(r) : radiusOf(r);
         (m == ExperimentMethod::PlainMoire ? row.moire : m == ExperimentMethod::Fused ? row.fused : row.stereo) = v;
         say("[table1] " + row.quantity + " (" + row.scene + "), " + toString(m) + ": " + fmt(v.value_mm) + " mm (real " +
@@ -312,7 +323,7 @@ class Runner {
         for (int ph = 0; ph <= (phases > 1 ? phases : 0); ++ph) {
           const double phase = ph == 0 ? 0.3 : static_cast<double>(ph - 1) / phases;
           const Frame& f = render(s.scene, sceneParams(fw, 13, phase));
-          const ShapeReport r = measure(f, reconstruct(f, ExperimentMethod::Fused), false, cyl && ph == 0, true);
+          const ShapeReport r = measure(f, reconstruct(f, ExperimentMethod::Fused), ExperimentMethod::Fused, false, cyl && ph == 0, true);
           const MeasuredValue w = widthOf(r);
           if (ph == 0) {
             cell.value = w;
@@ -396,7 +407,7 @@ class Runner {
           const Cloud::Ptr cloud = reconstruct(f, methods[mi], nullptr, nullptr, &stats);
           const std::string sc = scene;
           const bool planes = sc == "paper-env1" || sc == "paper-env2";
-          const ShapeReport r = measure(f, cloud, planes, !planes, sc == "paper-cylinder");
+          const ShapeReport r = measure(f, cloud, methods[mi], planes, !planes, sc == "paper-cylinder");
           for (std::size_t k = 0; k < ns; ++k) {
             if (specs[k].scene != sc) continue;
             SweepCell cell;

@@ -154,7 +154,9 @@ std::string formatText(const ShapeReport& r) {
       s << "width: not found (" << w.reason << ")\n";
     } else {
       s << "width across " << vec(w.direction, 1.0, 3) << ": " << num(w.width_m * kMm, 2) << " mm (median span over " << w.slices
-        << " slices, " << num(w.samples_per_slice, 0) << " samples each)";
+        << " slices, " << num(w.samples_per_slice, 0) << " samples each";
+      if (w.outlier_samples) s << "; " << w.outlier_samples << " samples apart from the object left out";
+      s << ")";
       if (std::isfinite(w.sampling_interval_m))
         s << "; stripe sampling every " << num(w.sampling_interval_m * kMm, 2) << " mm: the true width lies in ["
           << num(w.width_m * kMm, 1) << ", " << num(w.width_max_m * kMm, 1) << "] mm, estimate " << num(w.width_estimate_m * kMm, 1)
@@ -203,6 +205,7 @@ std::string formatJson(const ShapeReport& r) {
     j.value("width_estimate_mm", w.width_estimate_m * kMm).value("width_max_mm", w.width_max_m * kMm);
     j.value("span_min_mm", w.span_min_m * kMm).value("span_max_mm", w.span_max_m * kMm);
     j.value("samples_per_slice", w.samples_per_slice, 1).integer("slices", w.slices).integer("points", w.points);
+    j.integer("outlier_samples", w.outlier_samples);
     j.close();
   }
   j.close();

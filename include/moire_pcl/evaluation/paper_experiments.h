@@ -7,7 +7,8 @@
 /// levels, reconstructs it (plain moire, or stereo-moire with fused or eq. 4 depth) and measures
 /// the cloud with ShapeMeasurement against the rig's reference plane (refined on the cloud).
 /// Inlier thresholds follow each cloud's own noise: 3 x the robust sigma of the points near the
-/// reference plane, at least 1 mm (planes) and 2 mm (cylinders).
+/// reference plane, at least 1 mm (planes) and 2 mm (cylinders). For plain moire the object also
+/// includes the points behind the reference plane (where its wrapped readings fall).
 #include "moire_pcl/measurement/measurement_common.h"
 
 #include <functional>
@@ -52,6 +53,7 @@ struct Fig8Point {
   double mean_error_mm = kNaN;   ///< mean of (measured z - true z) along the pixel rays
   double std_mm = kNaN;          ///< its standard deviation
   double plane_error_mm = kNaN;  ///< fitted plane distance minus the true distance
+  double saturated = 0;          ///< fraction of the left image's pixels at the top grey level
 };
 
 /// Table I: one dimension, three methods.

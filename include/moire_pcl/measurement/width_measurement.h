@@ -12,7 +12,9 @@
 /// holds the samples a, a + s, ..., so the span misses between 0 and 2 s of it (a part < s at
 /// each side): W lies in [span, span + 2 s], and span + s is the unbiased estimate for a random
 /// stripe phase (error up to +-s). The result carries all three; an object narrower than s may
-/// hold a single sample per slice (span 0). Parts of the object that the projector does not light
+/// hold a single sample per slice (span 0). Samples separated from the rest of their slice by more
+/// than `max_gap_intervals` intervals (another object, a stray edge) are left out and counted.
+/// Parts of the object that the projector does not light
 /// (the shadowed side of a cylinder) hold no samples at all, which no sampling correction fixes.
 #include "moire_pcl/measurement/measurement_common.h"
 
@@ -37,6 +39,7 @@ struct WidthResult {
   double samples_per_slice = kNaN;    ///< median number of distinct samples in a slice
   std::size_t slices = 0;             ///< slices measured
   std::size_t points = 0;             ///< finite points used
+  std::size_t outlier_samples = 0;    ///< samples left out: apart from the slice's main group
 };
 
 /// Settings of WidthMeasurement (cloud units: metres).
@@ -50,6 +53,10 @@ struct WidthMeasurementParams {
   double slice_m = 2e-3;
   bool slice_by_row = true;  ///< organized clouds: one slice per image row
   double merge_m = 1e-3;     ///< positions closer than this are one sample (one stripe edge)
+  /// In a slice, samples farther than this many sampling intervals from their neighbours start a
+  /// new group, and only the group with the most samples is measured (a stray edge far from the
+  /// object must not stretch its width); 0 keeps every sample.
+  double max_gap_intervals = 2.5;
   std::size_t min_slices = 5;  ///< fewer slices with points: "not found"
 };
 

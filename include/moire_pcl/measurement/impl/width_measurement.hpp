@@ -35,8 +35,8 @@ template <typename PointT>
 void WidthMeasurement<PointT>::setParams(const Params& p) {
   if (!(p.direction.norm() > 0) || !p.direction.allFinite())
     throw ParameterError("WidthMeasurement: the direction must be a non-zero vector");
-  if (!(p.slice_m > 0) || !(p.merge_m >= 0))
-    throw ParameterError("WidthMeasurement: slice_m > 0 and merge_m >= 0 are required");
+  if (!(p.slice_m > 0) || !(p.merge_m >= 0) || !(p.max_gap_intervals >= 0))
+    throw ParameterError("WidthMeasurement: slice_m > 0, merge_m >= 0 and max_gap_intervals >= 0 are required");
   const Eigen::Vector3f d = p.direction.normalized();
   if (!(p.slice_axis - p.slice_axis.dot(d) * d).allFinite() || !((p.slice_axis - p.slice_axis.dot(d) * d).norm() > 1e-6f))
     throw ParameterError("WidthMeasurement: the slice axis must not be parallel to the direction");
@@ -64,11 +64,12 @@ WidthResult WidthMeasurement<PointT>::compute() const {
                             : static_cast<long>(std::floor(static_cast<double>(x.dot(s)) / p.slice_m));
     slices[key].push_back(static_cast<double>(x.dot(d)));
   }
-  std::vector<double> spans, gaps, counts;
+  // Distinct samples per slice: runs of positions closer than merge_m are one stripe edge.
+  std::vector<std::vector<double>> samples;
+  samples.reserve(slices.size());
   for (auto& [key, pos] : slices) {
     std::sort(pos.begin(), pos.end());
-    // Distinct samples: runs closer than merge_m are one stripe edge.
-    std::vector<double> samples;
+    std::vector<double> sm;
     double run_sum = pos.front();
     int run_n = 1;
     for (std::size_t k = 1; k <= pos.size(); ++k) {
@@ -77,19 +78,42 @@ WidthResult WidthMeasurement<PointT>::compute() const {
         ++run_n;
         continue;
       }
-      samples.push_back(run_sum / run_n);
+      sm.push_back(run_sum / run_n);
       if (k < pos.size()) {
         run_sum = pos[k];
         run_n = 1;
       }
     }
-    spans.push_back(samples.back() - samples.front());
-    counts.push_back(static_cast<double>(samples.size()));
-    if (samples.size() >= 2) {
-      std::vector<double> g;
-      for (std::size_t k = 1; k < samples.size(); ++k) g.push_back(samples[k] - samples[k - 1]);
-      gaps.push_back(detail::median(g));
-    }
+    samples.push_back(std::move(sm));
+  }
+  auto medianGap = [](const std::vector<double>& sm) {
+    std::vector<double> g;
+    for (std::size_t k = 1; k < sm.size(); ++k) g.push_back(sm[k] - sm[k - 1]);
+    return detail::median(g);
+  };
+  // The sampling interval over all slices, then each slice's main group of samples.
+  if (p.max_gap_intervals > 0) {
+    std::vector<double> all_gaps;
+    for (const auto& sm : samples)
+      if (sm.size() >= 2) all_gaps.push_back(medianGap(sm));
+    const double s0 = detail::median(all_gaps);
+    if (std::isfinite(s0) && s0 > 0)
+      for (auto& sm : samples) {
+        std::size_t best_first = 0, best_n = 0, first = 0;
+        for (std::size_t k = 1; k <= sm.size(); ++k)
+          if (k == sm.size() || sm[k] - sm[k - 1] > p.max_gap_intervals * s0) {
+            if (k - first > best_n) best_first = first, best_n = k - first;
+            first = k;
+          }
+        r.outlier_samples += sm.size() - best_n;
+        sm = std::vector<double>(sm.begin() + static_cast<long>(best_first), sm.begin() + static_cast<long>(best_first + best_n));
+      }
+  }
+  std::vector<double> spans, gaps, counts;
+  for (const auto& sm : samples) {
+    spans.push_back(sm.back() - sm.front());
+    counts.push_back(static_cast<double>(sm.size()));
+    if (sm.size() >= 2) gaps.push_back(medianGap(sm));
   }
   r.slices = spans.size();
   if (spans.size() < std::max<std::size_t>(1, p.min_slices)) {
@@ -97,11 +121,12 @@ WidthResult WidthMeasurement<PointT>::compute() const {
     m << "no width: " << spans.size() << (by_row ? " image rows" : " slices") << " hold object points (" << idx.size()
       << " points; need at least " << std::max<std::size_t>(1, p.min_slices) << ")";
     const Eigen::Vector3f dd = r.direction;
-    const std::size_t pts = r.points, sl = r.slices;
+    const std::size_t pts = r.points, sl = r.slices, out = r.outlier_samples;
     r = WidthResult();
     r.direction = dd;
     r.points = pts;
     r.slices = sl;
+    r.outlier_samples = out;
     r.reason = m.str();
     return r;
   }
