@@ -42,6 +42,12 @@ set(MOIRE_PCL_SOURCES
   src/calibration/projector_calibrator.cpp
   src/evaluation/ground_truth_evaluator.cpp
   src/evaluation/disparity_comparison.cpp
+  src/evaluation/paper_experiments.cpp
+  src/evaluation/experiment_report.cpp
+  src/measurement/plane_measurement.cpp
+  src/measurement/cylinder_measurement.cpp
+  src/measurement/width_measurement.cpp
+  src/measurement/shape_measurement.cpp
   src/io/image_io.cpp
   src/io/cloud_io.cpp
   src/io/frame_source.cpp
