@@ -67,14 +67,15 @@ cv::Mat GrayCodeStereo::disparity(const GrayCodeSequence& left_in, const GrayCod
       const auto it = right.find(id(b));
       if (it != right.end() && seen[id(b)] == 1) pts.push_back({b.x, b.x - it->second, id(b)});
     }
-    // Bridge two boundaries only when they enclose one code (their ids are neighbours) and the
-    // disparity changes smoothly between them: no interpolation across a missing code or a jump.
+    // Bridge two boundaries when at most a few codes are missing between them (a pixel too weak
+    // to decode removes its code) and the disparity changes smoothly: never across a jump.
     float* row = disp.ptr<float>(v);
     for (size_t k = 0; k + 1 < pts.size(); ++k) {
       const Pt& p0 = pts[k];
       const Pt& p1 = pts[k + 1];
       const float gap = p1.x - p0.x;
-      if (std::abs((p1.id >> 1) - (p0.id >> 1)) != 1 || gap > max_gap || gap <= 0) continue;
+      const long codes = std::abs((p1.id >> 1) - (p0.id >> 1));
+      if (codes < 1 || codes > 4 || gap > max_gap || gap <= 0) continue;
       if (std::abs(p1.d - p0.d) > max_jump + max_slope * gap) continue;
       for (int x = static_cast<int>(std::ceil(p0.x)); x <= static_cast<int>(std::floor(p1.x)); ++x)
         row[x] = p0.d + (p1.d - p0.d) * (x - p0.x) / gap;

@@ -91,8 +91,18 @@ void StripeStereoReconstructor::matchRow(int v, Workspace& ws) const {
     ncand.resize(nr);
     partner.resize(nr);
   }
+  // Left-right check: how many right edges each left edge could pair with. A pair is an anchor
+  // only when it is the one candidate both ways, counted on geometry alone (type and window):
+  // the intensity check may veto a pair but must not make one unique by removing the true
+  // partner (a stripe clipped differently in the two images, at the border of the lit area).
+  thread_local std::vector<int> rcount;
+  thread_local std::vector<int> ngeom;
+  if (rcount.size() < static_cast<size_t>(nl)) rcount.resize(nl);
+  if (ngeom.size() < static_cast<size_t>(nr)) ngeom.resize(nr);
+  std::fill(rcount.begin(), rcount.begin() + nl, 0);
   for (int j = 0; j < nr; ++j) {
     ncand[j] = 0;
+    ngeom[j] = 0;
     partner[j] = -1;
     const StripeEdge& er = re[j];
     const double lo = er.x + d_min_, hi = er.x + d_max_;
@@ -100,41 +110,63 @@ void StripeStereoReconstructor::matchRow(int v, Workspace& ws) const {
     for (int i = static_cast<int>(it - le); i < nl && le[i].x <= hi; ++i) {
       const StripeEdge& el = le[i];
       if (el.type != er.type) continue;
+      ++ngeom[j];
+      ++rcount[i];
       if (el.contrast > ratio * er.contrast || er.contrast > ratio * el.contrast || el.bright > ratio * er.bright ||
           er.bright > ratio * el.bright)
         continue;
       if (ncand[j] < kMax) cands[j][ncand[j]] = i;
       ++ncand[j];
     }
-    if (ncand[j] == 1) partner[j] = cands[j][0];
   }
-  // Neighbour evidence: an ambiguous edge takes the candidate whose index offset (i - j) its
-  // nearest resolved neighbours along the row share; disagreeing neighbours leave it open.
+  for (int j = 0; j < nr; ++j)
+    if (ngeom[j] == 1 && ncand[j] == 1 && rcount[cands[j][0]] == 1) partner[j] = cands[j][0];
+  // Neighbour evidence: an ambiguous edge takes the candidate whose disparity continues its
+  // nearest resolved neighbours' along the row (a surface is continuous between neighbouring
+  // stripes), when that candidate is within a quarter of the candidates' spacing (one stripe
+  // period) of them and the neighbours on both sides agree; otherwise it stays open.
+  auto disp = [&](int j, int i) { return le[i].x - re[j].x; };
   for (bool changed = true; changed;) {
     changed = false;
     for (int j = 0; j < nr; ++j) {
-      if (partner[j] >= 0 || ncand[j] < 2 || ncand[j] > maxc) continue;
-      int off_l = INT_MIN, off_r = INT_MIN;
-      for (int k = j - 1; k >= 0; --k)
-        if (partner[k] >= 0) {
-          off_l = partner[k] - k;
-          break;
+      if (partner[j] >= 0 || ncand[j] < 1 || ncand[j] > maxc) continue;
+      const int nc = std::min(ncand[j], kMax);
+      // One stripe period: the spacing of this edge's candidates, or with a single candidate the
+      // distance from it to the nearest same-type edge of the left row.
+      float spacing = 1e9f;
+      for (int c = 1; c < nc; ++c) spacing = std::min(spacing, disp(j, cands[j][c]) - disp(j, cands[j][c - 1]));
+      if (nc == 1) {
+        const int i = cands[j][0];
+        for (int k = std::max(0, i - 3); k < std::min(nl, i + 4); ++k)
+          if (k != i && le[k].type == le[i].type) spacing = std::min(spacing, std::abs(le[k].x - le[i].x));
+      }
+      if (!(spacing < 1e8f)) continue;
+      // Resolved neighbours along the row, no farther than 1.5 periods: beyond that the surface
+      // between them is not known to be continuous.
+      int kl = -1, kr = -1;
+      for (int k = j - 1; k >= 0 && kl < 0; --k)
+        if (partner[k] >= 0) kl = k;
+      for (int k = j + 1; k < nr && kr < 0; ++k)
+        if (partner[k] >= 0) kr = k;
+      if (kl >= 0 && re[j].x - re[kl].x > 1.5f * spacing) kl = -1;
+      if (kr >= 0 && re[kr].x - re[j].x > 1.5f * spacing) kr = -1;
+      int pick = -2;  // -2: no evidence yet, -1: conflicting evidence
+      for (int k : {kl, kr}) {
+        if (k < 0) continue;
+        const float dk = disp(k, partner[k]);
+        int best = -1;
+        float bd = 1e9f;
+        for (int c = 0; c < nc; ++c) {
+          const float e = std::abs(disp(j, cands[j][c]) - dk);
+          if (e < bd) {
+            bd = e;
+            best = cands[j][c];
+          }
         }
-      for (int k = j + 1; k < nr; ++k)
-        if (partner[k] >= 0) {
-          off_r = partner[k] - k;
-          break;
-        }
-      if (off_l == INT_MIN && off_r == INT_MIN) continue;
-      if (off_l != INT_MIN && off_r != INT_MIN && off_l != off_r) continue;
-      const int off = off_l != INT_MIN ? off_l : off_r;
-      int pick = -1, hits = 0;
-      for (int c = 0; c < std::min(ncand[j], kMax); ++c)
-        if (cands[j][c] - j == off) {
-          pick = cands[j][c];
-          ++hits;
-        }
-      if (hits == 1) {
+        const int vote = bd <= 0.25f * spacing ? best : -1;
+        pick = pick == -2 ? vote : (pick == vote ? pick : -1);
+      }
+      if (pick >= 0) {
         partner[j] = pick;
         changed = true;
       }

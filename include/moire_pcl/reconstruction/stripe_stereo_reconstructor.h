@@ -3,10 +3,11 @@
 /// cannot be modelled). Correspondence uses what the two images alone give: the edge type
 /// (rising/falling), the disparity window of the working depth range, the paper's intensity
 /// check, the order along the row (C2) and continuity with the neighbouring edges. Stripes repeat,
-/// so a window wider than one stripe period holds several candidates of the same type; such an
-/// edge is resolved only when its resolved neighbours agree on one of them (the same index
-/// offset between the two images' edge lists), otherwise it is left out and counted. Depth is
-/// eq. (4), z = T f / d.
+/// so a window wider than one stripe period holds several candidates of the same type. Anchors
+/// are pairs that are each other's only candidate (a left-right check); an ambiguous edge is
+/// resolved only when its resolved neighbours along the row agree on the candidate that continues
+/// their disparity (within a quarter stripe period), otherwise it is left out and counted. Depth
+/// is eq. (4), z = T f / d.
 #include "moire_pcl/common/stereo_frame.h"
 #include "moire_pcl/fringe/stripe_edge_detector.h"
 #include "moire_pcl/geometry/rectification.h"

@@ -1,0 +1,178 @@
+// moire_dataset: run the reconstruction on a dataset folder that someone else recorded, through
+// a layout file that says which of its files are which (io/dataset_layout.h); no renaming.
+//
+//   moire_dataset --layout data/layouts/zzk-graycode-plane.yml --root DIR --list
+//   moire_dataset --layout ... --root DIR --shot bit6 --out bit6.pcd --compare
+//   moire_dataset --layout ... --root DIR --graycode --out gray.pcd --disparity-png d.png
+#include "moire_pcl/common/exceptions.h"
+#include "moire_pcl/evaluation/disparity_comparison.h"
+#include "moire_pcl/io/cloud_io.h"
+#include "moire_pcl/io/dataset_layout.h"
+#include "moire_pcl/io/image_io.h"
+#include "moire_pcl/measurement/plane_measurement.h"
+#include "moire_pcl/reconstruction/gray_code_stereo.h"
+#include "moire_pcl/reconstruction/stripe_stereo_reconstructor.h"
+
+#include <boost/program_options.hpp>
+
+#include <opencv2/imgproc.hpp>
+
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+
+namespace po = boost::program_options;
+using namespace moire_pcl;
+
+namespace {
+
+struct Options {
+  std::string layout, root, shot, out, preview, disparity_png, residual_png;
+  bool list = false, graycode = false, compare = false, normalize = false, centroid = false;
+  double min_depth = 150, max_depth = 3000;
+};
+
+// A RANSAC plane through a cloud (metres), reported in mm, with the normal's angle to another.
+void reportPlane(const char* what, const pcl::PointCloud<pcl::PointXYZ>::Ptr& cloud, PlaneResult& plane) {
+  PlaneMeasurement<pcl::PointXYZ>::Params p;
+  p.distance_threshold_m = 3e-3;
+  PlaneMeasurement<pcl::PointXYZ> m(p);
+  m.setInputCloud(cloud);
+  plane = m.compute();
+  if (!plane.success) {
+    std::printf("%s: no plane found (%s)\n", what, plane.reason.c_str());
+    return;
+  }
+  const Eigen::Vector4f& c = plane.coefficients;
+  std::printf("%s plane: normal (%.4f %.4f %.4f), distance %.1f mm, inlier RMS %.3f mm, %.1f %% inliers\n", what, c[0],
+              c[1], c[2], 1e3 * std::abs(c[3]), 1e3 * plane.rms_m, 100 * plane.inlier_ratio);
+}
+
+int run(const Options& o) {
+  if (o.layout.empty()) throw ParameterError("--layout FILE is required");
+  const DatasetLayout layout = DatasetLayout::load(o.layout);
+  if (o.list) {
+    std::cout << "layout " << layout.name() << ": " << (layout.rig().hasProjector() ? "projector calibrated" : "cameras only")
+              << (layout.hasWhiteBlack() ? ", white/black frames" : "") << (layout.hasGrayCode() ? ", Gray code" : "")
+              << "\nshots:";
+    for (const auto& [name, k] : layout.shots()) std::cout << " " << name << "=" << k;
+    std::cout << "\n";
+    return 0;
+  }
+  if (o.root.empty()) throw ParameterError("--root DIR (the dataset folder) is required");
+  if (o.shot.empty() == !o.graycode) throw ParameterError("give one of --shot NAME or --graycode");
+
+  // The Gray-code reference, when asked for or when it is the output.
+  cv::Mat reference;
+  pcl::PointCloud<pcl::PointXYZ>::Ptr ref_cloud;
+  const bool need_gray = o.graycode || o.compare;
+  if (need_gray) {
+    GrayCodeStereo::Params gp;
+    if (o.centroid) gp.method = GrayCodeStereo::Params::Method::CodeCentroid;
+    const GrayCodeStereo gray(layout.rig(), gp);
+    reference = gray.disparity(layout.grayCode(o.root, true), layout.grayCode(o.root, false));
+    ref_cloud = gray.cloud(reference);
+    std::size_t n = 0;
+    for (const auto& p : *ref_cloud) n += std::isfinite(p.z);
+    std::printf("Gray code: %zu pixels with a disparity\n", n);
+  }
+  if (o.graycode) {
+    if (!o.out.empty()) savePCDAtomic(o.out, *ref_cloud);
+    if (!o.disparity_png.empty()) {
+      cv::Mat z = depthImage(*ref_cloud);
+      writeImageAtomic(o.disparity_png, colorizeDepth(z, 0, 0, 0));
+    }
+    if (o.compare) {
+      PlaneResult plane;
+      reportPlane("Gray code", ref_cloud, plane);
+    }
+    return 0;
+  }
+
+  StripeStereoReconstructor::Params p;
+  p.min_depth_mm = o.min_depth;
+  p.max_depth_mm = o.max_depth;
+  const StripeStereoReconstructor rec(layout.rig(), p);
+  const StereoFrame frame = layout.shot(o.root, o.shot, o.normalize);
+  StripeStereoReconstructor::Workspace ws;
+  pcl::PointCloud<pcl::PointXYZ>::Ptr cloud(new pcl::PointCloud<pcl::PointXYZ>);
+  rec.reconstruct(frame, *cloud, ws);
+  const auto& s = ws.stats();
+  std::printf("shot %s (frame %u): edges %zu left / %zu right, %zu points, %zu ambiguous, %zu without candidate, %zu "
+              "conflicts (disparity window %.1f .. %.1f px)\n",
+              o.shot.c_str(), frame.seq, s.left_edges, s.right_edges, s.matched, s.ambiguous, s.no_candidate, s.conflicts,
+              rec.minDisparity(), rec.maxDisparity());
+  if (o.compare) {
+    const DisparityAgreement a = compareWithDisparity(ws.matches(), reference);
+    std::printf("vs Gray code: %zu compared, %.2f %% within 1 px, median |diff| %.3f px, mean %+.3f px, %zu whole-stripe "
+                "errors (> 5 px)\n",
+                a.compared, 100 * a.withinRatio(), a.median_abs_px, a.mean_px, a.order_errors);
+    PlaneResult plane, ref_plane;
+    reportPlane("single shot", cloud, plane);
+    reportPlane("Gray code", ref_cloud, ref_plane);
+    if (plane.success && ref_plane.success) {
+      const double cosang = std::abs(plane.coefficients.head<3>().dot(ref_plane.coefficients.head<3>()));
+      std::printf("normal angle between the two planes: %.3f deg\n", std::acos(std::min(1.0, cosang)) * 180 / M_PI);
+    }
+    if (!o.residual_png.empty() && plane.success) {
+      // Signed distance of each point to the single shot's plane, +-3 RMS mapped to blue..red.
+      cv::Mat z(cloud->height, cloud->width, CV_32F, cv::Scalar(std::nanf("")));
+      const double span = 3 * plane.rms_m;
+      for (std::uint32_t v = 0; v < cloud->height; ++v)
+        for (std::uint32_t u = 0; u < cloud->width; ++u) {
+          const auto& q = cloud->at(u, v);
+          if (std::isfinite(q.z)) z.at<float>(v, u) = q.getVector4fMap().dot(plane.coefficients);
+        }
+      writeImageAtomic(o.residual_png, colorizeDepth(z, -span, span, 1));
+    }
+  }
+  if (!o.out.empty()) savePCDAtomic(o.out, *cloud);
+  if (!o.preview.empty())
+    writeImageAtomic(o.preview, makePreview(frame.left[0], frame.right[0], colorizeDepth(depthImage(*cloud), 0, 0, 2),
+                                            "stripe stereo depth (near = red)"));
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Options o;
+  po::options_description opts("moire_dataset options");
+  opts.add_options()
+      ("help,h", "print this help")
+      ("layout", po::value(&o.layout), "layout file: which files of the dataset are which")
+      ("root", po::value(&o.root), "the dataset folder")
+      ("list", po::bool_switch(&o.list), "list the layout's shots")
+      ("shot", po::value(&o.shot), "single-shot stripe frame: a shot name of the layout or a frame number")
+      ("graycode", po::bool_switch(&o.graycode), "dense Gray-code stereo instead")
+      ("centroid", po::bool_switch(&o.centroid), "Gray code: match code centroids (the classic integer method)")
+      ("normalize", po::bool_switch(&o.normalize), "normalise the shot by the white/black frames")
+      ("compare", po::bool_switch(&o.compare), "compare with the Gray-code decode and fit planes")
+      ("min-depth", po::value(&o.min_depth)->default_value(o.min_depth), "working range, mm")
+      ("max-depth", po::value(&o.max_depth)->default_value(o.max_depth), "working range, mm")
+      ("out,o", po::value(&o.out), "output cloud (.pcd)")
+      ("preview", po::value(&o.preview), "panel left | right | depth (PNG)")
+      ("disparity-png", po::value(&o.disparity_png), "Gray code: colour-mapped depth (PNG)")
+      ("residual-png", po::value(&o.residual_png), "with --compare: residuals to the fitted plane (PNG)");
+  try {
+    po::variables_map vm;
+    po::store(po::parse_command_line(argc, argv, opts), vm);
+    if (vm.count("help")) {
+      std::cout << "moire_dataset: reconstruct frames of a recorded dataset through a layout file.\n\n" << opts;
+      return 0;
+    }
+    po::notify(vm);
+  } catch (const po::error& e) {
+    std::cerr << "moire_dataset: " << e.what() << " (see --help)\n";
+    return 2;
+  }
+  try {
+    return run(o);
+  } catch (const ParameterError& e) {
+    std::cerr << "moire_dataset: " << e.what() << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "moire_dataset: " << e.what() << "\n";
+    return 1;
+  }
+}

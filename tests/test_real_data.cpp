@@ -1,0 +1,185 @@
+// Real stripe images the virtual rig did not make: ../shared/data/real/zzk-graycode-plane, a
+// rectified 1280x720 pair of a projector throwing a 12-bit Gray code on a flat wall (~383 mm).
+// Read its PROVENANCE.md. Skipped when the folder is absent; nothing of it is in the repository.
+#include "moire_pcl/evaluation/disparity_comparison.h"
+#include "moire_pcl/io/dataset_layout.h"
+#include "moire_pcl/measurement/plane_measurement.h"
+#include "moire_pcl/reconstruction/gray_code_stereo.h"
+#include "moire_pcl/reconstruction/stripe_stereo_reconstructor.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+
+using namespace moire_pcl;
+namespace fs = std::filesystem;
+
+namespace {
+
+const std::string kRoot = std::string(MOIRE_SHARED_DATA_DIR) + "/zzk-graycode-plane";
+const std::string kLayout = std::string(MOIRE_SOURCE_DIR) + "/data/layouts/zzk-graycode-plane.yml";
+
+bool haveData() { return fs::exists(kRoot + "/frames/13-left.png") && fs::exists(kRoot + "/reference/disparity.npy"); }
+
+// The author's disparity (numpy float32, 720 x 1280, C order; 0 = invalid).
+cv::Mat loadReference() {
+  std::ifstream f(kRoot + "/reference/disparity.npy", std::ios::binary);
+  char magic[6];
+  f.read(magic, 6);
+  unsigned char ver[2];
+  f.read(reinterpret_cast<char*>(ver), 2);
+  std::uint16_t hlen = 0;
+  f.read(reinterpret_cast<char*>(&hlen), 2);
+  std::string header(hlen, ' ');
+  f.read(&header[0], hlen);
+  if (header.find("'<f4'") == std::string::npos || header.find("(720, 1280)") == std::string::npos) return cv::Mat();
+  cv::Mat m(720, 1280, CV_32F);
+  f.read(reinterpret_cast<char*>(m.data), 720 * 1280 * 4);
+  return f ? m : cv::Mat();
+}
+
+struct Fixture {
+  DatasetLayout layout = DatasetLayout::load(kLayout);
+  cv::Mat gray_disparity;
+  pcl::PointCloud<pcl::PointXYZ>::Ptr gray_cloud;
+  PlaneResult gray_plane;
+  Fixture() {
+    const GrayCodeStereo gray(layout.rig());
+    gray_disparity = gray.disparity(layout.grayCode(kRoot, true), layout.grayCode(kRoot, false));
+    gray_cloud = gray.cloud(gray_disparity);
+    gray_plane = fitPlane(gray_cloud);
+  }
+  static PlaneResult fitPlane(const pcl::PointCloud<pcl::PointXYZ>::Ptr& c) {
+    PlaneMeasurement<pcl::PointXYZ>::Params p;
+    p.distance_threshold_m = 3e-3;
+    PlaneMeasurement<pcl::PointXYZ> m(p);
+    m.setInputCloud(c);
+    return m.compute();
+  }
+};
+
+const Fixture& fixture() {
+  static Fixture f;
+  return f;
+}
+
+double angleDeg(const Eigen::Vector4f& a, const Eigen::Vector4f& b) {
+  const float c = std::abs(a.head<3>().normalized().dot(b.head<3>().normalized()));
+  return std::acos(std::min(1.0f, c)) * 180.0 / M_PI;
+}
+
+}  // namespace
+
+TEST(RealData, GrayCodeDecoderAgreesWithTheAuthorsReference) {
+  if (!haveData()) GTEST_SKIP() << kRoot << " is absent";
+  const cv::Mat ref = loadReference();
+  ASSERT_FALSE(ref.empty());
+  const Fixture& f = fixture();
+  // Decoded the way the reference was made (code centroids, 5x5 median): the same numbers.
+  GrayCodeStereo::Params cp;
+  cp.method = GrayCodeStereo::Params::Method::CodeCentroid;
+  const cv::Mat centroid = GrayCodeStereo(f.layout.rig(), cp).disparity(f.layout.grayCode(kRoot, true),
+                                                                          f.layout.grayCode(kRoot, false));
+  auto compare = [&](const cv::Mat& d, double& median_abs, double& median_signed, size_t& both) {
+    std::vector<float> a, s;
+    size_t ref_valid = 0;
+    for (int v = 0; v < ref.rows; ++v)
+      for (int u = 0; u < ref.cols; ++u) {
+        const float r = ref.at<float>(v, u), x = d.at<float>(v, u);
+        ref_valid += r > 0;
+        if (r > 0 && std::isfinite(x)) {
+          a.push_back(std::abs(x - r));
+          s.push_back(x - r);
+        }
+      }
+    both = a.size();
+    std::nth_element(a.begin(), a.begin() + a.size() / 2, a.end());
+    std::nth_element(s.begin(), s.begin() + s.size() / 2, s.end());
+    median_abs = a[a.size() / 2];
+    median_signed = s[s.size() / 2];
+    return ref_valid;
+  };
+  double mabs, msig;
+  size_t both;
+  const size_t ref_valid = compare(centroid, mabs, msig, both);
+  EXPECT_LE(mabs, 0.1) << "median |difference| to the author's map";
+  EXPECT_GE(both, ref_valid * 85 / 100);
+  // The default, sub-pixel boundary decode: the same surface (no bias), three times less noise.
+  compare(f.gray_disparity, mabs, msig, both);
+  std::printf("boundary decode vs reference: median |diff| %.3f px, median diff %+.4f px, %zu pixels\n", mabs, msig, both);
+  EXPECT_LE(std::abs(msig), 0.03);
+  EXPECT_GE(both, ref_valid * 90 / 100);
+  ASSERT_TRUE(f.gray_plane.success);
+  // PROVENANCE.md: the wall is ~383 mm away, normal (-0.197, 0.126, 0.972).
+  EXPECT_LT(angleDeg(f.gray_plane.coefficients, Eigen::Vector4f(-0.197f, 0.126f, 0.972f, 0)), 1.0);
+  EXPECT_NEAR(std::abs(f.gray_plane.coefficients[3]), 0.383, 0.01);
+}
+
+TEST(RealData, SingleShotBit6AndBit7CamerasOnly) {
+  if (!haveData()) GTEST_SKIP() << kRoot << " is absent";
+  const Fixture& f = fixture();
+  ASSERT_TRUE(f.gray_plane.success);
+  StripeStereoReconstructor::Params p;
+  p.min_depth_mm = 250;  // a working range wider than one stripe period of disparity
+  p.max_depth_mm = 800;
+  const StripeStereoReconstructor rec(f.layout.rig(), p);
+  ASSERT_GT(rec.maxDisparity() - rec.minDisparity(), 43.0) << "the window must be ambiguous for bit 6";
+  for (const char* shot : {"bit6", "bit6-inverse", "bit7", "bit7-inverse"}) {
+    SCOPED_TRACE(shot);
+    StripeStereoReconstructor::Workspace ws;
+    pcl::PointCloud<pcl::PointXYZ>::Ptr cloud(new pcl::PointCloud<pcl::PointXYZ>);
+    rec.reconstruct(f.layout.shot(kRoot, shot), *cloud, ws);
+    const DisparityAgreement a = compareWithDisparity(ws.matches(), f.gray_disparity);
+    const PlaneResult plane = Fixture::fitPlane(cloud);
+    std::printf("%-13s %5zu points, %.2f %% within 1 px of the Gray code, %zu stripe errors, plane RMS %.3f mm, "
+                "normal %.3f deg off\n",
+                shot, ws.stats().matched, 100 * a.withinRatio(), a.order_errors, 1e3 * plane.rms_m,
+                angleDeg(plane.coefficients, f.gray_plane.coefficients));
+    EXPECT_GT(ws.stats().matched, 4000u);
+    EXPECT_GT(a.compared, ws.stats().matched * 8 / 10);
+    EXPECT_GE(a.withinRatio(), 0.95);
+    EXPECT_EQ(a.order_errors, 0u);
+    ASSERT_TRUE(plane.success);
+    EXPECT_LE(plane.rms_m, 1.5e-3);
+    EXPECT_LT(angleDeg(plane.coefficients, f.gray_plane.coefficients), 1.0);
+  }
+}
+
+TEST(RealData, WideWindowLeavesAmbiguousEdgesOutNotWrong) {
+  if (!haveData()) GTEST_SKIP() << kRoot << " is absent";
+  const Fixture& f = fixture();
+  StripeStereoReconstructor::Params p;
+  p.min_depth_mm = 120;  // disparity 6 .. 267 px: many same-type candidates per edge
+  p.max_depth_mm = 5000;
+  const StripeStereoReconstructor rec(f.layout.rig(), p);
+  StripeStereoReconstructor::Workspace ws;
+  const StereoFrame frame = f.layout.shot(kRoot, "bit6");
+  rec.match(frame.left[0], frame.right[0], ws);
+  const DisparityAgreement a = compareWithDisparity(ws.matches(), f.gray_disparity);
+  std::printf("window %.0f..%.0f px: %zu points, %zu ambiguous of %zu right edges, %zu stripe errors\n",
+              rec.minDisparity(), rec.maxDisparity(), ws.stats().matched, ws.stats().ambiguous,
+              ws.stats().right_edges, a.order_errors);
+  // Six stripe periods of window: almost nothing is unambiguous, and nothing is guessed.
+  EXPECT_EQ(a.order_errors, 0u);
+  EXPECT_GT(ws.stats().ambiguous, ws.stats().right_edges / 2);
+  EXPECT_GE(a.withinRatio(), 0.95);
+}
+
+TEST(RealData, NormalisedShotWorksToo) {
+  if (!haveData()) GTEST_SKIP() << kRoot << " is absent";
+  const Fixture& f = fixture();
+  StripeStereoReconstructor::Params p;
+  p.min_depth_mm = 250;
+  p.max_depth_mm = 800;
+  const StripeStereoReconstructor rec(f.layout.rig(), p);
+  StripeStereoReconstructor::Workspace ws;
+  const StereoFrame frame = f.layout.shot(kRoot, "bit6", /*normalize=*/true);
+  rec.match(frame.left[0], frame.right[0], ws);
+  const DisparityAgreement a = compareWithDisparity(ws.matches(), f.gray_disparity);
+  EXPECT_GT(ws.stats().matched, 4000u);
+  EXPECT_GE(a.withinRatio(), 0.95);
+  EXPECT_EQ(a.order_errors, 0u);
+}
