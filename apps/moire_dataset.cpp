@@ -27,7 +27,7 @@ using namespace moire_pcl;
 namespace {
 
 struct Options {
-  std::string layout, root, shot, out, preview, disparity_png, residual_png;
+  std::string layout, root, shot, out, preview, depth_png, residual_png;
   bool list = false, graycode = false, compare = false, normalize = false, centroid = false;
   double min_depth = 150, max_depth = 3000;
 };
@@ -78,10 +78,7 @@ int run(const Options& o) {
   }
   if (o.graycode) {
     if (!o.out.empty()) savePCDAtomic(o.out, *ref_cloud);
-    if (!o.disparity_png.empty()) {
-      cv::Mat z = depthImage(*ref_cloud);
-      writeImageAtomic(o.disparity_png, colorizeDepth(z, 0, 0, 0));
-    }
+    if (!o.depth_png.empty()) writeImageAtomic(o.depth_png, colorizeDepth(depthImage(*ref_cloud), 0, 0, 0));
     if (o.compare) {
       PlaneResult plane;
       reportPlane("Gray code", ref_cloud, plane);
@@ -111,8 +108,11 @@ int run(const Options& o) {
     reportPlane("single shot", cloud, plane);
     reportPlane("Gray code", ref_cloud, ref_plane);
     if (plane.success && ref_plane.success) {
-      const double cosang = std::abs(plane.coefficients.head<3>().dot(ref_plane.coefficients.head<3>()));
-      std::printf("normal angle between the two planes: %.3f deg\n", std::acos(std::min(1.0, cosang)) * 180 / M_PI);
+      const Eigen::Vector3d a = plane.coefficients.head<3>().cast<double>().normalized();
+      const Eigen::Vector3d b = ref_plane.coefficients.head<3>().cast<double>().normalized();
+      // atan2 keeps small angles that acos of a rounded cosine loses.
+      const double ang = std::atan2(a.cross(b).norm(), std::abs(a.dot(b)));
+      std::printf("normal angle between the two planes: %.3f deg\n", ang * 180 / M_PI);
     }
     if (!o.residual_png.empty() && plane.success) {
       // Signed distance of each point to the single shot's plane, +-3 RMS mapped to blue..red.
@@ -127,6 +127,7 @@ int run(const Options& o) {
     }
   }
   if (!o.out.empty()) savePCDAtomic(o.out, *cloud);
+  if (!o.depth_png.empty()) writeImageAtomic(o.depth_png, colorizeDepth(depthImage(*cloud), 0, 0, 1));
   if (!o.preview.empty())
     writeImageAtomic(o.preview, makePreview(frame.left[0], frame.right[0], colorizeDepth(depthImage(*cloud), 0, 0, 2),
                                             "stripe stereo depth (near = red)"));
@@ -152,7 +153,7 @@ int main(int argc, char** argv) {
       ("max-depth", po::value(&o.max_depth)->default_value(o.max_depth), "working range, mm")
       ("out,o", po::value(&o.out), "output cloud (.pcd)")
       ("preview", po::value(&o.preview), "panel left | right | depth (PNG)")
-      ("disparity-png", po::value(&o.disparity_png), "Gray code: colour-mapped depth (PNG)")
+      ("depth-png", po::value(&o.depth_png), "colour-mapped depth of the result (PNG)")
       ("residual-png", po::value(&o.residual_png), "with --compare: residuals to the fitted plane (PNG)");
   try {
     po::variables_map vm;

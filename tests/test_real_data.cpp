@@ -67,8 +67,8 @@ const Fixture& fixture() {
 }
 
 double angleDeg(const Eigen::Vector4f& a, const Eigen::Vector4f& b) {
-  const float c = std::abs(a.head<3>().normalized().dot(b.head<3>().normalized()));
-  return std::acos(std::min(1.0f, c)) * 180.0 / M_PI;
+  const Eigen::Vector3d u = a.head<3>().cast<double>().normalized(), v = b.head<3>().cast<double>().normalized();
+  return std::atan2(u.cross(v).norm(), std::abs(u.dot(v))) * 180.0 / M_PI;
 }
 
 }  // namespace
