@@ -127,7 +127,7 @@ void StereoMoireReconstructor::match(const cv::Mat& left_in, const cv::Mat& righ
   }
   // Whole edge curves first (conflict resolution below would cut them into pieces), then the
   // per-row constraints on what is left.
-  if (params_.max_curve_bias_px > 0) s.biased_curves = rejectBiasedCurves(ws);
+  if (params_.max_curve_bias_fraction > 0) s.biased_curves = rejectBiasedCurves(ws);
   auto& m = ws.matches_;
   size_t out = 0;
   Workspace::RowCounts rc{0, 0, 0, 0, 0};
@@ -174,22 +174,29 @@ size_t StereoMoireReconstructor::rejectBiasedCurves(Workspace& ws) const {
     if (slot < 0) {
       slot = stalest;
       open[slot].curve = static_cast<int>(ws.curves_.size());
-      ws.curves_.push_back({0, 0.0, 0.0});
+      ws.curves_.push_back({0, 0.0, 0.0, 0.0});
     }
     auto& cv = ws.curves_[open[slot].curve];
     const double sigma = m[i].tolerance_px / params_.gate_sigmas;
     cv.n += 1;
     cv.sum_r += m[i].residual_px;
     cv.sum_s2 += sigma * sigma;
+    cv.sum_spacing += m[i].order_spacing_px;
     ws.curve_of_[i] = open[slot].curve;
     open[slot].row = m[i].row;
     open[slot].x = m[i].x_left;
   }
-  const double bias = params_.max_curve_bias_px, zmax = params_.curve_bias_sigmas;
+  // The bias is judged against the distance to the next fringe order: a non-light-plane edge
+  // that far off its plane gives a depth error of that fraction of an order, while true edges
+  // seen at grazing angles may be biased by ~0.1 px however far apart the orders are.
+  const double fraction = params_.max_curve_bias_fraction, floor_px = params_.min_curve_bias_px;
+  const double zmax = params_.curve_bias_sigmas;
   size_t kept = 0, dropped = 0;
   for (size_t i = 0; i < m.size(); ++i) {
     const auto& cv = ws.curves_[ws.curve_of_[i]];
     const double mean = cv.sum_r / cv.n, se = std::sqrt(cv.sum_s2) / cv.n;
+    const double spacing = cv.sum_spacing / cv.n;
+    const double bias = std::max(floor_px, fraction * (spacing > 0 ? spacing : 1e9));
     if (cv.n >= 3 && std::abs(mean) > bias && std::abs(mean) > zmax * se) {
       ++dropped;
       continue;
@@ -298,6 +305,7 @@ void StereoMoireReconstructor::matchRow(int v, Workspace& ws) const {
     m.plane = c.index;
     m.residual_px = static_cast<float>(best_res);
     m.tolerance_px = static_cast<float>(best_tol);
+    m.order_spacing_px = static_cast<float>(std::isfinite(best_spacing) ? best_spacing : 0.0);
     m.intensity = el.bright;
     // Depth.
     const double pR = c.a + c.b * v, pL = pR - dcx_;

@@ -22,6 +22,7 @@ struct EdgeMatch {
   int plane = -1;                 ///< index into StereoMoireRig::lightPlanes(), -1 if none
   float residual_px = 0;          ///< observed minus predicted left position
   float tolerance_px = 0;         ///< the gate the residual passed
+  float order_spacing_px = 0;     ///< distance in the left image to the next fringe order's prediction
   float intensity = 0;            ///< bright level of the edge (grey levels, 8-bit scale)
   Eigen::Vector3f point_mm = Eigen::Vector3f::Zero();  ///< left-camera frame
 };

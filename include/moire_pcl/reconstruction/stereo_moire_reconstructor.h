@@ -71,10 +71,12 @@ class StereoMoireReconstructor {
     /// paper's intensity comparison; loosen it for cameras with unequal gains).
     double max_level_ratio = 1.5;
     bool enforce_ordering = true;   ///< constraint C2
-    /// Edge curves (a plane's matches linked across rows) whose mean residual exceeds this and is
-    /// `curve_bias_sigmas` standard errors from zero are not light-plane edges (shadow and
+    /// Edge curves (a plane's matches linked across rows) whose mean residual exceeds this
+    /// fraction of the distance to the next fringe order (and `min_curve_bias_px`), and is
+    /// `curve_bias_sigmas` standard errors from zero, are not light-plane edges (shadow and
     /// occlusion boundaries near a plane) and are dropped; 0 disables the test.
-    double max_curve_bias_px = 0.08;
+    double max_curve_bias_fraction = 0.035;
+    double min_curve_bias_px = 0.03;
     double curve_bias_sigmas = 5.0;
     bool organized = true;          ///< organized W x H cloud (NaN holes) or only valid points
     std::string frame_id = "moire_left";
@@ -108,7 +110,7 @@ class StereoMoireReconstructor {
     ReconstructionStats stats_;
     struct Curve {
       int n;
-      double sum_r, sum_s2;
+      double sum_r, sum_s2, sum_spacing;
     };
     struct OpenCurve {
       int row;
