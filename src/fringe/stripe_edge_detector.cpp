@@ -57,7 +57,7 @@ inline double plateau(const T* I, int lo, int hi) {
 // 8-bit images |d2| is an integer, so the median is interpolated within its histogram bin
 // (grouped median); otherwise quantisation would round the estimate by up to 25 %.
 double noiseMAD8(const cv::Mat& img) {
-  const int rows = std::min(img.rows, 32), W = img.cols;
+  const int rows = std::min(img.rows, 16), W = img.cols;  // 16 rows: ~10^4 samples
   std::array<int, 1021> hist{};
   long total = 0;
   for (int i = 0; i < rows; ++i) {
@@ -81,7 +81,7 @@ double noiseMAD8(const cv::Mat& img) {
 }
 
 double noiseMAD16(const cv::Mat& img, std::vector<float>& buf) {
-  const int rows = std::min(img.rows, 32), W = img.cols;
+  const int rows = std::min(img.rows, 16), W = img.cols;
   buf.clear();
   for (int i = 0; i < rows; ++i) {
     const std::uint16_t* I = img.ptr<std::uint16_t>(static_cast<int>((i + 0.5) * img.rows / rows));

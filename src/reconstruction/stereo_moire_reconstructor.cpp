@@ -47,6 +47,7 @@ StereoMoireReconstructor::StereoMoireReconstructor(const StereoMoireRig& rig, co
   rect_ = StereoRectification(rig_, params.rectification);
   w_min_ = 1.0 / params.max_depth_mm;
   w_max_ = 1.0 / params.min_depth_mm;
+  w_max_above_ = std::nextafter(w_max_, 1e30);
   dcx_ = rect_.cxRight() - rect_.cxLeft();
   const double fx = rect_.fx(), fy = rect_.fy(), cxL = rect_.cxLeft(), cy = rect_.cy(), B = rect_.baseline();
   for (const LightPlane& lp : rig_.lightPlanes()) {
@@ -229,64 +230,87 @@ void StereoMoireReconstructor::matchRow(int v, Workspace& ws) const {
   const float ratio = static_cast<float>(params_.max_level_ratio);
   const int max_keep = cap;
 
+  const double fb = rect_.fx() * rect_.baseline();
   for (int j = 0; j < nr; ++j) {
     const StripeEdge& er = re[j];
     const double xr = er.x;
     const double sr = gainR / er.slope;
     const auto& planes = planes_[er.type == EdgeType::Rising ? 1 : 0];
-    int confirmed = 0, in_range = 0, best_left = -1;
+    const int K = static_cast<int>(planes.size());
+    int confirmed = 0, best_left = -1;
     double best_score = 1e30, best_res = 0, best_tol = 0;
-    const PlaneCoeffs* best_plane = nullptr;
-    // Predicted left positions of consecutive same-type candidates; the gate must stay well
-    // inside half their spacing or it cannot tell fringe orders apart.
-    double prev_xlp = std::numeric_limits<double>::quiet_NaN();
     double best_spacing = std::numeric_limits<double>::infinity();
-    for (const PlaneCoeffs& c : planes) {
-      const double pR = c.a + c.b * v;
-      const double w = (xr - pR) * c.inv_qR;
-      const double xlp = pR - dcx_ + c.qL * w;
-      const double spacing = std::abs(xlp - prev_xlp);
-      prev_xlp = xlp;
-      if (confirmed > 0 && best_plane == &c - 1 && spacing < best_spacing) best_spacing = spacing;
-      if (w < w_min_ || w > w_max_) continue;
-      if (xlp < 0 || xlp > W1) continue;
-      ++in_range;
-      // Nearest left edge of the same type (edges alternate, so look a few either side).
-      const StripeEdge* it = std::lower_bound(le, le + nl, xlp, [](const StripeEdge& e, double x) { return e.x < x; });
-      const int k0 = static_cast<int>(it - le);
-      int kbest = -1;
-      double dbest = 1e30;
-      for (int k = std::max(0, k0 - 2); k < std::min(nl, k0 + 2); ++k) {
-        if (le[k].type != er.type) continue;
-        const double dd = std::abs(le[k].x - xlp);
-        if (dd < dbest) {
-          dbest = dd;
-          kbest = k;
-        }
+    const PlaneCoeffs* best_plane = nullptr;
+    // The ray of this edge meets the same-type planes at inverse depths w_k, monotonic in k (it
+    // crosses the projector's fan in order), and a plane predicts the left edge at
+    // x_L = x_R - dcx + f B w_k. So instead of testing every plane, each left edge of the same
+    // type inside the working range's window is put among the planes by binary search on its
+    // stereo inverse depth; only its two neighbouring planes can confirm it.
+    auto wk = [&](int k) {
+      const PlaneCoeffs& c = planes[k];
+      return (xr - (c.a + c.b * v)) * c.inv_qR;
+    };
+    if (K == 0) {
+      ++counts.out_of_range;
+      continue;
+    }
+    const bool inc = wk(K - 1) >= wk(0);
+    auto plane = [&](int s) { return inc ? s : K - 1 - s; };  // s: position in increasing-w order
+    auto firstAtLeast = [&](double w) {
+      int lo = 0, hi = K;
+      while (lo < hi) {
+        const int mid = (lo + hi) / 2;
+        if (wk(plane(mid)) < w) lo = mid + 1;
+        else hi = mid;
       }
-      if (kbest < 0 || dbest > tmax) continue;  // cheap reject: no gate is this wide
+      return lo;
+    };
+    const int s_lo = firstAtLeast(w_min_), s_hi = firstAtLeast(w_max_above_) - 1;
+    if (s_lo > s_hi) {
+      ++counts.out_of_range;
+      continue;
+    }
+    const double xmin = xr - dcx_ + fb * wk(plane(s_lo)) - tmax, xmax = xr - dcx_ + fb * wk(plane(s_hi)) + tmax;
+    if (xmax < 0 || xmin > W1) {  // every prediction falls outside the left image
+      ++counts.out_of_range;
+      continue;
+    }
+    const StripeEdge* first = std::lower_bound(le, le + nl, xmin, [](const StripeEdge& e, double x) { return e.x < x; });
+    for (int i = static_cast<int>(first - le); i < nl && le[i].x <= xmax; ++i) {
+      const StripeEdge& el = le[i];
+      if (el.type != er.type) continue;
       // The paper's intensity check: a Lambertian point looks alike from both cameras.
-      const StripeEdge& el = le[kbest];
       if (el.contrast > ratio * er.contrast || er.contrast > ratio * el.contrast || el.bright > ratio * er.bright ||
           er.bright > ratio * el.bright)
         continue;
       const double sl = gainL / el.slope;
-      const double g = c.qL * c.inv_qR;  // d x_L,pred / d x_R
-      const double tol = std::max(tmin, gate * std::sqrt(sl * sl + g * g * sr * sr));
-      if (tol > tmax) continue;  // edges this uncertain are not trusted
-      const double res = le[kbest].x - xlp;
-      if (std::abs(res) > tol) continue;
-      ++confirmed;
-      const double score = std::abs(res) / tol;
-      if (score < best_score) {
-        best_score = score;
-        best_left = kbest;
-        best_res = res;
-        best_tol = tol;
-        best_plane = &c;
-        best_spacing = std::isfinite(spacing) ? spacing : std::numeric_limits<double>::infinity();
+      const int s = firstAtLeast((el.x - xr + dcx_) / fb);
+      for (int t = std::max(s_lo, s - 1); t <= std::min(s_hi, s); ++t) {
+        const int k = plane(t);
+        const PlaneCoeffs& c = planes[k];
+        const double xlp = xr - dcx_ + fb * wk(k);
+        const double res = el.x - xlp;
+        if (std::abs(res) > tmax) continue;
+        const double g = c.qL * c.inv_qR;  // d x_L,pred / d x_R
+        const double tol = std::max(tmin, gate * std::sqrt(sl * sl + g * g * sr * sr));
+        if (tol > tmax || std::abs(res) > tol) continue;  // edges this uncertain are not trusted
+        ++confirmed;
+        const double score = std::abs(res) / tol;
+        if (score < best_score) {
+          best_score = score;
+          best_left = i;
+          best_res = res;
+          best_tol = tol;
+          best_plane = &c;
+          // Distance to the next fringe order's prediction (the neighbouring same-type planes):
+          // the gate must stay well inside half of it or it cannot tell orders apart.
+          best_spacing = std::numeric_limits<double>::infinity();
+          for (int nb : {k - 1, k + 1})
+            if (nb >= 0 && nb < K) best_spacing = std::min(best_spacing, fb * std::abs(wk(nb) - wk(k)));
+        }
       }
     }
+    const bool in_range = true;  // some plane predicts inside the working range and the image
     if (confirmed == 0) {
       (in_range ? counts.unconfirmed : counts.out_of_range)++;
       continue;

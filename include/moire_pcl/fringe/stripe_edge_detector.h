@@ -91,7 +91,7 @@ class StripeEdgeDetector {
   int detectRow(const cv::Mat& image, int row, StripeEdge* out, int capacity, double noise_sigma_gl) const;
 
   /// Robust image noise sigma in grey levels (8-bit scale): median absolute second difference
-  /// over 32 rows, which stripe edges, being few, do not move.
+  /// over 16 rows, which stripe edges, being few, do not move.
   static double estimateNoise(const cv::Mat& image);
   /// Gradient threshold used for an image of this noise (grey levels, 8-bit scale).
   double gradientThreshold(double noise_sigma_gl) const;

@@ -171,6 +171,7 @@ class StereoMoireReconstructor {
   StereoRectification rect_;
   std::vector<PlaneCoeffs> planes_[2];  // by image edge type: [0] falling, [1] rising
   double w_min_ = 0, w_max_ = 0;        // inverse depth range
+  double w_max_above_ = 0;              // the next double above w_max_ (inclusive upper bound)
   double dcx_ = 0;                      // cx_R - cx_L
 };
 
