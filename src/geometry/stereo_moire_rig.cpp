@@ -5,8 +5,10 @@
 #include <Eigen/LU>
 #include <opencv2/core/persistence.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <sstream>
 
 namespace moire_pcl {
@@ -130,6 +132,30 @@ void checkCamera(const CameraModel& cam, const std::string& K_key, const std::st
     if (!std::isfinite(d)) throw RigError(D_key, "contains a non-finite value");
 }
 
+// Puts planes given without a projector model in the order in which they cross the working
+// volume: by the x where each meets the horizontal line through the left optical axis at the
+// planes' median depth on that axis. The matcher's binary search and the fringe order (index)
+// rely on this order; a file may list the planes in any order.
+void sortPlanes(std::vector<LightPlane>& planes) {
+  std::vector<double> depths;
+  for (const auto& p : planes) {
+    const double t = p.intersect(Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitZ());
+    if (std::isfinite(t) && t > 0) depths.push_back(t);
+  }
+  double z0 = 500.0;
+  if (!depths.empty()) {
+    std::nth_element(depths.begin(), depths.begin() + depths.size() / 2, depths.end());
+    z0 = depths[depths.size() / 2];
+  }
+  auto crossing = [z0](const LightPlane& p) {  // a x + c z0 + d = 0 at y = 0
+    const Eigen::Vector4d& c = p.coefficients;
+    if (std::abs(c.x()) < 1e-12) return std::numeric_limits<double>::infinity();  // rejected by the matcher
+    return -(c.z() * z0 + c.w()) / c.x();
+  };
+  std::stable_sort(planes.begin(), planes.end(),
+                   [&](const LightPlane& a, const LightPlane& b) { return crossing(a) < crossing(b); });
+}
+
 // Orients plane k so that plane k+1 (or, for the last, k-1) lies on the expected side, at the
 // point where the neighbour crosses the left optical axis (the middle of the working volume).
 void orientPlanes(std::vector<LightPlane>& planes) {
@@ -185,7 +211,14 @@ void StereoMoireRig::setLightPlanes(const std::vector<LightPlane>& planes) {
   projector_.reset();
   planes_only_ = true;
   planes_ = planes;
-  for (auto& p : planes_) p.column = std::numeric_limits<double>::quiet_NaN();
+  for (auto& p : planes_) {
+    p.column = std::numeric_limits<double>::quiet_NaN();
+    const double n = p.coefficients.head<3>().norm();
+    if (!(n > 0) || !p.coefficients.allFinite())
+      throw RigError("light_planes", "plane " + std::to_string(&p - planes_.data()) + " is not a finite plane");
+    p.coefficients /= n;
+  }
+  sortPlanes(planes_);
   if (!planes_.empty()) orientPlanes(planes_);
 }
 

@@ -14,14 +14,16 @@ inline EdgeType flip(EdgeType t) { return t == EdgeType::Rising ? EdgeType::Fall
 
 /// One light plane, in the left-camera frame, millimetres.
 /// `coefficients` = (a, b, c, d) with a unit normal; the normal is oriented so that points on the
-/// side of *increasing projector column* (the next plane in `StereoMoireRig::lightPlanes()`) have
-/// positive signed distance.
+/// side of the next plane in `StereoMoireRig::lightPlanes()` have positive signed distance. With
+/// a pinhole projector the list follows increasing projector column; a rig given by planes only
+/// lists them by increasing left-camera x across the working volume (edge types then read along
+/// that direction).
 struct LightPlane {
   Eigen::Vector4d coefficients = Eigen::Vector4d::Zero();
   EdgeType edge = EdgeType::Rising;
   /// Projector column of the edge, NaN when the rig is given by planes only.
   double column = std::numeric_limits<double>::quiet_NaN();
-  /// Position in the rig's ordered plane list (0..K-1), increasing with projector column.
+  /// Position in the rig's ordered plane list (0..K-1).
   int index = 0;
 
   Eigen::Vector3d normal() const { return coefficients.head<3>(); }

@@ -53,8 +53,11 @@ class StereoMoireRig {
   const ProjectorModel& projector() const;  ///< throws RigError("projector_matrix") when absent
   /// Sets a pinhole projector; the light planes are derived from its pattern.
   void setProjector(const ProjectorModel& projector);
-  /// Describes the projector by its light planes only (drops any pinhole model). The planes are
-  /// re-oriented and re-indexed so that the list order is the projector-column order.
+  /// Describes the projector by its light planes only (drops any pinhole model), given in any
+  /// order. They are sorted by where they cross the working volume along the left camera's x
+  /// axis, re-indexed in that order and oriented so that the next plane lies on the positive
+  /// side; each edge type is read as seen along increasing left-image x. Throws RigError for a
+  /// plane that is not finite.
   void setLightPlanes(const std::vector<LightPlane>& planes);
   /// Cameras only (projector not calibrated).
   void clearProjector();
