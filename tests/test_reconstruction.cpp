@@ -12,6 +12,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <random>
 
 using namespace moire_pcl;
 
@@ -260,6 +261,97 @@ TEST(StereoMoire, BadInputsThrowTypedErrors) {
   p.min_depth_mm = 800;
   p.max_depth_mm = 300;
   EXPECT_THROW(StereoMoireReconstructor(s.setup.rig, p), ParameterError);
+  // A multi-image (phase-shift or Gray code) frame is not silently read as its first image.
+  StereoFrame two = s.frame;
+  two.left.push_back(s.frame.left[0]);
+  two.right.push_back(s.frame.right[0]);
+  pcl::PointCloud<pcl::PointXYZ> cloud;
+  EXPECT_THROW(rec.reconstruct(two, cloud, ws), ImageError);
+  StereoFrame none;
+  EXPECT_THROW(rec.reconstruct(none, cloud, ws), ImageError);
+}
+
+namespace {
+EdgeMatch rowMatch(float x_left, float x_right, int plane, float residual) {
+  EdgeMatch m;
+  m.x_left = x_left;
+  m.x_right = x_right;
+  m.plane = plane;
+  m.residual_px = residual;
+  m.tolerance_px = 1.0f;
+  return m;
+}
+}  // namespace
+
+// The row constraints on hand-made rows, where the right answer is known.
+TEST(StereoMoire, RowConstraintsKeepTheBestOfOnePlaneAndDropCrossings) {
+  std::vector<char> drop;
+  std::vector<int> kept;
+  {  // one plane on three consecutive edges: only the one nearest its prediction stays
+    std::vector<EdgeMatch> m = {rowMatch(10, 20, 5, 0.1f), rowMatch(12, 22, 5, 0.5f), rowMatch(14, 24, 5, 0.3f)};
+    StereoMoireReconstructor::RowConflicts c;
+    ASSERT_EQ(StereoMoireReconstructor::enforceRowConstraints(m.data(), 3, true, c, drop, kept), 1);
+    EXPECT_EQ(m[0].x_left, 10);
+    EXPECT_EQ(c.shared, 2);
+    EXPECT_EQ(c.order, 0);
+  }
+  {  // the best of a same-plane pair may be the later one
+    std::vector<EdgeMatch> m = {rowMatch(10, 20, 5, 0.9f), rowMatch(12, 22, 5, -0.2f), rowMatch(14, 24, 6, 0.0f)};
+    StereoMoireReconstructor::RowConflicts c;
+    ASSERT_EQ(StereoMoireReconstructor::enforceRowConstraints(m.data(), 3, true, c, drop, kept), 2);
+    EXPECT_EQ(m[0].x_left, 12);
+    EXPECT_EQ(m[1].x_left, 14);
+  }
+  {  // C2 across a dropped match: x_left 10, (shared, dropped), 8 -> the crossing pair goes
+    std::vector<EdgeMatch> m = {rowMatch(10, 20, 1, 0), rowMatch(30, 22, 2, 0), rowMatch(30, 23, 3, 0),
+                                rowMatch(8, 24, 4, 0), rowMatch(40, 26, 5, 0)};
+    StereoMoireReconstructor::RowConflicts c;
+    ASSERT_EQ(StereoMoireReconstructor::enforceRowConstraints(m.data(), 5, true, c, drop, kept), 1);
+    EXPECT_EQ(m[0].x_left, 40);
+    EXPECT_EQ(c.shared, 2);
+    EXPECT_EQ(c.order, 2);
+    // Without C2 only the shared left edge goes.
+    std::vector<EdgeMatch> m2 = {rowMatch(10, 20, 1, 0), rowMatch(30, 22, 2, 0), rowMatch(30, 23, 3, 0),
+                                 rowMatch(8, 24, 4, 0), rowMatch(40, 26, 5, 0)};
+    StereoMoireReconstructor::RowConflicts c2;
+    EXPECT_EQ(StereoMoireReconstructor::enforceRowConstraints(m2.data(), 5, false, c2, drop, kept), 3);
+    EXPECT_EQ(c2.order, 0);
+  }
+  {  // an ordered row of distinct planes is left alone
+    std::vector<EdgeMatch> m = {rowMatch(1, 5, 0, 0), rowMatch(2, 6, 1, 0), rowMatch(3, 7, 2, 0)};
+    StereoMoireReconstructor::RowConflicts c;
+    EXPECT_EQ(StereoMoireReconstructor::enforceRowConstraints(m.data(), 3, true, c, drop, kept), 3);
+    EXPECT_EQ(c.shared + c.order, 0);
+  }
+}
+
+// A rig file may list its light planes in any order and with either normal sign: the rig puts
+// them in crossing order, so the matcher (which searches the ordered planes) finds the same points.
+TEST(StereoMoire, LightPlanesInAnyOrderGiveTheSamePoints) {
+  const auto& s = test::rendered("paper-env2");
+  StereoMoireReconstructor::Workspace ws_ref;
+  StereoMoireReconstructor(s.setup.rig).match(s.frame.left[0], s.frame.right[0], ws_ref);
+  const auto& ref = ws_ref.matches();
+  ASSERT_GT(ref.size(), 3000u);
+  std::vector<LightPlane> planes = s.setup.rig.lightPlanes();
+  for (auto& p : planes) p.coefficients *= (p.index % 3 == 0 ? -2.0 : 0.5);  // scale and sign are free
+  std::vector<std::vector<LightPlane>> orders = {planes, planes, planes};
+  std::reverse(orders[1].begin(), orders[1].end());
+  std::mt19937 rng(7);
+  std::shuffle(orders[2].begin(), orders[2].end(), rng);
+  for (size_t o = 0; o < orders.size(); ++o) {
+    SCOPED_TRACE(o == 0 ? "as listed" : o == 1 ? "reversed" : "shuffled");
+    StereoMoireRig rig = s.setup.rig;
+    rig.setLightPlanes(orders[o]);
+    StereoMoireReconstructor::Workspace ws;
+    StereoMoireReconstructor(rig).match(s.frame.left[0], s.frame.right[0], ws);
+    const auto& m = ws.matches();
+    ASSERT_EQ(m.size(), ref.size());
+    size_t same = 0;
+    for (size_t i = 0; i < m.size(); ++i)
+      same += m[i].plane == ref[i].plane && (m[i].point_mm - ref[i].point_mm).norm() < 1e-3f;
+    EXPECT_EQ(same, m.size());
+  }
 }
 
 TEST(PlainMoire, WrapsThe140mmStepTo38mmLikeTheSeed) {

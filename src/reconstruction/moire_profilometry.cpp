@@ -129,7 +129,7 @@ void MoireProfilometry::match(const cv::Mat& image, Workspace& ws) const {
 
 template <typename PointT>
 void MoireProfilometry::reconstruct(const StereoFrame& frame, pcl::PointCloud<PointT>& cloud, Workspace& ws) const {
-  if (frame.empty()) throw ImageError("empty frame: no images");
+  requireSingleShot(frame, "moire profilometry");
   match(params_.use_right_camera ? frame.right.front() : frame.left.front(), ws);
   matchesToCloud(ws.matches(), rect_.imageSize(), true, cloud);
   setCloudHeader(frame, params_.frame_id, cloud);

@@ -32,7 +32,7 @@ DepthMode depthModeFromString(const std::string& s) {
 StereoMoireReconstructor::StereoMoireReconstructor(const StereoMoireRig& rig) : StereoMoireReconstructor(rig, Params()) {}
 
 StereoMoireReconstructor::StereoMoireReconstructor(const StereoMoireRig& rig, const Params& params)
-    : rig_(rig), params_(params) {
+    : rig_(rig), params_(params), detector_(params.edges) {
   if (!(params.min_depth_mm > 0) || !(params.max_depth_mm > params.min_depth_mm))
     throw ParameterError("working range must satisfy 0 < min_depth_mm < max_depth_mm");
   if (!(params.gate_sigmas > 0) || params.min_tolerance_px < 0 || !(params.max_tolerance_px >= params.min_tolerance_px))
@@ -41,6 +41,9 @@ StereoMoireReconstructor::StereoMoireReconstructor(const StereoMoireRig& rig, co
   if (!(params.max_gate_fraction > 0 && params.max_gate_fraction <= 0.5))
     throw ParameterError("gate: max_gate_fraction must lie in (0, 0.5]");
   rig_.validate();
+  if (rig_.hasProjector() && rig_.projector().pattern().type == PatternType::Sinusoid)
+    throw RigError("pattern_type", "a sinusoid pattern has no stripe edges; the single-shot reconstruction needs "
+                                   "pattern_type: stripes (phase-shift frames are not reconstructed yet)");
   if (rig_.lightPlanes().empty())
     throw RigError("light_planes", "the stereo-moire reconstruction needs a stripe projector (pinhole model with a "
                                    "stripes pattern, or light_planes)");
@@ -79,6 +82,14 @@ StereoMoireReconstructor::StereoMoireReconstructor(const StereoMoireRig& rig, co
     const EdgeType image_type = (c.nx > 0) == (lp.edge == EdgeType::Rising) ? EdgeType::Rising : EdgeType::Falling;
     planes_[image_type == EdgeType::Rising ? 1 : 0].push_back(c);
   }
+  // The matcher's binary search needs each type's planes in the order a ray crosses them: sort
+  // by the right-image column each predicts at mid-image, mid-range (the rig lists them in that
+  // order already; this keeps the search independent of how the rig was built).
+  const double v_mid = cy, w_mid = 0.5 * (w_min_ + w_max_);
+  for (auto& list : planes_)
+    std::sort(list.begin(), list.end(), [&](const PlaneCoeffs& p, const PlaneCoeffs& q) {
+      return p.a + p.b * v_mid + p.qR * w_mid < q.a + q.b * v_mid + q.qR * w_mid;
+    });
 }
 
 void StereoMoireReconstructor::match(const cv::Mat& left_in, const cv::Mat& right_in, Workspace& ws) const {
@@ -96,14 +107,13 @@ void StereoMoireReconstructor::match(const cv::Mat& left_in, const cv::Mat& righ
 
   rect_.rectifyLeft(left_in, ws.left_);
   rect_.rectifyRight(right_in, ws.right_);
-  const StripeEdgeDetector detector(params_.edges);
-  detector.detect(ws.left_, ws.left_edges_);
-  detector.detect(ws.right_, ws.right_edges_);
+  detector_.detect(ws.left_, ws.left_edges_);
+  detector_.detect(ws.right_, ws.right_edges_);
 
   const int H = size.height, cap = ws.right_edges_.capacity();
   if (ws.row_matches_.size() != static_cast<size_t>(H) * cap) ws.row_matches_.resize(static_cast<size_t>(H) * cap);
   ws.row_count_.assign(H, 0);
-  ws.row_stats_.assign(H, Workspace::RowCounts{0, 0, 0, 0, 0});
+  ws.row_stats_.assign(H, Workspace::RowCounts{0, 0, 0});
   cv::parallel_for_(cv::Range(0, H), [&](const cv::Range& r) {
     for (int v = r.start; v < r.end; ++v) matchRow(v, ws);
   });
@@ -123,19 +133,18 @@ void StereoMoireReconstructor::match(const cv::Mat& left_in, const cv::Mat& righ
     s.ambiguous += c.ambiguous;
     s.unconfirmed += c.unconfirmed;
     s.out_of_range += c.out_of_range;
-    s.order_conflicts += c.order;
-    s.shared_conflicts += c.shared;
   }
   // Whole edge curves first (conflict resolution below would cut them into pieces), then the
   // per-row constraints on what is left.
   if (params_.max_curve_bias_fraction > 0) s.biased_curves = rejectBiasedCurves(ws);
   auto& m = ws.matches_;
   size_t out = 0;
-  Workspace::RowCounts rc{0, 0, 0, 0, 0};
+  RowConflicts rc;
   for (size_t i = 0; i < m.size();) {
     size_t j = i;
     while (j < m.size() && m[j].row == m[i].row) ++j;
-    const int kept = resolveRow(m.data() + i, static_cast<int>(j - i), rc);
+    const int kept = enforceRowConstraints(m.data() + i, static_cast<int>(j - i), params_.enforce_ordering, rc,
+                                           ws.drop_, ws.kept_);
     std::copy(m.begin() + i, m.begin() + i + kept, m.begin() + out);
     out += kept;
     i = j;
@@ -349,6 +358,12 @@ void StereoMoireReconstructor::matchRow(int v, Workspace& ws) const {
         break;
       }
     }
+    // Eq. (4) alone can leave the working range (or go behind the cameras) on a noisy edge pair
+    // that the plane confirmed; such a point is not reported.
+    if (!(w > 0) || !std::isfinite(w) || (params_.depth == DepthMode::Stereo && (w < w_min_ || w > w_max_))) {
+      ++counts.out_of_range;
+      continue;
+    }
     const double Z = 1.0 / w, Y = (v - rect_.cy()) / rect_.fy() * Z;
     const double X = params_.depth == DepthMode::Stereo ? (el.x - rect_.cxLeft()) / rect_.fx() * Z
                                                         : -(c.ny * Y + c.nz * Z + c.d) / c.nx;
@@ -360,45 +375,59 @@ void StereoMoireReconstructor::matchRow(int v, Workspace& ws) const {
   ws.row_count_[v] = n;
 }
 
-int StereoMoireReconstructor::resolveRow(EdgeMatch* m, int n, Workspace::RowCounts& counts) const {
-  char drop[4096];
-  n = std::min(n, 4096);
-  std::fill(drop, drop + n, 0);
-  // Uniqueness: a left edge claimed by two right edges is trusted for neither.
-  for (int i = 0; i < n; ++i)
-    for (int k = i + 1; k < n; ++k)
-      if (m[k].x_left == m[i].x_left) {
-        if (!drop[i]) ++counts.shared;
-        if (!drop[k]) ++counts.shared;
-        drop[i] = drop[k] = 1;
-      }
+int StereoMoireReconstructor::enforceRowConstraints(EdgeMatch* m, int n, bool ordering, RowConflicts& counts,
+                                                    std::vector<char>& drop, std::vector<int>& kept) {
+  if (n <= 0) return 0;
+  drop.assign(n, 0);
+  // Uniqueness: a left edge claimed by two right edges is trusted for neither. Left partners of
+  // a row usually increase already, and then no two can be equal.
+  bool increasing = true;
+  for (int i = 0; i + 1 < n && increasing; ++i) increasing = m[i].x_left < m[i + 1].x_left;
+  if (!increasing)
+    for (int i = 0; i < n; ++i)
+      for (int k = i + 1; k < n; ++k)
+        if (m[k].x_left == m[i].x_left) {
+          counts.shared += !drop[i] + !drop[k];
+          drop[i] = drop[k] = 1;
+        }
   // One light plane does not make two consecutive edges along a row (between two crossings of a
   // surface with a plane the surface crosses its neighbours): of such a pair, the one further
-  // from its prediction (in sigmas) is not a light-plane edge.
-  for (int i = 0; i + 1 < n; ++i) {
-    if (drop[i]) continue;
-    int j = i + 1;
-    while (j < n && drop[j]) ++j;
-    if (j >= n || m[i].plane != m[j].plane) continue;
-    const float si = std::abs(m[i].residual_px) / m[i].tolerance_px;
-    const float sj = std::abs(m[j].residual_px) / m[j].tolerance_px;
-    drop[si > sj ? i : j] = 1;
-    ++counts.shared;
-  }
-  // Ordering (C2): right edges are in increasing x; their left partners must be as well.
-  if (params_.enforce_ordering) {
-    for (int i = 0; i + 1 < n; ++i) {
-      if (drop[i] || drop[i + 1]) continue;
-      if (!(m[i].x_left < m[i + 1].x_left)) {
-        drop[i] = drop[i + 1] = 1;
-        counts.order += 2;
+  // from its prediction (in sigmas) is not a light-plane edge. Compared with the last match kept
+  // so far, so that a dropped one in between does not hide a pair.
+  auto score = [&](int i) { return std::abs(m[i].residual_px) / m[i].tolerance_px; };
+  kept.clear();
+  for (int j = 0; j < n; ++j) {
+    if (drop[j]) continue;
+    while (!kept.empty() && m[kept.back()].plane == m[j].plane) {
+      ++counts.shared;
+      if (score(kept.back()) > score(j)) {
+        drop[kept.back()] = 1;
+        kept.pop_back();
+      } else {
+        drop[j] = 1;
+        break;
       }
     }
+    if (!drop[j]) kept.push_back(j);
   }
-  int kept = 0;
+  // Ordering (C2): right edges are in increasing x; their kept left partners must be as well.
+  if (ordering) {
+    kept.clear();
+    for (int j = 0; j < n; ++j) {
+      if (drop[j]) continue;
+      if (!kept.empty() && !(m[kept.back()].x_left < m[j].x_left)) {
+        drop[kept.back()] = drop[j] = 1;
+        kept.pop_back();
+        counts.order += 2;
+        continue;
+      }
+      kept.push_back(j);
+    }
+  }
+  int out = 0;
   for (int i = 0; i < n; ++i)
-    if (!drop[i]) m[kept++] = m[i];
-  return kept;
+    if (!drop[i]) m[out++] = m[i];
+  return out;
 }
 
 // Explicit instantiations.

@@ -267,7 +267,7 @@ size_t StripeStereoReconstructor::enforceContinuity(std::vector<EdgeMatch>& m, c
 
 template <typename PointT>
 void StripeStereoReconstructor::reconstruct(const StereoFrame& frame, pcl::PointCloud<PointT>& cloud, Workspace& ws) const {
-  if (frame.empty()) throw ImageError("empty frame: no left or right image");
+  requireSingleShot(frame, "the stripe stereo reconstruction");
   match(frame.left.front(), frame.right.front(), ws);
   matchesToCloud(ws.matches(), outputSize(), params_.organized, cloud);
   setCloudHeader(frame, params_.frame_id, cloud);

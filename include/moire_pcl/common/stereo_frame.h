@@ -1,11 +1,14 @@
 #pragma once
 /// \file One frame of the rig: the images of both cameras (one per pattern step), with its
 /// time stamp, sequence number and, when known, the sensor pose in a fixed world frame.
+#include "moire_pcl/common/exceptions.h"
+
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <opencv2/core.hpp>
 
 #include <cstdint>
+#include <string>
 #include <vector>
 
 namespace moire_pcl {
@@ -22,5 +25,13 @@ struct StereoFrame {
 
   bool empty() const { return left.empty() || right.empty(); }
 };
+
+/// Throws ImageError unless the frame holds exactly one image per camera (a single-shot stripe
+/// frame); `who` names the reconstruction in the message.
+inline void requireSingleShot(const StereoFrame& frame, const std::string& who) {
+  if (frame.left.size() != 1 || frame.right.size() != 1)
+    throw ImageError(who + " needs one image per camera; the frame has " + std::to_string(frame.left.size()) +
+                     " left and " + std::to_string(frame.right.size()) + " right");
+}
 
 }  // namespace moire_pcl

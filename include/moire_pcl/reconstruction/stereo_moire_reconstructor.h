@@ -99,7 +99,7 @@ class StereoMoireReconstructor {
    private:
     friend class StereoMoireReconstructor;
     struct RowCounts {
-      int ambiguous, unconfirmed, out_of_range, order, shared;
+      int ambiguous, unconfirmed, out_of_range;
     };
     cv::Mat left_, right_;
     StripeEdges left_edges_, right_edges_;
@@ -108,6 +108,8 @@ class StereoMoireReconstructor {
     std::vector<RowCounts> row_stats_;
     std::vector<EdgeMatch> matches_;
     ReconstructionStats stats_;
+    std::vector<char> drop_;  // row constraints
+    std::vector<int> kept_;
     struct Curve {
       int n;
       double sum_r, sum_s2, sum_spacing;
@@ -124,8 +126,8 @@ class StereoMoireReconstructor {
   };
 
   /// Precomputes everything the rig fixes (rectification, per-plane coefficients).
-  /// Throws RigError when the rig has no light planes or a plane is unusable, ParameterError
-  /// for bad parameters.
+  /// Throws RigError when the rig has no light planes (cameras only, or a sinusoid pattern) or a
+  /// plane is unusable, ParameterError for bad parameters.
   explicit StereoMoireReconstructor(const StereoMoireRig& rig);
   StereoMoireReconstructor(const StereoMoireRig& rig, const Params& params);
 
@@ -142,7 +144,7 @@ class StereoMoireReconstructor {
 
   /// Full reconstruction into a PCL cloud (metres; organized on the rectified left image grid,
   /// NaN where there is no point, is_dense = false; header stamp/seq/frame_id and sensor pose
-  /// from the frame). Instantiated for pcl::PointXYZ and pcl::PointXYZI (intensity = the left
+  /// from the frame). The frame holds one image per camera (ImageError otherwise). Instantiated for pcl::PointXYZ and pcl::PointXYZI (intensity = the left
   /// edge's bright level).
   template <typename PointT>
   void reconstruct(const StereoFrame& frame, pcl::PointCloud<PointT>& cloud, Workspace& ws) const;
@@ -154,6 +156,20 @@ class StereoMoireReconstructor {
   template <typename PointT>
   void toCloud(const Workspace& ws, pcl::PointCloud<PointT>& cloud) const;
 
+  /// Conflicts removed by enforceRowConstraints().
+  struct RowConflicts {
+    int shared = 0;  ///< a left edge claimed twice, or one plane on consecutive edges
+    int order = 0;   ///< broke the ordering constraint C2
+  };
+  /// The per-row constraints match() applies to one row's matches `m[0..n)` (sorted by x_right):
+  /// a left edge claimed by two right edges is trusted for neither; of two consecutive kept
+  /// matches on the same light plane the one further from its prediction goes; and, with
+  /// `ordering`, kept matches must increase in x_left as well (C2), else both of a crossing pair
+  /// go. Survivors are moved to the front in order; returns their count. Public so that hand-made
+  /// rows can test it; `drop` and `kept` are scratch buffers.
+  static int enforceRowConstraints(EdgeMatch* m, int n, bool ordering, RowConflicts& counts, std::vector<char>& drop,
+                                   std::vector<int>& kept);
+
  private:
   struct PlaneCoeffs {
     double a, b;        // p_R(v) = a + b v : right-image column of the plane at w = 0
@@ -164,10 +180,10 @@ class StereoMoireReconstructor {
   };
   void matchRow(int v, Workspace& ws) const;
   size_t rejectBiasedCurves(Workspace& ws) const;
-  int resolveRow(EdgeMatch* m, int n, Workspace::RowCounts& counts) const;
 
   StereoMoireRig rig_;
   Params params_;
+  StripeEdgeDetector detector_;
   StereoRectification rect_;
   std::vector<PlaneCoeffs> planes_[2];  // by image edge type: [0] falling, [1] rising
   double w_min_ = 0, w_max_ = 0;        // inverse depth range

@@ -12,7 +12,7 @@ void StereoMoireReconstructor::toCloud(const Workspace& ws, pcl::PointCloud<Poin
 template <typename PointT>
 void StereoMoireReconstructor::reconstruct(const StereoFrame& frame, pcl::PointCloud<PointT>& cloud,
                                            Workspace& ws) const {
-  if (frame.empty()) throw ImageError("empty frame: no left or right image");
+  requireSingleShot(frame, "the stereo-moire reconstruction");
   match(frame.left.front(), frame.right.front(), ws);
   toCloud(ws, cloud);
   setCloudHeader(frame, params_.frame_id, cloud);
