@@ -33,6 +33,7 @@ set(MOIRE_PCL_SOURCES
   src/reconstruction/moire_profilometry.cpp
   src/reconstruction/stripe_stereo_reconstructor.cpp
   src/reconstruction/gray_code_stereo.cpp
+  src/reconstruction/single_shot_reconstructor.cpp
   src/fringe/gray_code_decoder.cpp
   src/simulation/scene.cpp
   src/simulation/virtual_rig.cpp

@@ -6,8 +6,7 @@
 #include "moire_pcl/io/cloud_io.h"
 #include "moire_pcl/io/image_io.h"
 #include "moire_pcl/reconstruction/moire_profilometry.h"
-#include "moire_pcl/reconstruction/stereo_moire_reconstructor.h"
-#include "moire_pcl/reconstruction/stripe_stereo_reconstructor.h"
+#include "moire_pcl/reconstruction/single_shot_reconstructor.h"
 #include "moire_pcl/simulation/paper_scenes.h"
 
 #include <boost/program_options.hpp>
@@ -118,7 +117,6 @@ int run(const Options& o) {
     p.use_right_camera = use_right;
     p.min_depth_mm = o.min_depth;
     p.max_depth_mm = o.max_depth;
-    p.frame_id = use_right ? "moire_right" : "moire_left";
     MoireProfilometry m(rig, p);
     m.setReference(reference);
     MoireProfilometry::Workspace ws;
@@ -126,43 +124,26 @@ int run(const Options& o) {
     else m.reconstruct(frame, cloud, ws);
     matches = ws.matches();
     rect = std::make_unique<StereoRectification>(rig, p.rectification);
-  } else if (rig.lightPlanes().empty()) {
-    // A rig whose projector is not calibrated: cameras-only stripe stereo, eq. (4) depth.
-    StripeStereoReconstructor::Params p;
-    p.min_depth_mm = o.min_depth;
-    p.max_depth_mm = o.max_depth;
-    p.organized = !o.unorganized;
-    StripeStereoReconstructor rec(rig, p);
-    StripeStereoReconstructor::Workspace ws;
-    if (o.point_type == "xyzi") rec.reconstruct(frame, cloud_i, ws);
-    else rec.reconstruct(frame, cloud, ws);
-    matches = ws.matches();
-    rect = std::make_unique<StereoRectification>(rec.rectification());
-    const auto& s = ws.stats();
-    if (!o.quiet)
-      std::cout << "cameras only (the rig has no projector): edges " << s.left_edges << " left, " << s.right_edges
-                << " right; matched " << s.matched << ", ambiguous " << s.ambiguous << ", no candidate "
-                << s.no_candidate << ", conflicts " << s.conflicts << "; disparity window [" << rec.minDisparity()
-                << ", " << rec.maxDisparity() << "] px\n";
   } else {
-    StereoMoireReconstructor::Params p;
-    p.depth = depthModeFromString(o.depth);
-    p.min_depth_mm = o.min_depth;
-    p.max_depth_mm = o.max_depth;
-    p.gate_sigmas = o.gate_sigmas;
-    p.organized = !o.unorganized;
-    StereoMoireReconstructor rec(rig, p);
-    StereoMoireReconstructor::Workspace ws;
+    // Stereo-moire with a calibrated projector; cameras-only stripe stereo (eq. 4) without one.
+    SingleShotReconstructor::Params p;
+    p.stereo_moire.depth = depthModeFromString(o.depth);
+    p.stereo_moire.min_depth_mm = p.stripe_stereo.min_depth_mm = o.min_depth;
+    p.stereo_moire.max_depth_mm = p.stripe_stereo.max_depth_mm = o.max_depth;
+    p.stereo_moire.gate_sigmas = o.gate_sigmas;
+    p.stereo_moire.organized = p.stripe_stereo.organized = !o.unorganized;
+    SingleShotReconstructor rec(rig, p);
+    SingleShotReconstructor::Workspace ws;
     if (o.point_type == "xyzi") rec.reconstruct(frame, cloud_i, ws);
     else rec.reconstruct(frame, cloud, ws);
     matches = ws.matches();
     rect = std::make_unique<StereoRectification>(rec.rectification());
-    const auto& s = ws.stats();
-    if (!o.quiet)
-      std::cout << "edges: " << s.left_edges << " left, " << s.right_edges << " right; matched " << s.matched
-                << ", ambiguous " << s.ambiguous << ", unconfirmed " << s.unconfirmed << ", out of range "
-                << s.out_of_range << ", order conflicts " << s.order_conflicts << ", shared " << s.shared_conflicts << ", off-plane curves " << s.biased_curves
-                << "; noise " << s.noise_left_gl << "/" << s.noise_right_gl << " gl\n";
+    if (!o.quiet) {
+      std::cout << ws.summary();
+      if (const auto* ss = rec.stripeStereo())
+        std::cout << "; disparity window [" << ss->minDisparity() << ", " << ss->maxDisparity() << "] px";
+      std::cout << "\n";
+    }
   }
   const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   const std::string what = moire ? "plain moire"

@@ -64,6 +64,35 @@ void BM_StereoMoireOrganizedCloud(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations());
 }
 
+// What the grabber does with its pooled clouds: the organized cloud is refilled incrementally
+// (the previous frame's points reset, the new ones written) instead of rewritten pixel by pixel.
+void BM_StereoMoireOrganizedCloudReused(benchmark::State& state) {
+  const auto& f = fixture();
+  StereoMoireReconstructor rec(f.setup.rig);
+  StereoMoireReconstructor::Workspace ws;
+  pcl::PointCloud<pcl::PointXYZI> cloud;
+  std::vector<int> written;
+  for (auto _ : state) {
+    rec.match(f.frame.left[0], f.frame.right[0], ws);
+    updateOrganizedCloud(ws.matches(), rec.outputSize(), cloud, written);
+    benchmark::DoNotOptimize(cloud.points.data());
+  }
+  state.SetItemsProcessed(state.iterations());
+}
+
+// The same with a PointXYZI cloud rewritten every frame (the reference for the one above).
+void BM_StereoMoireOrganizedCloudXYZI(benchmark::State& state) {
+  const auto& f = fixture();
+  StereoMoireReconstructor rec(f.setup.rig);
+  StereoMoireReconstructor::Workspace ws;
+  pcl::PointCloud<pcl::PointXYZI> cloud;
+  for (auto _ : state) {
+    rec.reconstruct(f.frame, cloud, ws);
+    benchmark::DoNotOptimize(cloud.points.data());
+  }
+  state.SetItemsProcessed(state.iterations());
+}
+
 void BM_StereoMoireUnorganizedCloud(benchmark::State& state) {
   const auto& f = fixture();
   StereoMoireReconstructor::Params p;
@@ -106,6 +135,8 @@ void BM_OpenCV_StereoSGBM(benchmark::State& state) {
 BENCHMARK(BM_EdgeDetection)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_StereoMoireMatch)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_StereoMoireOrganizedCloud)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_StereoMoireOrganizedCloudXYZI)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_StereoMoireOrganizedCloudReused)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_StereoMoireUnorganizedCloud)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_OpenCV_StereoBM)->Arg(64)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_OpenCV_StereoSGBM)->Arg(64)->Unit(benchmark::kMicrosecond);

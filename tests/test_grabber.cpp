@@ -16,6 +16,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <atomic>
 #include <condition_variable>
 #include <filesystem>
 #include <mutex>
@@ -198,12 +199,113 @@ TEST(StereoMoireGrabber, SourceThatThrowsEndsInTheErrorSignal) {
   Counter clouds, errors;
   g.connect<G::sig_cb_moire_point_cloud_i>([&](const pcl::PointCloud<pcl::PointXYZI>::ConstPtr& cl) { clouds.hit(cl->header.seq); });
   g.connect<G::sig_cb_moire_error>([&](const std::string& e) { errors.error(e); });
+  std::size_t clouds_before_error = 99;
+  g.connect<G::sig_cb_moire_error>([&](const std::string&) {
+    std::lock_guard<std::mutex> l(clouds.m);
+    clouds_before_error = clouds.n;
+  });
   g.start();
   ASSERT_TRUE(errors.waitFor([&] { return !errors.errors.empty(); }));
   EXPECT_NE(errors.errors[0].find("camera unplugged"), std::string::npos) << errors.errors[0];
   ASSERT_TRUE(waitUntilStopped(g));
   g.stop();
-  EXPECT_LE(clouds.n, 3u);
+  // The three frames captured before the failure were published first, then the error came,
+  // once, on the same (reconstruction) thread.
+  EXPECT_EQ(clouds.n, 3u);
+  EXPECT_EQ(clouds_before_error, 3u);
+  EXPECT_EQ(errors.errors.size(), 1u);
+}
+
+// A reconstruction error (here a frame with two images per camera) reaches the error signal too.
+TEST(StereoMoireGrabber, ReconstructionErrorEndsInTheErrorSignal) {
+  const auto& a = test::rendered("paper-env1");
+  StereoFrame two = a.frame;
+  two.left.push_back(a.frame.left[0]);
+  two.right.push_back(a.frame.right[0]);
+  G g(std::make_shared<MemorySource>(std::vector<StereoFrame>{a.frame, two, a.frame}, a.setup.rig));
+  Counter clouds, errors;
+  g.connect<G::sig_cb_moire_point_cloud>([&](const pcl::PointCloud<pcl::PointXYZ>::ConstPtr& cl) { clouds.hit(cl->header.seq); });
+  g.connect<G::sig_cb_moire_error>([&](const std::string& e) { errors.error(e); });
+  g.start();
+  ASSERT_TRUE(errors.waitFor([&] { return !errors.errors.empty(); }));
+  EXPECT_NE(errors.errors[0].find("one image per camera"), std::string::npos) << errors.errors[0];
+  ASSERT_TRUE(waitUntilStopped(g));
+  g.stop();
+  EXPECT_EQ(clouds.n, 1u);
+}
+
+// Clouds are pooled and refilled incrementally: what every slot receives must still equal a
+// fresh reconstruction of its frame, point for point (NaN where there is none).
+TEST(StereoMoireGrabber, ReusedCloudsEqualFreshReconstructions) {
+  auto src = memorySource(8);  // env1, env2, env1, ...: the point sets differ frame to frame
+  G g(src);
+  const auto& a = test::rendered("paper-env1");
+  const auto& b = test::rendered("paper-env2");
+  const SingleShotReconstructor fresh(a.setup.rig);
+  std::vector<pcl::PointCloud<pcl::PointXYZI>> want(2);
+  std::vector<pcl::PointCloud<pcl::PointXYZ>> want_xyz(2);
+  for (int k = 0; k < 2; ++k) {
+    SingleShotReconstructor::Workspace ws;
+    fresh.reconstruct(k ? b.frame : a.frame, want[k], ws);
+    fresh.reconstruct(k ? b.frame : a.frame, want_xyz[k], ws);
+  }
+  auto same = [](const auto& got, const auto& ref) {
+    if (got.size() != ref.size() || got.width != ref.width) return false;
+    for (size_t i = 0; i < got.size(); ++i) {
+      const bool f = std::isfinite(got[i].z);
+      if (f != std::isfinite(ref[i].z)) return false;
+      if (f && (got[i].x != ref[i].x || got[i].z != ref[i].z)) return false;
+    }
+    return true;
+  };
+  std::size_t good = 0, good_xyz = 0, seen = 0;
+  pcl::PointCloud<pcl::PointXYZI>::ConstPtr kept;  // one cloud a slot holds on to
+  g.connect<G::sig_cb_moire_point_cloud_i>([&](const pcl::PointCloud<pcl::PointXYZI>::ConstPtr& c) {
+    good += same(*c, want[c->header.seq % 2]);
+    if (c->header.seq == 2) kept = c;
+    ++seen;
+  });
+  g.connect<G::sig_cb_moire_point_cloud>([&](const pcl::PointCloud<pcl::PointXYZ>::ConstPtr& c) {
+    good_xyz += same(*c, want_xyz[c->header.seq % 2]);
+  });
+  for (int i = 0; i < 8; ++i) ASSERT_TRUE(g.trigger());
+  EXPECT_EQ(seen, 8u);
+  EXPECT_EQ(good, 8u);
+  EXPECT_EQ(good_xyz, 8u);
+  ASSERT_TRUE(kept);
+  EXPECT_EQ(kept->header.seq, 2u) << "a cloud a slot still holds is never refilled";
+  EXPECT_TRUE(same(*kept, want[0]));
+}
+
+// A rig file without a calibrated projector still gives clouds: cameras-only stripe stereo.
+TEST(StereoMoireGrabber, CamerasOnlyRigUsesStripeStereo) {
+  const auto& a = test::rendered("paper-env1");
+  StereoMoireRig cams = a.setup.rig;
+  cams.clearProjector();
+  G g(std::make_shared<MemorySource>(std::vector<StereoFrame>{a.frame}, cams));
+  EXPECT_EQ(g.reconstructor().method(), SingleShotReconstructor::Method::StripeStereo);
+  std::size_t points = 0;
+  g.connect<G::sig_cb_moire_point_cloud>([&](const pcl::PointCloud<pcl::PointXYZ>::ConstPtr& c) {
+    for (const auto& p : *c) points += std::isfinite(p.z);
+  });
+  ASSERT_TRUE(g.trigger());
+  EXPECT_GT(points, 1000u);
+}
+
+TEST(StereoMoireGrabber, TriggerFromItsOwnSlotIsAnErrorNotAHang) {
+  G g(memorySource(3));
+  int thrown = 0;
+  g.connect<G::sig_cb_moire_point_cloud>([&](const pcl::PointCloud<pcl::PointXYZ>::ConstPtr&) {
+    try {
+      g.trigger();
+    } catch (const StateError&) {
+      ++thrown;
+    }
+  });
+  ASSERT_TRUE(g.trigger());
+  EXPECT_EQ(thrown, 1);
+  ASSERT_TRUE(g.trigger());  // and the grabber still works
+  EXPECT_EQ(thrown, 2);
 }
 
 TEST(StereoMoireGrabber, DestructorJoinsWhileRunningWithSlotsConnected) {
@@ -228,6 +330,25 @@ TEST(StereoMoireGrabber, StopFromInsideACallbackDoesNotDeadlock) {
   ASSERT_TRUE(c.waitFor([&] { return c.n >= 1; }));
   ASSERT_TRUE(waitUntilStopped(g));
   g.stop();  // joins what is left
+}
+
+// stop() from a slot only asks the threads to end; start() right after it (from outside) must
+// still start a new run rather than see "already running" and do nothing.
+TEST(StereoMoireGrabber, StartAfterStopFromASlotRestarts) {
+  G g(memorySource(2, true, false));
+  Counter c;
+  std::atomic<bool> stop_in_slot{true};
+  g.connect<G::sig_cb_moire_point_cloud_i>([&](const pcl::PointCloud<pcl::PointXYZI>::ConstPtr& cl) {
+    if (stop_in_slot.exchange(false)) g.stop();
+    c.hit(cl->header.seq);
+  });
+  g.start();
+  ASSERT_TRUE(c.waitFor([&] { return c.n >= 1; }));
+  g.start();  // may come before the threads have ended
+  EXPECT_TRUE(g.isRunning());
+  ASSERT_TRUE(c.waitFor([&] { return c.n >= 3; })) << "the second run produced nothing";
+  g.stop();
+  EXPECT_FALSE(g.isRunning());
 }
 
 TEST(SimulatedSource, MovingRigFramesLandOnTheWorld) {
@@ -360,6 +481,18 @@ TEST(StereoMoireFileGrabber, IndexedAccessEqualsWhatTheCallbackDelivered) {
   g.rewind();
   EXPECT_TRUE(g.trigger());
   EXPECT_EQ(got.back()->header.stamp, 100u);
+  // A slot may rewind (slots run without the grabber's lock held): no deadlock, and the next
+  // trigger publishes the first frame again.
+  {
+    FG s(d.path());
+    std::vector<std::uint64_t> stamps;
+    s.connect([&](const pcl::PointCloud<pcl::PointXYZI>::ConstPtr& c) {
+      stamps.push_back(c->header.stamp);
+      if (stamps.size() == 2) s.rewind();
+    });
+    for (int i = 0; i < 3; ++i) EXPECT_TRUE(s.trigger());
+    EXPECT_EQ(stamps, (std::vector<std::uint64_t>{100, 110, 100}));
+  }
   // Repeat and timed playback: all frames then the first again, then stop.
   FG r(d.path(), 200.0f, true);
   std::size_t n = 0;

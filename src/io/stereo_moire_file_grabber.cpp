@@ -11,7 +11,7 @@
 namespace moire_pcl {
 
 StereoMoireFileGrabberBase::StereoMoireFileGrabberBase(const std::string& dir, float fps, bool repeat,
-                                                       const StereoMoireReconstructor::Params& params)
+                                                       const SingleShotReconstructor::Params& params)
     : source_(dir), reconstructor_(source_.rig(), params), fps_(fps), repeat_(repeat) {
   if (!(fps >= 0)) throw ParameterError("StereoMoireFileGrabber: frames_per_second must be >= 0");
   sig_file_name_ = createSignal<sig_cb_moire_file_name>();
@@ -41,13 +41,17 @@ bool StereoMoireFileGrabberBase::getCloudAt(std::size_t idx, pcl::PCLPointCloud2
 }
 
 bool StereoMoireFileGrabberBase::publishNext() {
-  std::lock_guard<std::mutex> lock(mutex_);
-  if (source_.size() == 0) return false;
-  if (next_ >= source_.size()) {
-    if (!repeat_) return false;
-    next_ = 0;
+  std::size_t idx;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (source_.size() == 0) return false;
+    if (next_ >= source_.size()) {
+      if (!repeat_) return false;
+      next_ = 0;
+    }
+    idx = next_++;
   }
-  publish(next_++);
+  publish(idx);  // outside the lock: a slot may trigger or rewind
   return true;
 }
 
@@ -63,9 +67,11 @@ void StereoMoireFileGrabberBase::start() {
     publishNext();
     return;
   }
+  if (std::this_thread::get_id() == play_id_.load())
+    throw StateError("StereoMoireFileGrabber::start() called from one of its own slots");
   std::lock_guard<std::mutex> lifecycle(lifecycle_mutex_);
-  if (running_) return;
-  if (thread_.joinable()) thread_.join();
+  if (running_ && !stop_requested_) return;
+  if (thread_.joinable()) thread_.join();  // a run that ended, or was stopped from a slot
   stop_requested_ = false;
   running_ = true;
   thread_ = std::thread(&StereoMoireFileGrabberBase::playLoop, this);
@@ -97,6 +103,7 @@ void StereoMoireFileGrabberBase::playLoop() {
     if (sig_error_->num_slots() > 0) (*sig_error_)(e.what());
   }
   running_ = false;
+  play_id_ = std::thread::id();
 }
 
 template class StereoMoireFileGrabber<pcl::PointXYZ>;

@@ -2,7 +2,8 @@
 
 #include "moire_pcl/common/exceptions.h"
 
-#include <pcl/common/io.h>
+#include <atomic>
+#include <deque>
 
 namespace moire_pcl {
 
@@ -15,7 +16,56 @@ bool blocking(const StereoMoireGrabber::Params& p, const FrameSource& s) {
   using Drop = StereoMoireGrabber::Params::Drop;
   return p.drop == Drop::Never || (p.drop == Drop::Auto && s.isRecorded());
 }
+
+// Clouds handed to slots are reused once no slot holds them any more: refilling an organized
+// cloud then touches only the points of the previous and the current frame, not every pixel.
+template <typename PointT>
+class CloudPool {
+ public:
+  using Cloud = pcl::PointCloud<PointT>;
+  typename Cloud::Ptr fill(const SingleShotReconstructor& rec, const std::vector<EdgeMatch>& matches,
+                           const StereoFrame& frame) {
+    Entry* e = nullptr;
+    for (auto& x : entries_)
+      if (x.cloud.use_count() == 1) {  // only the pool holds it
+        // Pairs with the release in the last holder's shared_ptr destructor: its reads of the
+        // cloud happen before our writes.
+        std::atomic_thread_fence(std::memory_order_acquire);
+        e = &x;
+        break;
+      }
+    Entry fresh;
+    if (!e) {
+      if (entries_.size() < kMaxClouds) {
+        entries_.push_back({typename Cloud::Ptr(new Cloud), {}});
+        e = &entries_.back();
+      } else {  // slots hold every pooled cloud: this one is theirs alone
+        fresh.cloud.reset(new Cloud);
+        e = &fresh;
+      }
+    }
+    if (rec.organized()) updateOrganizedCloud(matches, rec.outputSize(), *e->cloud, e->written);
+    else matchesToCloud(matches, rec.outputSize(), false, *e->cloud);
+    setCloudHeader(frame, rec.frameId(), *e->cloud);
+    return e->cloud;
+  }
+
+ private:
+  struct Entry {
+    typename Cloud::Ptr cloud;
+    std::vector<int> written;  // grid indices the last frame set
+  };
+  static constexpr std::size_t kMaxClouds = 8;
+  std::deque<Entry> entries_;
+};
 }  // namespace
+
+struct StereoMoireGrabber::Output {
+  SingleShotReconstructor::Workspace ws;
+  CloudPool<pcl::PointXYZ> xyz;
+  CloudPool<pcl::PointXYZI> xyzi;
+  std::atomic<std::thread::id> owner{};  // sync output: the thread inside trigger()
+};
 
 StereoMoireGrabber::StereoMoireGrabber(FrameSource::Ptr source) : StereoMoireGrabber(std::move(source), Params()) {}
 
@@ -23,7 +73,9 @@ StereoMoireGrabber::StereoMoireGrabber(FrameSource::Ptr source, const Params& pa
     : source_(checked(std::move(source))),
       params_(params),
       reconstructor_(source_->rig(), params.reconstruction),
-      queue_(params.queue_capacity, blocking(params, *source_)) {
+      queue_(params.queue_capacity, blocking(params, *source_)),
+      async_out_(std::make_unique<Output>()),
+      sync_out_(std::make_unique<Output>()) {
   sig_xyz_ = createSignal<sig_cb_moire_point_cloud>();
   sig_xyzi_ = createSignal<sig_cb_moire_point_cloud_i>();
   sig_images_ = createSignal<sig_cb_moire_images>();
@@ -38,14 +90,25 @@ StereoMoireGrabber::~StereoMoireGrabber() noexcept {
   }
 }
 
+bool StereoMoireGrabber::onOwnThread() const {
+  const auto self = std::this_thread::get_id();
+  return self == capture_id_.load() || self == process_id_.load();
+}
+
 void StereoMoireGrabber::start() {
+  if (onOwnThread()) throw StateError("StereoMoireGrabber::start() called from one of its own slots");
   std::lock_guard<std::mutex> lifecycle(lifecycle_mutex_);
-  if (running_) return;
-  // A run that ended by itself (end of stream, error) still has its threads to join.
+  if (running_ && !stop_requested_) return;
+  // A run that ended by itself (end of stream, error, stop() from a slot) still has its threads
+  // to join; they end without waiting on anything, so this returns.
   if (capture_thread_.joinable()) capture_thread_.join();
   if (process_thread_.joinable()) process_thread_.join();
   dropped_before_ += queue_.dropped();
   queue_.reset();
+  {
+    std::lock_guard<std::mutex> lock(error_mutex_);
+    source_error_.clear();
+  }
   stop_requested_ = false;
   {
     std::lock_guard<std::mutex> lock(fps_mutex_);
@@ -61,8 +124,7 @@ void StereoMoireGrabber::stop() {
   queue_.stop();
   // A slot may call stop() on one of our own threads: there it only asks the threads to end
   // (they do by themselves; joining or locking here could deadlock against another stop()).
-  const auto self = std::this_thread::get_id();
-  if (self == capture_id_.load() || self == process_id_.load()) return;
+  if (onOwnThread()) return;
   std::lock_guard<std::mutex> lifecycle(lifecycle_mutex_);
   if (capture_thread_.joinable()) capture_thread_.join();
   if (process_thread_.joinable()) process_thread_.join();
@@ -96,21 +158,24 @@ void StereoMoireGrabber::captureLoop() {
       if (!queue_.push(std::move(frame))) break;
     }
   } catch (const std::exception& e) {
-    fail(source_->name() + ": " + e.what());
+    std::lock_guard<std::mutex> lock(error_mutex_);
+    source_error_ = source_->name() + ": " + e.what();
   } catch (...) {
-    fail(source_->name() + ": unknown error");
+    std::lock_guard<std::mutex> lock(error_mutex_);
+    source_error_ = source_->name() + ": unknown error";
   }
-  queue_.close();  // the reconstruction thread finishes what is queued, then ends
+  // The reconstruction thread publishes what is queued, then (after an error) signals it.
+  queue_.close();
+  capture_id_ = std::thread::id();
 }
 
 void StereoMoireGrabber::processLoop() {
   process_id_ = std::this_thread::get_id();
-  StereoMoireReconstructor::Workspace ws;
   while (!stop_requested_) {
     auto frame = queue_.pop();
     if (!frame || stop_requested_) break;
     try {
-      process(*frame, ws);
+      process(*frame, *async_out_);
     } catch (const std::exception& e) {
       fail(std::string("reconstruction: ") + e.what());
       break;
@@ -119,23 +184,33 @@ void StereoMoireGrabber::processLoop() {
       break;
     }
   }
+  std::string source_error;
+  {
+    std::lock_guard<std::mutex> lock(error_mutex_);
+    source_error.swap(source_error_);
+  }
+  if (!source_error.empty() && !stop_requested_) fail(source_error);
   running_ = false;
+  process_id_ = std::thread::id();
 }
 
-void StereoMoireGrabber::process(const FrameConstPtr& frame, StereoMoireReconstructor::Workspace& ws) {
+void StereoMoireGrabber::process(const FrameConstPtr& frame, Output& out) {
   const bool xyz = num_slots<sig_cb_moire_point_cloud>() > 0;
   const bool xyzi = num_slots<sig_cb_moire_point_cloud_i>() > 0;
   const bool both = num_slots<sig_cb_moire_point_cloud_images>() > 0;
   if (num_slots<sig_cb_moire_images>() > 0) (*sig_images_)(frame);
   if (xyzi || both || xyz) {
-    // One reconstruction serves every cloud signal.
-    pcl::PointCloud<pcl::PointXYZI>::Ptr ci(new pcl::PointCloud<pcl::PointXYZI>);
-    reconstructor_.reconstruct(*frame, *ci, ws);
-    if (xyzi) (*sig_xyzi_)(ci);
-    if (both) (*sig_xyzi_images_)(ci, frame);
+    // One reconstruction serves every cloud signal; each cloud is written from the matches.
+    requireSingleShot(*frame, "StereoMoireGrabber");
+    reconstructor_.match(frame->left.front(), frame->right.front(), out.ws);
+    const auto& matches = out.ws.matches();
+    if (xyzi || both) {
+      const pcl::PointCloud<pcl::PointXYZI>::ConstPtr ci = out.xyzi.fill(reconstructor_, matches, *frame);
+      if (xyzi) (*sig_xyzi_)(ci);
+      if (both) (*sig_xyzi_images_)(ci, frame);
+    }
     if (xyz) {
-      pcl::PointCloud<pcl::PointXYZ>::Ptr c(new pcl::PointCloud<pcl::PointXYZ>);
-      pcl::copyPointCloud(*ci, *c);
+      const pcl::PointCloud<pcl::PointXYZ>::ConstPtr c = out.xyz.fill(reconstructor_, matches, *frame);
       (*sig_xyz_)(c);
     }
   }
@@ -144,27 +219,47 @@ void StereoMoireGrabber::process(const FrameConstPtr& frame, StereoMoireReconstr
   frequency_.event();
 }
 
+namespace {
+// Marks the synchronous output as used by this thread for the scope of a trigger() call.
+class SyncScope {
+ public:
+  explicit SyncScope(std::atomic<std::thread::id>& owner) : owner_(owner) { owner_ = std::this_thread::get_id(); }
+  ~SyncScope() { owner_ = std::thread::id(); }
+
+ private:
+  std::atomic<std::thread::id>& owner_;
+};
+}  // namespace
+
 bool StereoMoireGrabber::trigger() {
   if (running_) return false;
+  // A slot that triggers again would wait for itself.
+  if (sync_out_->owner.load() == std::this_thread::get_id())
+    throw StateError("StereoMoireGrabber::trigger() called from one of its own slots");
+  std::lock_guard<std::mutex> lock(sync_mutex_);
+  SyncScope scope(sync_out_->owner);
   auto frame = std::make_shared<StereoFrame>();
   {
-    std::lock_guard<std::mutex> lock(source_mutex_);
+    std::lock_guard<std::mutex> source_lock(source_mutex_);
     if (!source_->grab(*frame)) return false;
   }
   ++captured_;
-  process(frame, sync_ws_);
+  process(frame, *sync_out_);
   return true;
 }
 
 bool StereoMoireGrabber::grabSingleCloud(pcl::PointCloud<pcl::PointXYZI>& cloud) {
   if (running_) return false;
+  if (sync_out_->owner.load() == std::this_thread::get_id())
+    throw StateError("StereoMoireGrabber::grabSingleCloud() called from one of its own slots");
+  std::lock_guard<std::mutex> lock(sync_mutex_);
   StereoFrame frame;
   {
-    std::lock_guard<std::mutex> lock(source_mutex_);
+    std::lock_guard<std::mutex> source_lock(source_mutex_);
     if (!source_->grab(frame)) return false;
   }
   ++captured_;
-  reconstructor_.reconstruct(frame, cloud, sync_ws_);
+  reconstructor_.reconstruct(frame, cloud, sync_out_->ws);
   return true;
 }
 

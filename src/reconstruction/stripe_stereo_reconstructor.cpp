@@ -64,7 +64,7 @@ void StripeStereoReconstructor::match(const cv::Mat& left_in, const cv::Mat& rig
     s.no_candidate += ws.row_stats_[v].no_candidate;
     s.conflicts += ws.row_stats_[v].conflicts;
   }
-  if (params_.continuity_rows > 0) s.conflicts += enforceContinuity(ws.matches_, ws);
+  if (params_.continuity_rows > 0) s.conflicts += enforceContinuity(ws);
   s.left_edges = ws.left_edges_.total();
   s.right_edges = ws.right_edges_.total();
   s.matched = ws.matches_.size();
@@ -173,17 +173,25 @@ void StripeStereoReconstructor::matchRow(int v, Workspace& ws) const {
     }
   }
   // Uniqueness, then order (C2): partners of increasing right edges increase.
+  // (-1: unresolved, -2: dropped here; each dropped edge is counted once.)
   for (int j = 0; j < nr; ++j) {
-    if (partner[j] < 0) {
+    if (partner[j] == -1) {
       (ncand[j] == 0 ? st.no_candidate : st.ambiguous)++;
       continue;
     }
+    if (partner[j] < 0) continue;
+    const int p = partner[j];
+    bool shared = false;
     for (int k = j + 1; k < nr; ++k)
-      if (partner[k] == partner[j]) {
+      if (partner[k] == p) {
         partner[k] = -2;
-        partner[j] = -2;
-        st.conflicts += 2;
+        ++st.conflicts;
+        shared = true;
       }
+    if (shared) {
+      partner[j] = -2;
+      ++st.conflicts;
+    }
   }
   int last = -1, last_j = -1;
   for (int j = 0; j < nr; ++j) {
@@ -222,16 +230,19 @@ void StripeStereoReconstructor::matchRow(int v, Workspace& ws) const {
   ws.row_count_[v] = n;
 }
 
-size_t StripeStereoReconstructor::enforceContinuity(std::vector<EdgeMatch>& m, const Workspace& ws) const {
+size_t StripeStereoReconstructor::enforceContinuity(Workspace& ws) const {
+  std::vector<EdgeMatch>& m = ws.matches_;
   // Along an edge curve (same right-image column within 2 px in nearby rows) disparity changes
   // slowly; a match half a stripe period or more off its neighbours' median took a wrong stripe.
   const int H = rect_.imageSize().height, R = params_.continuity_rows;
-  std::vector<size_t> begin(H + 1, m.size());
+  std::vector<size_t>& begin = ws.row_begin_;
+  begin.assign(H + 1, m.size());
   for (size_t i = m.size(); i-- > 0;) begin[m[i].row] = i;
   for (int v = H - 1; v >= 0; --v)
     if (begin[v] == m.size() || begin[v] > begin[v + 1]) begin[v] = begin[v + 1];
-  std::vector<char> drop(m.size(), 0);
-  std::vector<float> d;
+  std::vector<char>& drop = ws.drop_;
+  drop.assign(m.size(), 0);
+  std::vector<float>& d = ws.disparities_;
   for (size_t i = 0; i < m.size(); ++i) {
     const int v = m[i].row;
     d.clear();

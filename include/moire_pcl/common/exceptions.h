@@ -54,4 +54,11 @@ class IoError : public Error {
   using Error::Error;
 };
 
+/// An object was used in a state that does not allow the call (e.g. a grabber restarted from one
+/// of its own callbacks).
+class StateError : public Error {
+ public:
+  using Error::Error;
+};
+
 }  // namespace moire_pcl

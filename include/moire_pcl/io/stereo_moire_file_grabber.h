@@ -4,7 +4,7 @@
 /// (folder, frames_per_second = 0, repeat = false); fps == 0 is trigger mode, where start() and
 /// trigger() each publish the next frame synchronously; fps > 0 plays back on a thread.
 #include "moire_pcl/io/dataset.h"
-#include "moire_pcl/reconstruction/stereo_moire_reconstructor.h"
+#include "moire_pcl/reconstruction/single_shot_reconstructor.h"
 
 #include <pcl/PCLPointCloud2.h>
 #include <pcl/io/file_grabber.h>
@@ -25,7 +25,7 @@ class StereoMoireFileGrabberBase : public pcl::Grabber {
   using sig_cb_moire_error = void(const std::string&);      ///< playback stopped on this error
 
   StereoMoireFileGrabberBase(const std::string& dataset_dir, float frames_per_second, bool repeat,
-                             const StereoMoireReconstructor::Params& params);
+                             const SingleShotReconstructor::Params& params);
   ~StereoMoireFileGrabberBase() noexcept override;
 
   void start() override;
@@ -36,7 +36,8 @@ class StereoMoireFileGrabberBase : public pcl::Grabber {
   float getFramesPerSecond() const override { return running_ && fps_ > 0 ? fps_ : 0.0f; }
 
   /// Publishes the next frame now (after the last: the first again if repeat is on, else
-  /// nothing). Synchronous. Returns false when nothing was published.
+  /// nothing). Synchronous; slots run on the caller's thread without any lock held, so they may
+  /// call trigger() or rewind() themselves. Returns false when nothing was published.
   bool trigger();
   void rewind();
   bool isRepeatOn() const { return repeat_; }
@@ -49,7 +50,7 @@ class StereoMoireFileGrabberBase : public pcl::Grabber {
   bool getCloudAt(std::size_t idx, pcl::PCLPointCloud2& blob, Eigen::Vector4f& origin,
                   Eigen::Quaternionf& orientation) const;
   const ImageSequenceSource& dataset() const { return source_; }
-  const StereoMoireReconstructor& reconstructor() const { return reconstructor_; }
+  const SingleShotReconstructor& reconstructor() const { return reconstructor_; }
 
  protected:
   /// Reconstructs and publishes frame `idx` on the typed signal (implemented by the template).
@@ -59,7 +60,7 @@ class StereoMoireFileGrabberBase : public pcl::Grabber {
   void cloudAt(std::size_t idx, pcl::PointCloud<PointT>& cloud) const;
 
   ImageSequenceSource source_;
-  StereoMoireReconstructor reconstructor_;
+  SingleShotReconstructor reconstructor_;
   boost::signals2::signal<sig_cb_moire_file_name>* sig_file_name_;
   boost::signals2::signal<sig_cb_moire_error>* sig_error_;
 
@@ -68,8 +69,8 @@ class StereoMoireFileGrabberBase : public pcl::Grabber {
   bool publishNext();
   float fps_;
   bool repeat_;
-  std::size_t next_ = 0;
-  std::mutex mutex_;            // serialises publishing (trigger vs the playback thread)
+  std::atomic<std::size_t> next_{0};
+  std::mutex mutex_;            // picks the next index (trigger vs the playback thread)
   std::mutex lifecycle_mutex_;  // start() / stop() from outside the playback thread
   std::thread thread_;
   std::atomic<std::thread::id> play_id_{};
@@ -84,7 +85,7 @@ class StereoMoireFileGrabber : public StereoMoireFileGrabberBase, public pcl::Fi
 
   explicit StereoMoireFileGrabber(const std::string& dataset_dir, float frames_per_second = 0, bool repeat = false);
   StereoMoireFileGrabber(const std::string& dataset_dir, float frames_per_second, bool repeat,
-                         const StereoMoireReconstructor::Params& params);
+                         const SingleShotReconstructor::Params& params);
   ~StereoMoireFileGrabber() noexcept override { stop(); }
 
   const typename pcl::PointCloud<PointT>::ConstPtr operator[](std::size_t idx) const override;

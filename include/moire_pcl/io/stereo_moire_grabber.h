@@ -6,16 +6,20 @@
 ///       [](const pcl::PointCloud<pcl::PointXYZI>::ConstPtr& cloud) { ... });
 ///   grabber->start();  ...  grabber->stop();
 ///
-/// Capture and reconstruction run on two threads with a bounded latest-only queue between them
-/// (live sources drop the oldest frame and count it; recorded sources wait). Callbacks are
-/// called on the reconstruction thread. Work is done only for signals that have slots. An
-/// exception in the source or the reconstruction reaches the error signal and stops the grabber;
-/// it never terminates the process. stop() and the destructor join both threads, also with
-/// slots still connected.
+/// The rig decides the reconstruction (SingleShotReconstructor): stereo-moire with a calibrated
+/// projector, cameras-only stripe stereo without one. Capture and reconstruction run on two
+/// threads with a bounded latest-only queue between them (live sources drop the oldest frame and
+/// count it; recorded sources wait). Callbacks are called on the reconstruction thread (or, for
+/// trigger(), on the caller's). Work is done only for signals that have slots. Clouds come from a
+/// small pool and are reused once no slot holds them any more, so a slot may keep a ConstPtr as
+/// long as it likes. An exception in the source reaches the error signal after the frames
+/// captured before it were published; one in the reconstruction reaches it at once; either
+/// stops the grabber and never terminates the process. stop() and the destructor join both
+/// threads, also with slots still connected.
 #include "moire_pcl/common/stereo_frame.h"
 #include "moire_pcl/io/frame_source.h"
 #include "moire_pcl/io/latest_queue.h"
-#include "moire_pcl/reconstruction/stereo_moire_reconstructor.h"
+#include "moire_pcl/reconstruction/single_shot_reconstructor.h"
 
 #include <pcl/common/time.h>
 #include <pcl/io/grabber.h>
@@ -43,7 +47,7 @@ class StereoMoireGrabber : public pcl::Grabber {
   using sig_cb_moire_error = void(const std::string&);
 
   struct Params {
-    StereoMoireReconstructor::Params reconstruction;
+    SingleShotReconstructor::Params reconstruction;
     std::size_t queue_capacity = 2;  ///< frames between capture and reconstruction
     /// Never drop frames (the capture thread waits for the reconstruction); default: drop for
     /// live sources, wait for recorded ones.
@@ -55,6 +59,8 @@ class StereoMoireGrabber : public pcl::Grabber {
   StereoMoireGrabber(FrameSource::Ptr source, const Params& params);
   ~StereoMoireGrabber() noexcept override;
 
+  /// Starts capture and reconstruction; also restarts a run that ended by itself or was stopped
+  /// from a slot. Throws StateError when called from a slot of this grabber.
   void start() override;
   void stop() override;
   bool isRunning() const override { return running_.load(); }
@@ -63,9 +69,12 @@ class StereoMoireGrabber : public pcl::Grabber {
   float getFramesPerSecond() const override;
 
   /// Synchronous: takes the next frame from the source, reconstructs it and calls the connected
-  /// slots before returning. False at the end of the stream, or while running.
+  /// slots before returning. False at the end of the stream, or while running. Errors are thrown
+  /// (typed, as the source and reconstruction throw them), not signalled. Thread-safe; StateError
+  /// when called from one of its own slots.
   bool trigger();
-  /// Synchronous, without signals: the next frame's cloud. False at the end of the stream.
+  /// Synchronous, without signals: the next frame's cloud. False at the end of the stream or
+  /// while running. Thread-safe.
   bool grabSingleCloud(pcl::PointCloud<pcl::PointXYZI>& cloud);
 
   /// Wraps any callable in the std::function registerCallback needs (PCL #3079).
@@ -77,22 +86,27 @@ class StereoMoireGrabber : public pcl::Grabber {
   std::size_t framesCaptured() const { return captured_.load(); }
   std::size_t framesPublished() const { return published_.load(); }
   std::size_t getDroppedFrameCount() const { return queue_.dropped() + dropped_before_.load(); }
-  const StereoMoireReconstructor& reconstructor() const { return reconstructor_; }
+  const SingleShotReconstructor& reconstructor() const { return reconstructor_; }
   const FrameSource& source() const { return *source_; }
 
  private:
   void captureLoop();
   void processLoop();
-  void process(const FrameConstPtr& frame, StereoMoireReconstructor::Workspace& ws);
+  struct Output;  // a workspace and cloud pools: one for the thread, one for trigger()
+  void process(const FrameConstPtr& frame, Output& out);
   void fail(const std::string& what);
+  bool onOwnThread() const;
 
   FrameSource::Ptr source_;
   Params params_;
-  StereoMoireReconstructor reconstructor_;
+  SingleShotReconstructor reconstructor_;
   LatestQueue<FrameConstPtr> queue_;
-  StereoMoireReconstructor::Workspace sync_ws_;  // for trigger() / grabSingleCloud()
-  std::mutex source_mutex_;                      // one reader of the source at a time
-  std::mutex lifecycle_mutex_;                   // start() / stop() from outside our threads
+  std::unique_ptr<Output> async_out_, sync_out_;
+  std::mutex source_mutex_;     // one reader of the source at a time
+  std::mutex lifecycle_mutex_;  // start() / stop() from outside our threads
+  std::mutex sync_mutex_;       // trigger() / grabSingleCloud()
+  std::mutex error_mutex_;
+  std::string source_error_;    // the capture thread's, published after the queue drained
   std::thread capture_thread_, process_thread_;
   std::atomic<std::thread::id> capture_id_{}, process_id_{};
   std::atomic<bool> running_{false}, stop_requested_{false};

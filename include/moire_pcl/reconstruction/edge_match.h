@@ -27,41 +27,83 @@ struct EdgeMatch {
   Eigen::Vector3f point_mm = Eigen::Vector3f::Zero();  ///< left-camera frame
 };
 
+namespace detail {
+template <typename PointT>
+void setFromMatch(PointT& p, const EdgeMatch& m) {
+  p.x = m.point_mm.x() * 1e-3f;
+  p.y = m.point_mm.y() * 1e-3f;
+  p.z = m.point_mm.z() * 1e-3f;
+  if constexpr (pcl::traits::has_intensity_v<PointT>) p.intensity = m.intensity;
+}
+template <typename PointT>
+void setInvalid(PointT& p) {
+  p.x = p.y = p.z = std::numeric_limits<float>::quiet_NaN();
+  if constexpr (pcl::traits::has_intensity_v<PointT>) p.intensity = 0.0f;
+}
+/// Index of a match's pixel on the grid, -1 outside.
+inline long gridIndex(const EdgeMatch& m, cv::Size grid) {
+  const long u = std::lround(m.x_left);
+  if (u < 0 || u >= grid.width || m.row < 0 || m.row >= grid.height) return -1;
+  return static_cast<long>(m.row) * grid.width + u;
+}
+/// Writes the matches into an all-NaN organized cloud; two edges in one pixel: the first stays.
+template <typename PointT>
+void scatter(const std::vector<EdgeMatch>& matches, cv::Size grid, pcl::PointCloud<PointT>& cloud,
+             std::vector<int>* written) {
+  if (written) written->clear();
+  for (const EdgeMatch& m : matches) {
+    const long i = gridIndex(m, grid);
+    if (i < 0 || std::isfinite(cloud.points[i].z)) continue;
+    setFromMatch(cloud.points[i], m);
+    if (written) written->push_back(static_cast<int>(i));
+  }
+}
+}  // namespace detail
+
 /// Writes matches into `cloud` in metres: organized on a `grid`-sized image (point at
 /// (round(x_left), row), NaN elsewhere, is_dense = false), or as a plain list of points.
 /// Intensity is set for point types that have it.
 template <typename PointT>
 void matchesToCloud(const std::vector<EdgeMatch>& matches, cv::Size grid, bool organized,
                     pcl::PointCloud<PointT>& cloud) {
-  constexpr float nan = std::numeric_limits<float>::quiet_NaN();
-  auto set = [](PointT& p, const EdgeMatch& m) {
-    p.x = m.point_mm.x() * 1e-3f;
-    p.y = m.point_mm.y() * 1e-3f;
-    p.z = m.point_mm.z() * 1e-3f;
-    if constexpr (pcl::traits::has_intensity_v<PointT>) p.intensity = m.intensity;
-  };
   if (!organized) {
     cloud.points.resize(matches.size());
-    for (size_t i = 0; i < matches.size(); ++i) set(cloud.points[i], matches[i]);
+    for (size_t i = 0; i < matches.size(); ++i) detail::setFromMatch(cloud.points[i], matches[i]);
     cloud.width = static_cast<std::uint32_t>(matches.size());
     cloud.height = 1;
     cloud.is_dense = true;
     return;
   }
   PointT invalid;
-  invalid.x = invalid.y = invalid.z = nan;
-  if constexpr (pcl::traits::has_intensity_v<PointT>) invalid.intensity = 0.0f;
+  detail::setInvalid(invalid);
   cloud.points.assign(static_cast<size_t>(grid.width) * grid.height, invalid);
   cloud.width = static_cast<std::uint32_t>(grid.width);
   cloud.height = static_cast<std::uint32_t>(grid.height);
   cloud.is_dense = false;
-  for (const EdgeMatch& m : matches) {
-    const long u = std::lround(m.x_left);
-    if (u < 0 || u >= grid.width || m.row < 0 || m.row >= grid.height) continue;
-    PointT& p = cloud.points[static_cast<size_t>(m.row) * grid.width + u];
-    if (std::isfinite(p.z)) continue;  // two edges in one pixel: keep the first
-    set(p, m);
+  detail::scatter(matches, grid, cloud, nullptr);
+}
+
+/// matchesToCloud(organized) for a cloud reused frame after frame: when `cloud` already has the
+/// grid's shape, only the points the previous call wrote (`written`) are reset to NaN, so a frame
+/// costs its matches rather than every pixel (a 640x480 XYZI cloud is 10 MB to refill). Pass an
+/// empty `written` with a fresh cloud; it is updated.
+template <typename PointT>
+void updateOrganizedCloud(const std::vector<EdgeMatch>& matches, cv::Size grid, pcl::PointCloud<PointT>& cloud,
+                          std::vector<int>& written) {
+  const bool same_shape = cloud.width == static_cast<std::uint32_t>(grid.width) &&
+                          cloud.height == static_cast<std::uint32_t>(grid.height) &&
+                          cloud.size() == static_cast<size_t>(grid.width) * grid.height;
+  if (same_shape) {
+    for (int i : written) detail::setInvalid(cloud.points[i]);
+  } else {
+    PointT invalid;
+    detail::setInvalid(invalid);
+    cloud.points.assign(static_cast<size_t>(grid.width) * grid.height, invalid);
+    cloud.width = static_cast<std::uint32_t>(grid.width);
+    cloud.height = static_cast<std::uint32_t>(grid.height);
   }
+  cloud.is_dense = false;
+  detail::scatter(matches, grid, cloud, &written);
 }
 
 /// Stamp, sequence number, frame id and sensor pose of a frame, onto its cloud.

@@ -21,7 +21,9 @@ namespace moire_pcl {
 class MoireProfilometry {
  public:
   struct Params {
-    bool use_right_camera = false;  ///< which camera; the cloud lies on its rectified grid
+    /// Which camera; the cloud lies on its rectified grid, its points in the left-camera frame
+    /// (the world frame of CONVENTIONS.md) either way, hence one frame_id.
+    bool use_right_camera = false;
     double min_depth_mm = 150.0;
     double max_depth_mm = 3000.0;
     std::string frame_id = "moire_left";

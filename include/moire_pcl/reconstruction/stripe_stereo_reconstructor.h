@@ -60,12 +60,16 @@ class StripeStereoReconstructor {
     std::vector<Stats> row_stats_;
     std::vector<EdgeMatch> matches_;
     Stats stats_;
+    std::vector<size_t> row_begin_;  // continuity check
+    std::vector<char> drop_;
+    std::vector<float> disparities_;
   };
 
   /// Uses the rig's cameras only (any projector model is ignored). Throws RigError / ParameterError.
   explicit StripeStereoReconstructor(const StereoMoireRig& rig);
   StripeStereoReconstructor(const StereoMoireRig& rig, const Params& params);
 
+  const Params& params() const { return params_; }
   const StereoRectification& rectification() const { return rect_; }
   cv::Size outputSize() const { return rect_.imageSize(); }
   /// Disparity window (x_L - x_R, pixels, rectified) of the working range.
@@ -79,7 +83,7 @@ class StripeStereoReconstructor {
 
  private:
   void matchRow(int v, Workspace& ws) const;
-  size_t enforceContinuity(std::vector<EdgeMatch>& m, const Workspace& ws) const;
+  size_t enforceContinuity(Workspace& ws) const;
 
   StereoMoireRig rig_;
   Params params_;

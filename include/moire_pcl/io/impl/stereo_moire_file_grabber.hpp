@@ -5,17 +5,17 @@ namespace moire_pcl {
 
 template <typename PointT>
 void StereoMoireFileGrabberBase::cloudAt(std::size_t idx, pcl::PointCloud<PointT>& cloud) const {
-  StereoMoireReconstructor::Workspace ws;
+  SingleShotReconstructor::Workspace ws;
   reconstructor_.reconstruct(source_.load(idx), cloud, ws);
 }
 
 template <typename PointT>
 StereoMoireFileGrabber<PointT>::StereoMoireFileGrabber(const std::string& dir, float fps, bool repeat)
-    : StereoMoireFileGrabber(dir, fps, repeat, StereoMoireReconstructor::Params()) {}
+    : StereoMoireFileGrabber(dir, fps, repeat, SingleShotReconstructor::Params()) {}
 
 template <typename PointT>
 StereoMoireFileGrabber<PointT>::StereoMoireFileGrabber(const std::string& dir, float fps, bool repeat,
-                                                       const StereoMoireReconstructor::Params& params)
+                                                       const SingleShotReconstructor::Params& params)
     : StereoMoireFileGrabberBase(dir, fps, repeat, params) {
   sig_cloud_ = this->template createSignal<sig_cb_moire_file_cloud>();
 }
