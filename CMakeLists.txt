@@ -48,6 +48,7 @@ set(MOIRE_PCL_SOURCES
   src/measurement/cylinder_measurement.cpp
   src/measurement/width_measurement.cpp
   src/measurement/shape_measurement.cpp
+  src/io/atomic_file.cpp
   src/io/image_io.cpp
   src/io/cloud_io.cpp
   src/io/frame_source.cpp

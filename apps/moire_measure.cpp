@@ -3,6 +3,7 @@
 // mm (text, or --json). See ../shared/CONVENTIONS.md "Command line".
 #include "moire_pcl/common/exceptions.h"
 #include "moire_pcl/geometry/stereo_moire_rig.h"
+#include "moire_pcl/io/atomic_file.h"
 #include "moire_pcl/io/cloud_io.h"
 #include "moire_pcl/io/image_io.h"
 #include "moire_pcl/measurement/shape_measurement.h"
@@ -14,7 +15,6 @@
 
 #include <cmath>
 #include <cstdio>
-#include <fstream>
 #include <iostream>
 
 namespace po = boost::program_options;
@@ -54,23 +54,6 @@ NormalMethod normalMethod(const std::string& s) {
   if (s == "kd-tree") return NormalMethod::KdTree;
   if (s == "integral-image") return NormalMethod::IntegralImage;
   throw ParameterError("--normals must be 'auto', 'kd-tree' or 'integral-image', got '" + s + "'");
-}
-
-void writeAtomic(const std::string& path, const std::string& text) {
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
-    f << text;
-    f.close();
-    if (!f) {
-      std::remove(tmp.c_str());
-      throw IoError("cannot write '" + path + "'");
-    }
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    std::remove(tmp.c_str());
-    throw IoError("cannot write '" + path + "'");
-  }
 }
 
 int run(const Options& o) {
@@ -127,7 +110,7 @@ int run(const Options& o) {
   report.source = o.cloud;
   const std::string text = o.json ? formatJson(report) : formatText(report);
   if (o.out.empty()) std::cout << text << std::flush;
-  else writeAtomic(o.out, text);
+  else writeTextFileAtomic(o.out, text);
 
   bool all_found = report.reference.success;
   if (p.planes) all_found = all_found && !report.faces.empty() && report.faces.front().success;

@@ -3,6 +3,7 @@
 // what this call wrote.
 #include "moire_pcl/common/exceptions.h"
 #include "moire_pcl/evaluation/paper_experiments.h"
+#include "moire_pcl/io/atomic_file.h"
 #include "moire_pcl/io/image_io.h"
 #include "moire_pcl/simulation/paper_scenes.h"
 
@@ -12,7 +13,6 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <sstream>
 
 namespace moire_pcl {
@@ -196,20 +196,7 @@ const cv::Scalar kBlack(30, 30, 30), kSeed(40, 40, 210), kFused(190, 100, 20), k
 class Writer {
  public:
   void text(const std::string& path, const std::string& content) {
-    const std::string tmp = path + ".tmp";
-    {
-      std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
-      f << content;
-      f.close();
-      if (!f) {
-        std::remove(tmp.c_str());
-        throw IoError("cannot write '" + path + "'");
-      }
-    }
-    if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-      std::remove(tmp.c_str());
-      throw IoError("cannot write '" + path + "'");
-    }
+    writeTextFileAtomic(path, content);
     files_.push_back(path);
   }
   void image(const std::string& path, const cv::Mat& img) {

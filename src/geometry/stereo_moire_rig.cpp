@@ -1,6 +1,7 @@
 #include "moire_pcl/geometry/stereo_moire_rig.h"
 
 #include "moire_pcl/common/exceptions.h"
+#include "moire_pcl/io/atomic_file.h"
 
 #include <Eigen/LU>
 #include <opencv2/core/persistence.hpp>
@@ -372,15 +373,10 @@ StereoMoireRig StereoMoireRig::load(const std::string& path) {
 }
 
 void StereoMoireRig::save(const std::string& path) const {
-  const std::string tmp = path + ".tmp";
-  {
-    cv::FileStorage fs;
-    try {
-      if (!fs.open(tmp, cv::FileStorage::WRITE | cv::FileStorage::FORMAT_YAML))
-        throw IoError("cannot write rig file '" + path + "'");
-    } catch (const cv::Exception& e) {
-      throw IoError("cannot write rig file '" + path + "': " + e.msg);
-    }
+  // Composed in memory, then written in one go: no partial rig file on any failure.
+  std::string text;
+  try {
+    cv::FileStorage fs(".yml", cv::FileStorage::WRITE | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
     fs << "units" << "mm";
     fs << "image_width" << left_.width() << "image_height" << left_.height();
     fs << "M1" << toCv(left_.K());
@@ -406,12 +402,11 @@ void StereoMoireRig::save(const std::string& path) const {
       fs << "light_planes" << P << "light_plane_edges" << E;
     }
     if (reference_plane_) fs << "reference_plane" << toCv(reference_plane_->transpose());
-    fs.release();
+    text = fs.releaseAndGetString();
+  } catch (const cv::Exception& e) {
+    throw IoError("cannot write rig file '" + path + "': " + e.msg);
   }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    std::remove(tmp.c_str());
-    throw IoError("cannot write rig file '" + path + "'");
-  }
+  writeTextFileAtomic(path, text);
 }
 
 }  // namespace moire_pcl

@@ -1,6 +1,7 @@
 #include "moire_pcl/io/dataset.h"
 
 #include "moire_pcl/common/exceptions.h"
+#include "moire_pcl/io/atomic_file.h"
 #include "moire_pcl/io/image_io.h"
 
 #include <opencv2/core/persistence.hpp>
@@ -145,10 +146,10 @@ void DatasetWriter::write(const StereoFrame& frame) {
 void DatasetWriter::close() {
   if (closed_) return;
   closed_ = true;
-  const std::string manifest = (fs::path(dir_) / kManifest).string(), tmp = manifest + ".tmp.yml";
-  {
-    cv::FileStorage f(tmp, cv::FileStorage::WRITE | cv::FileStorage::FORMAT_YAML);
-    if (!f.isOpened()) throw IoError("cannot write '" + manifest + "'");
+  const std::string manifest = (fs::path(dir_) / kManifest).string();
+  std::string text;
+  try {
+    cv::FileStorage f(".yml", cv::FileStorage::WRITE | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
     f << "format" << kFormat << "version" << 1 << "rig" << "rig.yml" << "steps" << std::max(1, steps_);
     f << "frames" << "[";
     for (const auto& d : frames_) {
@@ -161,11 +162,11 @@ void DatasetWriter::close() {
       f << "}";
     }
     f << "]";
+    text = f.releaseAndGetString();
+  } catch (const cv::Exception& e) {
+    throw IoError("cannot write '" + manifest + "': " + e.msg);
   }
-  if (std::rename(tmp.c_str(), manifest.c_str()) != 0) {
-    std::remove(tmp.c_str());
-    throw IoError("cannot write '" + manifest + "'");
-  }
+  writeTextFileAtomic(manifest, text);
 }
 
 }  // namespace moire_pcl
