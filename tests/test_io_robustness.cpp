@@ -1,6 +1,7 @@
 // Robustness of the file I/O: atomic whole-file writes, unreadable clouds, layout patterns.
 #include "moire_pcl/common/exceptions.h"
 #include "moire_pcl/io/atomic_file.h"
+#include "moire_pcl/io/cloud_io.h"
 #include "test_util.h"
 
 #include <gtest/gtest.h>
@@ -59,4 +60,84 @@ TEST(AtomicFile, FailedRenameKeepsTheOldTargetAndRemovesTheTemporary) {
   EXPECT_THROW(writeTextFileAtomic(path, "text"), IoError);
   EXPECT_TRUE(fs::is_directory(fs::path(path) / "child"));
   EXPECT_FALSE(fs::exists(temporaryPathFor(path)));
+}
+
+// ---------------------------------------------------------------------------------------------
+// Clouds that are not clouds
+
+namespace {
+void writeFile(const std::string& path, const std::string& content) {
+  std::ofstream f(path, std::ios::binary);
+  f << content;
+}
+const char* kXyzHeader = "VERSION .7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n";
+
+// loadPCD must throw IoError whose message names the file and says `why`.
+void expectUnreadable(const std::string& path, const std::string& why) {
+  try {
+    const auto c = loadPCD<pcl::PointXYZ>(path);
+    FAIL() << path << ": expected IoError, got a cloud of " << c->size() << " points";
+  } catch (const IoError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find(path), std::string::npos) << m;
+    EXPECT_NE(m.find(why), std::string::npos) << m;
+  }
+}
+}  // namespace
+
+TEST(LoadPCD, ZeroByteFileIsAnIoError) {
+  TempDir d;
+  writeFile(d.file("empty.pcd"), "");
+  expectUnreadable(d.file("empty.pcd"), "empty");
+}
+
+TEST(LoadPCD, TextFileIsAnIoError) {
+  TempDir d;
+  writeFile(d.file("notes.pcd"), "these are my notes, not a point cloud\nsecond line\n");
+  expectUnreadable(d.file("notes.pcd"), "not a PCD");
+  std::string noise(64, '\0');
+  for (std::size_t i = 0; i < noise.size(); ++i) noise[i] = static_cast<char>(i * 37 + 11);
+  writeFile(d.file("noise.pcd"), noise);
+  expectUnreadable(d.file("noise.pcd"), "not a PCD");
+}
+
+TEST(LoadPCD, CloudWithoutPointsIsAnIoError) {
+  TempDir d;
+  writeFile(d.file("zero.pcd"), std::string(kXyzHeader) + "WIDTH 0\nHEIGHT 1\nPOINTS 0\nDATA ascii\n");
+  expectUnreadable(d.file("zero.pcd"), "no points");
+}
+
+TEST(LoadPCD, CloudWithoutXyzIsAnIoError) {
+  TempDir d;
+  writeFile(d.file("rgb.pcd"), "VERSION .7\nFIELDS rgb\nSIZE 4\nTYPE F\nCOUNT 1\nWIDTH 2\nHEIGHT 1\nPOINTS 2\nDATA ascii\n1\n2\n");
+  expectUnreadable(d.file("rgb.pcd"), "x, y, z");
+}
+
+TEST(LoadPCD, TruncatedBinaryCloudIsAnIoError) {
+  TempDir d;
+  writeFile(d.file("cut.pcd"), std::string(kXyzHeader) + "WIDTH 1000\nHEIGHT 1\nPOINTS 1000\nDATA binary\n" +
+                                   std::string(12 * 10, '\0'));
+  expectUnreadable(d.file("cut.pcd"), "cannot read");
+}
+
+TEST(LoadPCD, DirectoryAndMissingFileAreIoErrors) {
+  TempDir d;
+  fs::create_directories(d.file("folder.pcd"));
+  expectUnreadable(d.file("folder.pcd"), "not a file");
+  expectUnreadable(d.file("missing.pcd"), "cannot open");
+}
+
+TEST(LoadPCD, AValidCloudStillLoads) {
+  TempDir d;
+  pcl::PointCloud<pcl::PointXYZ> c;
+  for (int i = 0; i < 5; ++i) c.push_back(pcl::PointXYZ(0.1f * i, 0.2f, 0.5f));
+  savePCDAtomic(d.file("ok.pcd"), c);
+  const auto back = loadPCD<pcl::PointXYZ>(d.file("ok.pcd"));
+  ASSERT_EQ(back->size(), 5u);
+  EXPECT_FLOAT_EQ((*back)[3].x, 0.3f);
+  // An ASCII cloud with the intensity field read as XYZ, and XYZ read as XYZI, both work.
+  writeFile(d.file("ascii.pcd"), std::string(kXyzHeader) + "WIDTH 2\nHEIGHT 1\nPOINTS 2\nDATA ascii\n1 2 3\n4 5 6\n");
+  const auto a = loadPCD<pcl::PointXYZI>(d.file("ascii.pcd"));
+  ASSERT_EQ(a->size(), 2u);
+  EXPECT_FLOAT_EQ((*a)[1].z, 6.0f);
 }

@@ -141,6 +141,8 @@ TEST(MoireMeasure, NothingToMeasureIsReportedWithExitCode3) {
 TEST(MoireMeasure, ErrorsAreClearAndLeaveNoFile) {
   TempDir dir;
   savePCDAtomic(dir.file("box.pcd"), planeAndFace(50, 1000, 500));
+  std::ofstream(dir.file("empty.pcd")).close();  // zero bytes: crashed PCL's reader
+  std::ofstream(dir.file("notes.pcd")) << "notes, not a cloud\n";
   struct Case {
     std::string args;
     int code;
@@ -149,6 +151,8 @@ TEST(MoireMeasure, ErrorsAreClearAndLeaveNoFile) {
   const std::vector<Case> cases = {
       {"", 2, "a cloud is required"},
       {dir.file("missing.pcd"), 1, "cannot open cloud"},
+      {dir.file("empty.pcd"), 1, "is empty (0 bytes)"},
+      {dir.file("notes.pcd"), 1, "is not a PCD file"},
       {dir.file("box.pcd") + " --reference-plane 1,2", 2, "--reference-plane needs 4"},
       {dir.file("box.pcd") + " --reference-plane 0,0,0,550", 2, "must not be zero"},
       {dir.file("box.pcd") + " --reference-plane a,b,c,d", 2, "is not a number"},

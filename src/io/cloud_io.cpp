@@ -5,7 +5,12 @@
 #include <pcl/io/pcd_io.h>
 
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
+#include <set>
+#include <sstream>
+
+namespace fs = std::filesystem;
 
 namespace moire_pcl {
 
@@ -27,17 +32,61 @@ void savePCDAtomic(const std::string& path, const pcl::PointCloud<PointT>& cloud
   }
 }
 
+namespace {
+// PCL's reader trusts its input: a zero-byte file crashes it, and junk can reach its parsers. So
+// the header is checked here first, just enough to know that PCL is handed a PCD file.
+void checkPCDHeader(const std::string& path) {
+  std::error_code ec;
+  const fs::file_status st = fs::status(path, ec);
+  if (ec || !fs::exists(st)) throw IoError("cannot open cloud '" + path + "': no such file");
+  if (!fs::is_regular_file(st)) throw IoError("cannot open cloud '" + path + "': not a file");
+  const auto bytes = fs::file_size(path, ec);
+  if (ec) throw IoError("cannot open cloud '" + path + "': " + ec.message());
+  if (bytes == 0) throw IoError("cloud '" + path + "' is empty (0 bytes)");
+  std::ifstream f(path, std::ios::binary);
+  if (!f) throw IoError("cannot open cloud '" + path + "'");
+  static const std::set<std::string> keys = {"VERSION", "FIELDS", "COLUMNS", "SIZE",   "TYPE",  "COUNT",
+                                             "WIDTH",   "HEIGHT", "VIEWPOINT", "POINTS", "DATA"};
+  bool fields_xyz = false;
+  std::string line;
+  // The header is a few hundred bytes; a "line" of more than 4 KiB is binary junk.
+  for (int n = 0; n < 64 && std::getline(f, line) && line.size() < 4096; ++n) {
+    std::istringstream in(line);
+    std::string key;
+    if (!(in >> key) || key[0] == '#') continue;
+    if (!keys.count(key))
+      throw IoError("cloud '" + path + "' is not a PCD file (unexpected header line '" + line.substr(0, 40) + "')");
+    if (key == "FIELDS" || key == "COLUMNS") {
+      std::set<std::string> names;
+      for (std::string name; in >> name;) names.insert(name);
+      fields_xyz = names.count("x") && names.count("y") && names.count("z");
+    }
+    if (key == "DATA") {
+      if (!fields_xyz) throw IoError("cloud '" + path + "' has no x, y, z fields");
+      return;
+    }
+  }
+  throw IoError("cloud '" + path + "' is not a PCD file (no complete header)");
+}
+}  // namespace
+
 template <typename PointT>
 typename pcl::PointCloud<PointT>::Ptr loadPCD(const std::string& path) {
-  if (!std::ifstream(path)) throw IoError("cannot open cloud '" + path + "'");
+  checkPCDHeader(path);
+  pcl::PCDReader reader;
   typename pcl::PointCloud<PointT>::Ptr c(new pcl::PointCloud<PointT>);
-  int rc = -1;
   try {
-    rc = pcl::io::loadPCDFile(path, *c);
+    pcl::PCLPointCloud2 header;
+    if (reader.readHeader(path, header) != 0) throw IoError("cannot read cloud '" + path + "': invalid PCD header");
+    const std::size_t expected = static_cast<std::size_t>(header.width) * header.height;
+    if (expected == 0) throw IoError("cloud '" + path + "' has no points");
+    if (reader.read(path, *c) != 0 || c->size() != expected)
+      throw IoError("cannot read cloud '" + path + "': truncated or corrupt data");
+  } catch (const IoError&) {
+    throw;
   } catch (const std::exception& e) {
     throw IoError("cannot read cloud '" + path + "': " + e.what());
   }
-  if (rc != 0) throw IoError("cannot read cloud '" + path + "'");
   return c;
 }
 

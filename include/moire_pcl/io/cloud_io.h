@@ -15,7 +15,8 @@ namespace moire_pcl {
 template <typename PointT>
 void savePCDAtomic(const std::string& path, const pcl::PointCloud<PointT>& cloud, bool binary = true);
 
-/// Reads a PCD file; throws IoError when it is missing or unreadable.
+/// Reads a PCD file. Throws IoError naming the file when it is missing, empty, not a PCD file,
+/// has no x/y/z fields or no points, or its data are truncated (never a silently empty cloud).
 template <typename PointT>
 typename pcl::PointCloud<PointT>::Ptr loadPCD(const std::string& path);
 
