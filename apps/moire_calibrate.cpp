@@ -6,6 +6,8 @@
 #include "moire_pcl/common/exceptions.h"
 #include "moire_pcl/io/image_io.h"
 
+#include "option_checks.h"
+
 #include <boost/program_options.hpp>
 
 #include <cstdio>
@@ -132,7 +134,7 @@ int projector(const std::vector<std::string>& args) {
        "gives, seen by the left camera in BOARD.png; one of LEFT/RIGHT may be left out")
       ("out,o", po::value(&out), "rig file to write (may be --rig itself)")
       ("board", po::value(&board)->default_value(board), "board=: inner corners")
-      ("square", po::value(&square)->default_value(square), "board=: square side, mm")
+      ("square", po::value(&square)->default_value(square)->notifier(moire_cli::above("square", 0.0)), "board=: square side, mm")
       ("projector-size", po::value(&projector_size), "projector resolution WxH (default 1024x768)")
       ("projector-focal", po::value(&p.projector_focal_px), "projector focal length, px (default: from --pattern-period, else the width)")
       ("pattern-period", po::value(&p.pattern_period_px), "known stripe period, projector px (then the focal length is found)")

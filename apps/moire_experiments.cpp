@@ -5,6 +5,8 @@
 
 #include <pcl/console/print.h>
 
+#include "option_checks.h"
+
 #include <boost/program_options.hpp>
 
 #include <chrono>
@@ -25,7 +27,7 @@ int main(int argc, char** argv) {
       ("assets", po::value(&assets), "directory for its CSV and PNG files (default: next to the report, "
                                       "<report name without .md>/)")
       ("noise", po::value(&p.noise_gl)->default_value(p.noise_gl), "camera read noise sigma, grey levels")
-      ("width-phases", po::value(&p.width_phases)->default_value(p.width_phases), "Table II, full run: stripe phases per width")
+      ("width-phases", po::value(&p.width_phases)->default_value(p.width_phases)->notifier(moire_cli::atLeast("width-phases", 1)), "Table II, full run: stripe phases per width")
       ("quiet,q", po::bool_switch(&quiet), "print nothing but errors")
       ("verbose,v", po::bool_switch(&verbose), "let PCL print its own messages");
   try {

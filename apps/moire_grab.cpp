@@ -9,6 +9,8 @@
 #include "moire_pcl/io/video_capture_source.h"
 #include "moire_pcl/simulation/paper_scenes.h"
 
+#include "option_checks.h"
+
 #include <boost/program_options.hpp>
 
 #include <chrono>
@@ -29,7 +31,7 @@ namespace {
 struct Options {
   std::string simulate, dataset, video, rig, out_dir, record, point_type = "xyzi";
   bool mapping_demo = false, quiet = false;
-  std::size_t frames = 0;
+  long long frames = 0;  // signed: see option_checks.h
   double fps = 0;
   PaperSceneParams scene;
 };
@@ -38,7 +40,7 @@ FrameSource::Ptr makeSource(const Options& o) {
   const int kinds = !o.simulate.empty() + o.mapping_demo + !o.dataset.empty() + !o.video.empty();
   if (kinds != 1) throw ParameterError("give exactly one source: --simulate SCENE, --mapping-demo, --dataset DIR or --video L,R");
   SimulatedSource::Params sp;
-  sp.frames = o.frames ? o.frames : 10;  // simulated sources are endless otherwise
+  sp.frames = o.frames ? static_cast<std::size_t>(o.frames) : 10;  // simulated sources are endless otherwise
   if (o.fps > 0) sp.fps = o.fps;
   if (!o.simulate.empty()) {
     const SimulatedSetup s = makePaperScene(o.simulate, o.scene);
@@ -68,7 +70,7 @@ int run(const Options& o) {
   FrameSource::Ptr inner = makeSource(o);
   // Simulated frames count themselves; others are limited here. --fps paces recorded sources.
   const bool simulated = !o.simulate.empty() || o.mapping_demo;
-  auto source = std::make_shared<ThrottledSource>(inner, simulated ? 0 : o.frames, simulated ? 0.0 : o.fps);
+  auto source = std::make_shared<ThrottledSource>(inner, simulated ? 0 : static_cast<std::size_t>(o.frames), simulated ? 0.0 : o.fps);
   std::unique_ptr<DatasetWriter> writer;
   if (!o.record.empty()) writer = std::make_unique<DatasetWriter>(o.record, source->rig());
 
@@ -153,12 +155,12 @@ int main(int argc, char** argv) {
       ("dataset", po::value(&o.dataset), "recorded dataset folder (dataset.yml, rig.yml, images)")
       ("video", po::value(&o.video), "two video inputs LEFT,RIGHT: device indices or video files")
       ("rig", po::value(&o.rig), "rig file (for --video)")
-      ("frames", po::value(&o.frames)->default_value(0), "frames to grab (0 = all; 10 for simulated sources)")
-      ("fps", po::value(&o.fps)->default_value(0), "virtual clock of simulated sources / playback pace of recorded ones (0 = as fast as possible)")
+      ("frames", po::value(&o.frames)->default_value(0)->notifier(moire_cli::atLeast<long long>("frames", 0)), "frames to grab (0 = all; 10 for simulated sources)")
+      ("fps", po::value(&o.fps)->default_value(0)->notifier(moire_cli::atLeast("fps", 0.0)), "virtual clock of simulated sources / playback pace of recorded ones (0 = as fast as possible)")
       ("out-dir", po::value(&o.out_dir), "write cloud_NNNNNN.pcd here")
       ("record", po::value(&o.record), "record the frames as a dataset folder")
       ("point-type", po::value(&o.point_type)->default_value(o.point_type), "xyz | xyzi")
-      ("noise", po::value(&o.scene.imaging.read_noise_gl)->default_value(o.scene.imaging.read_noise_gl), "simulated read noise, grey levels")
+      ("noise", po::value(&o.scene.imaging.read_noise_gl)->default_value(o.scene.imaging.read_noise_gl)->notifier(moire_cli::atLeast("noise", 0.0)), "simulated read noise, grey levels")
       ("quiet,q", po::bool_switch(&o.quiet), "print nothing but errors");
   try {
     po::variables_map vm;

@@ -11,6 +11,8 @@
 #include <pcl/console/print.h>
 #include <pcl/point_types.h>
 
+#include "option_checks.h"
+
 #include <boost/program_options.hpp>
 
 #include <cmath>
@@ -28,8 +30,7 @@ struct Options {
   bool both_sides = false;
   double plane_threshold_mm = 1.0, cylinder_threshold_mm = 2.0, object_margin_mm = 3.0, band_mm = 10.0;
   double radius_min_mm = 5.0, radius_max_mm = 500.0, normal_radius_mm = 40.0, normal_weight = 0.002, eps_angle_deg = 5.0;
-  std::size_t max_faces = 3;
-  std::uint64_t seed = 0;
+  long long max_faces = 3, seed = 0;  // signed: see option_checks.h
 };
 
 std::vector<double> parseNumbers(const std::string& s, std::size_t n, const std::string& what) {
@@ -67,14 +68,14 @@ int run(const Options& o) {
   p.thickness = o.thickness || !any;
   p.cylinder = o.cylinder || !any;
   p.width = o.width || !any;
-  p.max_faces = o.max_faces;
+  p.max_faces = static_cast<std::size_t>(o.max_faces);
   p.refine_reference = !o.no_refine;
   p.object_margin_m = o.object_margin_mm * 1e-3;
   p.object_both_sides = o.both_sides;
   p.plane.distance_threshold_m = o.plane_threshold_mm * 1e-3;
   p.plane.reference_band_m = o.band_mm * 1e-3;
   p.plane.eps_angle_rad = o.eps_angle_deg * M_PI / 180;
-  p.plane.seed = o.seed;
+  p.plane.seed = static_cast<std::uint64_t>(o.seed);
   p.cylinder_params.distance_threshold_m = o.cylinder_threshold_mm * 1e-3;
   p.cylinder_params.radius_min_m = o.radius_min_mm * 1e-3;
   p.cylinder_params.radius_max_m = o.radius_max_mm * 1e-3;
@@ -82,7 +83,7 @@ int run(const Options& o) {
   p.cylinder_params.normals = normalMethod(o.normals);
   p.cylinder_params.normal_distance_weight = o.normal_weight;
   p.cylinder_params.eps_angle_rad = o.eps_angle_deg * M_PI / 180;
-  p.cylinder_params.seed = o.seed;
+  p.cylinder_params.seed = static_cast<std::uint64_t>(o.seed);
   if (!o.axis.empty()) {
     const auto a = parseNumbers(o.axis, 3, "--cylinder-axis");
     p.cylinder_params.axis = Eigen::Vector3f(a[0], a[1], a[2]);
@@ -150,7 +151,7 @@ int main(int argc, char** argv) {
       ("both-sides", po::bool_switch(&o.both_sides), "object points may also lie behind the reference plane (plain moire's "
                                                     "wrapped readings)")
       ("reference-band", po::value(&o.band_mm)->default_value(o.band_mm), "points this close to a given reference plane refine it")
-      ("max-faces", po::value(&o.max_faces)->default_value(o.max_faces), "--plane: faces to fit among the object points")
+      ("max-faces", po::value(&o.max_faces)->default_value(o.max_faces)->notifier(moire_cli::atLeast<long long>("max-faces", 1)), "--plane: faces to fit among the object points")
       ("radius-min", po::value(&o.radius_min_mm)->default_value(o.radius_min_mm), "cylinder radius search limits")
       ("radius-max", po::value(&o.radius_max_mm)->default_value(o.radius_max_mm), "")
       ("normal-radius", po::value(&o.normal_radius_mm)->default_value(o.normal_radius_mm), "k-d tree normals: neighbourhood radius "
@@ -160,7 +161,7 @@ int main(int argc, char** argv) {
       ("normals", po::value(&o.normals)->default_value(o.normals), "auto | kd-tree | integral-image")
       ("cylinder-axis", po::value(&o.axis), "x,y,z: constrain the cylinder axis to this direction (within --eps-angle)")
       ("eps-angle", po::value(&o.eps_angle_deg)->default_value(o.eps_angle_deg), "degrees: parallel-face and axis tolerance")
-      ("seed", po::value(&o.seed)->default_value(o.seed), "RANSAC run (0: PCL's fixed seed; every value is repeatable)");
+      ("seed", po::value(&o.seed)->default_value(o.seed)->notifier(moire_cli::atLeast<long long>("seed", 0)), "RANSAC run (0: PCL's fixed seed; every value is repeatable)");
   po::options_description all;
   all.add(what).add(io).add(tune);
   po::positional_options_description pos;

@@ -10,6 +10,8 @@
 #include "moire_pcl/reconstruction/stripe_stereo_reconstructor.h"
 #include "moire_pcl/simulation/paper_scenes.h"
 
+#include "option_checks.h"
+
 #include <boost/program_options.hpp>
 
 #include <chrono>
@@ -30,6 +32,7 @@ struct Options {
   std::string white, black;  // "L.png,R.png"
   bool ascii = false, unorganized = false, quiet = false;
   double min_depth = 150, max_depth = 3000, gate_sigmas = 4.0;
+  long long seed = 1;  // signed: see option_checks.h
   PaperSceneParams scene;
 };
 
@@ -248,7 +251,7 @@ int main(int argc, char** argv) {
       ("blur", po::value(&s.imaging.camera_blur_px)->default_value(s.imaging.camera_blur_px), "camera lens blur sigma, px")
       ("supersampling", po::value(&s.imaging.supersampling)->default_value(s.imaging.supersampling), "rays per pixel side")
       ("bit-depth", po::value(&s.imaging.bit_depth)->default_value(s.imaging.bit_depth), "8 | 16")
-      ("seed", po::value(&s.imaging.seed)->default_value(s.imaging.seed), "noise seed")
+      ("seed", po::value(&o.seed)->default_value(static_cast<long long>(s.imaging.seed))->notifier(moire_cli::atLeast<long long>("seed", 0)), "noise seed")
       ("save-images", po::value(&o.save_images), "write the rendered images, reference images and rig.yml to DIR");
   po::options_description all;
   all.add(io).add(simo);
@@ -263,6 +266,7 @@ int main(int argc, char** argv) {
       return 0;
     }
     po::notify(vm);
+    s.imaging.seed = static_cast<std::uint64_t>(o.seed);
   } catch (const po::error& e) {
     std::cerr << "moire_scan: " << e.what() << " (see --help)\n";
     return 2;

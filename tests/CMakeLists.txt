@@ -41,3 +41,23 @@ moire_test(test_moire_experiments)
 add_dependencies(test_moire_experiments moire_experiments)
 moire_test(test_real_data)
 moire_test(test_io_robustness)
+
+# Bad numbers on the command line: a clear message (checked by the regex) and no hang (TIMEOUT).
+# The exit code itself is checked by the gtest cases (MoireGrab.NegativeOrNonsensicalNumbersFailCleanly).
+function(moire_cli_rejects name app message)
+  add_test(NAME ${name} COMMAND ${app} ${ARGN})
+  set_tests_properties(${name} PROPERTIES PASS_REGULAR_EXPRESSION "${message}" TIMEOUT 60)
+endfunction()
+set(_cli_out ${CMAKE_CURRENT_BINARY_DIR}/cli_rejects)
+moire_cli_rejects(cli.moire_grab.negative_frames moire_grab "--frames must be >= 0, got -1"
+  --simulate paper-env1 --frames -1 --out-dir ${_cli_out}/grab)
+moire_cli_rejects(cli.moire_grab.negative_fps moire_grab "--fps must be >= 0"
+  --simulate paper-env1 --fps -3 --out-dir ${_cli_out}/grab)
+moire_cli_rejects(cli.moire_scan.negative_seed moire_scan "--seed must be >= 0"
+  --simulate paper-plane --seed -1 --out ${_cli_out}/scan.pcd)
+moire_cli_rejects(cli.moire_measure.negative_max_faces moire_measure "--max-faces must be >= 1"
+  ${_cli_out}/none.pcd --max-faces -1)
+moire_cli_rejects(cli.moire_experiments.zero_width_phases moire_experiments "--width-phases must be >= 1"
+  --width-phases 0 --out ${_cli_out}/exp.md)
+moire_cli_rejects(cli.moire_calibrate.negative_square moire_calibrate "--square must be > 0"
+  projector --square -25)

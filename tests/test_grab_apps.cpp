@@ -130,3 +130,38 @@ TEST(MoireGrab, BadSourcesGiveClearErrors) {
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.output.find("nothing to write"), std::string::npos) << r.output;
 }
+
+TEST(MoireGrab, NegativeOrNonsensicalNumbersFailCleanly) {
+  // `timeout`: "--frames -1" once wrapped around to SIZE_MAX frames, an endless run; a regression
+  // shows as exit code 124 here instead of a test that hangs until ctest's limit.
+  TempDir d;
+  const std::string out = d.file("o");
+  struct Case {
+    std::string args, message;
+  };
+  const std::vector<Case> cases = {
+      {"--frames -1", "--frames must be >= 0, got -1"},
+      {"--frames -5", "--frames must be >= 0, got -5"},
+      {"--frames 2.5", "is invalid"},
+      {"--frames many", "is invalid"},
+      {"--fps -1", "--fps must be >= 0, got -1"},
+      {"--fps nan", "--fps must be >= 0, got nan"},
+      {"--noise -2", "--noise must be >= 0, got -2"},
+  };
+  for (const Case& c : cases) {
+    FILE* p = popen(("timeout 60 " + std::string(MOIRE_BIN_DIR) + "/moire_grab --simulate paper-env1 " + c.args +
+                     " --out-dir " + out + " 2>&1")
+                        .c_str(),
+                    "r");
+    ASSERT_NE(p, nullptr);
+    std::string output;
+    char buf[4096];
+    while (size_t n = fread(buf, 1, sizeof buf, p)) output.append(buf, n);
+    const int status = pclose(p);
+    ASSERT_TRUE(WIFEXITED(status)) << c.args;
+    EXPECT_EQ(WEXITSTATUS(status), 2) << c.args << "\n" << output;
+    EXPECT_EQ(output.rfind("moire_grab: ", 0), 0u) << output;
+    EXPECT_NE(output.find(c.message), std::string::npos) << c.args << ": " << output;
+    EXPECT_FALSE(fs::exists(out)) << c.args << ": nothing is written for a bad option";
+  }
+}

@@ -20,8 +20,9 @@ VirtualRig::VirtualRig(const StereoMoireRig& rig, const Scene& scene, const Imag
     throw ParameterError("supersampling must be in 1..16, got " + std::to_string(params_.supersampling));
   if (params_.bit_depth != 8 && params_.bit_depth != 16)
     throw ParameterError("bit_depth must be 8 or 16, got " + std::to_string(params_.bit_depth));
-  if (params_.camera_blur_px < 0 || params_.projector_blur_px < 0 || params_.read_noise_gl < 0 ||
-      params_.electrons_per_gl < 0 || params_.ambient_level_gl < 0 || params_.projector_level_gl < 0)
+  // Written as !(x >= 0) so that NaN (from a command line "nan") is refused as well.
+  if (!(params_.camera_blur_px >= 0) || !(params_.projector_blur_px >= 0) || !(params_.read_noise_gl >= 0) ||
+      !(params_.electrons_per_gl >= 0) || !(params_.ambient_level_gl >= 0) || !(params_.projector_level_gl >= 0))
     throw ParameterError("imaging parameters (blur, noise, levels) must be non-negative");
   if (rig_.left().width() <= 0) throw ParameterError("the virtual rig needs cameras with an image size");
   r_ref_ = params_.reference_distance_mm;
