@@ -2,10 +2,14 @@
 #include "moire_pcl/common/exceptions.h"
 #include "moire_pcl/io/atomic_file.h"
 #include "moire_pcl/io/cloud_io.h"
+#include "moire_pcl/io/dataset_layout.h"
 #include "test_util.h"
 
 #include <gtest/gtest.h>
 
+#include <opencv2/core/persistence.hpp>
+
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -140,4 +144,59 @@ TEST(LoadPCD, AValidCloudStillLoads) {
   const auto a = loadPCD<pcl::PointXYZI>(d.file("ascii.pcd"));
   ASSERT_EQ(a->size(), 2u);
   EXPECT_FLOAT_EQ((*a)[1].z, 6.0f);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Dataset layout file patterns
+
+namespace {
+// A minimal layout (inline cameras) whose left pattern is `left`.
+std::string writeLayout(const TempDir& d, const std::string& left, const std::string& right = "r_%d.png") {
+  const std::string path = d.file("layout.yml");
+  cv::FileStorage f(path, cv::FileStorage::WRITE | cv::FileStorage::FORMAT_YAML);
+  f << "name" << "test" << "left" << left << "right" << right;
+  f << "image_width" << 64 << "image_height" << 48 << "fx" << 50.0 << "fy" << 50.0 << "cx" << 32.0 << "cy" << 24.0
+    << "baseline_mm" << 10.0;
+  f.release();
+  return path;
+}
+}  // namespace
+
+TEST(DatasetLayoutPattern, ValidPatternsFormatLikePrintf) {
+  TempDir d;
+  for (const std::string pattern : {"frames/%02d-left.png", "%d.png", "img_%5d.tif", "img%06d", "100%%/%d%%.png",
+                                    "%%d_%03d.png", "cam%12d.png"}) {
+    const DatasetLayout l = DatasetLayout::load(writeLayout(d, pattern));
+    for (int frame : {0, 7, 42, 123456}) {
+      char expect[256];
+      std::snprintf(expect, sizeof expect, pattern.c_str(), frame);  // the patterns here are known to be safe
+      EXPECT_EQ(l.leftPath("root", frame), (fs::path("root") / expect).string()) << pattern << " " << frame;
+    }
+  }
+  EXPECT_EQ(DatasetLayout::load(writeLayout(d, "f/%03d-l.png")).leftPath("R", 5), (fs::path("R") / "f/005-l.png").string());
+  EXPECT_EQ(DatasetLayout::load(writeLayout(d, "%4d")).rightPath("R", 5), (fs::path("R") / "r_5.png").string());
+}
+
+TEST(DatasetLayoutPattern, InvalidPatternsThrowNamingThePattern) {
+  TempDir d;
+  for (const std::string pattern : {"frames/left.png", "%s.png", "%d_%d.png", "%x.png", "%n", "%ld.png", "%-3d.png",
+                                    "%+d.png", "%.3d.png", "%1$d.png", "img%", "%d%", "%d%s", "%123d.png", "%99d.png",
+                                    "%p%d", "%%", "%0d.png"}) {
+    try {
+      DatasetLayout::load(writeLayout(d, pattern));
+      ADD_FAILURE() << "pattern '" << pattern << "' was accepted";
+    } catch (const IoError& e) {
+      const std::string m = e.what();
+      EXPECT_NE(m.find("'" + pattern + "'"), std::string::npos) << m;
+      EXPECT_NE(m.find("'left'"), std::string::npos) << m;
+    }
+  }
+  // The right pattern is checked as well.
+  EXPECT_THROW(DatasetLayout::load(writeLayout(d, "l_%d.png", "r_%s.png")), IoError);
+}
+
+TEST(DatasetLayoutPattern, NegativeFrameNumbersAreNotShots) {
+  TempDir d;
+  const DatasetLayout l = DatasetLayout::load(writeLayout(d, "l_%d.png"));
+  EXPECT_THROW(l.shot(d.path(), "-3"), ParameterError);
 }

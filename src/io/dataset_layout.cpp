@@ -6,18 +6,88 @@
 
 #include <opencv2/core/persistence.hpp>
 
-#include <cstdio>
+#include <algorithm>
+#include <cctype>
+#include <cstdlib>
 #include <filesystem>
+#include <optional>
 
 namespace fs = std::filesystem;
 
 namespace moire_pcl {
 
 namespace {
+// A file-name pattern with one frame number: text, "%%" for a literal '%', and exactly one of
+// %d, %Nd (space-padded) or %0Nd (zero-padded), N <= 20. Parsed here rather than handed to
+// snprintf: a layout file is user input, and "%s" or "%n" in it would be undefined behaviour.
+struct FramePattern {
+  std::string prefix, suffix;
+  int width = 0;
+  bool zero_pad = false;
+};
+
+std::optional<FramePattern> parseFramePattern(const std::string& pattern, std::string& problem) {
+  FramePattern fp;
+  bool found = false;
+  for (std::size_t i = 0; i < pattern.size(); ++i) {
+    std::string& out = found ? fp.suffix : fp.prefix;
+    if (pattern[i] != '%') {
+      out += pattern[i];
+      continue;
+    }
+    if (i + 1 < pattern.size() && pattern[i + 1] == '%') {
+      out += '%';
+      ++i;
+      continue;
+    }
+    std::size_t j = i + 1;
+    const bool zero = j < pattern.size() && pattern[j] == '0';
+    if (zero) ++j;
+    const std::size_t digits = j;
+    while (j < pattern.size() && std::isdigit(static_cast<unsigned char>(pattern[j]))) ++j;
+    if (j >= pattern.size() || pattern[j] != 'd' || j - digits > 2 || (zero && j == digits)) {
+      problem = "'" + pattern.substr(i, std::min<std::size_t>(j + 1, pattern.size()) - i) + "' is not %d, %Nd or %0Nd";
+      return std::nullopt;
+    }
+    if (found) {
+      problem = "more than one frame number conversion";
+      return std::nullopt;
+    }
+    found = true;
+    fp.zero_pad = zero;
+    fp.width = j > digits ? std::stoi(pattern.substr(digits, j - digits)) : 0;
+    if (fp.width > 20) {
+      problem = "field width " + std::to_string(fp.width) + " is above 20";
+      return std::nullopt;
+    }
+    i = j;
+  }
+  if (!found) {
+    problem = "no frame number conversion (%d, %Nd or %0Nd)";
+    return std::nullopt;
+  }
+  return fp;
+}
+
+FramePattern checkedFramePattern(const std::string& pattern, const std::string& key, const std::string& layout) {
+  std::string problem;
+  const auto fp = parseFramePattern(pattern, problem);
+  if (!fp)
+    throw IoError("layout '" + layout + "': '" + key + "' pattern '" + pattern + "': " + problem +
+                  "; it needs exactly one frame number (%d, %Nd or %0Nd), and %% for a literal %");
+  return *fp;
+}
+
 std::string format(const std::string& pattern, int frame) {
-  char buf[1024];
-  std::snprintf(buf, sizeof buf, pattern.c_str(), frame);
-  return buf;
+  // Patterns were checked at load; the check here keeps this safe for any string.
+  const FramePattern fp = checkedFramePattern(pattern, "pattern", "?");
+  std::string n = std::to_string(std::abs(static_cast<long long>(frame)));
+  const std::string sign = frame < 0 ? "-" : "";
+  const std::size_t width = static_cast<std::size_t>(fp.width);
+  if (fp.zero_pad && n.size() + sign.size() < width) n.insert(0, width - n.size() - sign.size(), '0');
+  n = sign + n;
+  if (n.size() < width) n.insert(0, width - n.size(), ' ');
+  return fp.prefix + n + fp.suffix;
 }
 double number(const cv::FileNode& n, const std::string& key) {
   if (n.empty() || !(n.isReal() || n.isInt())) throw RigError(key, "missing or not a number (layout file)");
@@ -36,8 +106,8 @@ DatasetLayout DatasetLayout::load(const std::string& path) {
   l.name_ = f["name"].empty() ? fs::path(path).stem().string() : static_cast<std::string>(f["name"]);
   l.left_ = static_cast<std::string>(f["left"]);
   l.right_ = static_cast<std::string>(f["right"]);
-  if (l.left_.find('%') == std::string::npos || l.right_.find('%') == std::string::npos)
-    throw IoError("layout '" + path + "': 'left' and 'right' must be printf patterns with the frame number");
+  checkedFramePattern(l.left_, "left", path);
+  checkedFramePattern(l.right_, "right", path);
   if (!f["white"].empty()) l.white_ = static_cast<int>(f["white"]);
   if (!f["black"].empty()) l.black_ = static_cast<int>(f["black"]);
   const cv::FileNode shots = f["shots"];
@@ -75,7 +145,7 @@ int DatasetLayout::frameOf(const std::string& name) const {
   try {
     size_t used = 0;
     const int k = std::stoi(name, &used);
-    if (used == name.size()) return k;
+    if (used == name.size() && k >= 0) return k;  // frame numbers count from 0
   } catch (...) {
   }
   std::string known;

@@ -5,7 +5,8 @@
 ///
 /// Layout file (OpenCV FileStorage YAML), paths relative to the dataset root given at run time:
 ///   name: zzk-graycode-plane
-///   left: "frames/%02d-left.png"        # printf pattern with one integer: the frame number
+///   left: "frames/%02d-left.png"        # exactly one frame number: %d, %Nd or %0Nd (N <= 20);
+///                                       # %% for a literal %, no other conversion
 ///   right: "frames/%02d-right.png"
 ///   white: 1                            # optional white / black frames
 ///   black: 2
@@ -28,7 +29,8 @@ namespace moire_pcl {
 
 class DatasetLayout {
  public:
-  /// Throws IoError / RigError naming the key at fault.
+  /// Throws IoError / RigError naming the key at fault (IoError naming the pattern when 'left' or
+  /// 'right' is not a valid frame pattern).
   static DatasetLayout load(const std::string& layout_file);
 
   const std::string& name() const { return name_; }
