@@ -4,6 +4,7 @@
 #include "moire_pcl/calibration/projector_calibrator.h"
 #include "moire_pcl/calibration/stereo_calibrator.h"
 #include "moire_pcl/common/exceptions.h"
+#include "moire_pcl/io/atomic_file.h"
 #include "moire_pcl/io/image_io.h"
 
 #include "option_checks.h"
@@ -102,17 +103,22 @@ int stereo(const std::vector<std::string>& args) {
   for (const auto& f : R) ri.push_back(readGrayImage(f));
   const StereoCalibrationResult r = cal.calibrate(li, ri, L, R);
   if (!quiet) std::cout << r.report();
+  OutputFiles outputs;  // the previews go again if the rig file cannot be written
   if (!previews.empty()) {
-    std::filesystem::create_directories(previews);
+    std::error_code ec;
+    std::filesystem::create_directories(previews, ec);
+    if (ec || !std::filesystem::is_directory(previews)) throw IoError("cannot create folder '" + previews + "'");
     for (size_t i = 0; i < r.views.size(); ++i) {
       char name[32];
       std::snprintf(name, sizeof name, "view_%02zu.png", i + 1);
-      writeImageAtomic((std::filesystem::path(previews) / name).string(),
-                       drawCalibrationView(li[i], ri[i], r.views[i], p.board.board_size));
+      const std::string path = (std::filesystem::path(previews) / name).string();
+      writeImageAtomic(path, drawCalibrationView(li[i], ri[i], r.views[i], p.board.board_size));
+      outputs.add(path);
     }
     if (!quiet) std::cout << "wrote " << r.views.size() << " corner previews to " << previews << "/\n";
   }
   r.rig.save(out);
+  outputs.commit();
   if (!quiet) std::cout << "wrote " << out << "\n";
   return 0;
 }

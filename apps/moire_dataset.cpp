@@ -6,6 +6,7 @@
 //   moire_dataset --layout ... --root DIR --graycode --out gray.pcd --disparity-png d.png
 #include "moire_pcl/common/exceptions.h"
 #include "moire_pcl/evaluation/disparity_comparison.h"
+#include "moire_pcl/io/atomic_file.h"
 #include "moire_pcl/io/cloud_io.h"
 #include "moire_pcl/io/dataset_layout.h"
 #include "moire_pcl/io/image_io.h"
@@ -62,6 +63,18 @@ int run(const Options& o) {
   if (o.root.empty()) throw ParameterError("--root DIR (the dataset folder) is required");
   if (o.shot.empty() == !o.graycode) throw ParameterError("give one of --shot NAME or --graycode");
 
+  OutputFiles outputs;  // all or none: a failed write removes the files written before it
+  auto cloudFile = [&](const std::string& path, const pcl::PointCloud<pcl::PointXYZ>& c) {
+    if (path.empty()) return;
+    savePCDAtomic(path, c);
+    outputs.add(path);
+  };
+  auto imageFile = [&](const std::string& path, const cv::Mat& img) {
+    if (path.empty()) return;
+    writeImageAtomic(path, img);
+    outputs.add(path);
+  };
+
   // The Gray-code reference, when asked for or when it is the output.
   cv::Mat reference;
   pcl::PointCloud<pcl::PointXYZ>::Ptr ref_cloud;
@@ -77,12 +90,13 @@ int run(const Options& o) {
     std::printf("Gray code: %zu pixels with a disparity\n", n);
   }
   if (o.graycode) {
-    if (!o.out.empty()) savePCDAtomic(o.out, *ref_cloud);
-    if (!o.depth_png.empty()) writeImageAtomic(o.depth_png, colorizeDepth(depthImage(*ref_cloud), 0, 0, 0));
+    cloudFile(o.out, *ref_cloud);
+    if (!o.depth_png.empty()) imageFile(o.depth_png, colorizeDepth(depthImage(*ref_cloud), 0, 0, 0));
     if (o.compare) {
       PlaneResult plane;
       reportPlane("Gray code", ref_cloud, plane);
     }
+    outputs.commit();
     return 0;
   }
 
@@ -123,14 +137,15 @@ int run(const Options& o) {
           const auto& q = cloud->at(u, v);
           if (std::isfinite(q.z)) z.at<float>(v, u) = q.getVector4fMap().dot(plane.coefficients);
         }
-      writeImageAtomic(o.residual_png, colorizeDepth(z, -span, span, 1));
+      imageFile(o.residual_png, colorizeDepth(z, -span, span, 1));
     }
   }
-  if (!o.out.empty()) savePCDAtomic(o.out, *cloud);
-  if (!o.depth_png.empty()) writeImageAtomic(o.depth_png, colorizeDepth(depthImage(*cloud), 0, 0, 1));
+  cloudFile(o.out, *cloud);
+  if (!o.depth_png.empty()) imageFile(o.depth_png, colorizeDepth(depthImage(*cloud), 0, 0, 1));
   if (!o.preview.empty())
-    writeImageAtomic(o.preview, makePreview(frame.left[0], frame.right[0], colorizeDepth(depthImage(*cloud), 0, 0, 2),
-                                            "stripe stereo depth (near = red)"));
+    imageFile(o.preview, makePreview(frame.left[0], frame.right[0], colorizeDepth(depthImage(*cloud), 0, 0, 2),
+                                     "stripe stereo depth (near = red)"));
+  outputs.commit();
   return 0;
 }
 

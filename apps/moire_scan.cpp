@@ -3,6 +3,7 @@
 #include "moire_pcl/common/exceptions.h"
 #include "moire_pcl/evaluation/ground_truth_evaluator.h"
 #include "moire_pcl/fringe/gray_code_decoder.h"
+#include "moire_pcl/io/atomic_file.h"
 #include "moire_pcl/io/cloud_io.h"
 #include "moire_pcl/io/image_io.h"
 #include "moire_pcl/reconstruction/moire_profilometry.h"
@@ -40,18 +41,6 @@ void printSummary(const std::string& what, const std::vector<EdgeMatch>& matches
   std::cout << what << ": " << matches.size() << " points in " << ms << " ms\n";
 }
 
-// Writes outputs only after everything succeeded; on a failure, removes what this run wrote.
-class Outputs {
- public:
-  void add(const std::string& p) { written_.push_back(p); }
-  void rollback() {
-    for (const auto& p : written_) std::remove(p.c_str());
-  }
-
- private:
-  std::vector<std::string> written_;
-};
-
 int run(const Options& o) {
   const bool sim = !o.simulate.empty();
   if (o.out.empty()) throw ParameterError("--out CLOUD.pcd is required");
@@ -61,8 +50,11 @@ int run(const Options& o) {
     throw ParameterError("--point-type must be 'xyz' or 'xyzi'");
   if (o.moire_camera != "left" && o.moire_camera != "right")
     throw ParameterError("--moire-camera must be 'left' or 'right'");
+  if (o.unorganized && (!o.depth_png.empty() || !o.preview.empty()))  // before any work is done
+    throw ParameterError("--depth-png and --preview need an organized cloud (drop --unorganized)");
   const bool moire = o.method == "moire";
   const bool use_right = o.moire_camera == "right";
+  OutputFiles outputs;  // all or none: a failure anywhere below removes what this run wrote
 
   StereoMoireRig rig;
   StereoFrame frame;
@@ -83,14 +75,21 @@ int run(const Options& o) {
     }
     if (!o.save_images.empty()) {
       namespace fs = std::filesystem;
-      fs::create_directories(o.save_images);
+      std::error_code ec;
+      fs::create_directories(o.save_images, ec);
+      if (ec || !fs::is_directory(o.save_images)) throw IoError("cannot create folder '" + o.save_images + "'");
       const fs::path d(o.save_images);
-      writeImageAtomic((d / "left.png").string(), frame.left.front());
-      writeImageAtomic((d / "right.png").string(), frame.right.front());
+      auto image = [&](const char* name, const cv::Mat& img) {
+        writeImageAtomic((d / name).string(), img);
+        outputs.add((d / name).string());
+      };
+      image("left.png", frame.left.front());
+      image("right.png", frame.right.front());
       VirtualRig ref_rig(setup->rig, setup->reference_scene, setup->imaging);
-      writeImageAtomic((d / "reference_left.png").string(), ref_rig.renderImage(CameraId::Left, 0, setup->imaging.seed + 1000));
-      writeImageAtomic((d / "reference_right.png").string(), ref_rig.renderImage(CameraId::Right, 0, setup->imaging.seed + 1001));
+      image("reference_left.png", ref_rig.renderImage(CameraId::Left, 0, setup->imaging.seed + 1000));
+      image("reference_right.png", ref_rig.renderImage(CameraId::Right, 0, setup->imaging.seed + 1001));
       setup->rig.save((d / "rig.yml").string());
+      outputs.add((d / "rig.yml").string());
       if (!o.quiet) std::cout << "saved images and rig file to " << o.save_images << "/\n";
     }
   } else {
@@ -183,28 +182,22 @@ int run(const Options& o) {
                 100.0 * r.wrongOrderRatio(), r.off_plane, 100.0 * r.coverage(), r.truth_found, r.truth_edges);
   }
 
-  Outputs outputs;
-  try {
-    if (o.point_type == "xyzi") savePCDAtomic(o.out, cloud_i, !o.ascii);
-    else savePCDAtomic(o.out, cloud, !o.ascii);
-    outputs.add(o.out);
-    if (!o.depth_png.empty() || !o.preview.empty()) {
-      if (o.unorganized) throw ParameterError("--depth-png and --preview need an organized cloud (drop --unorganized)");
-      const cv::Mat depth = colorizeDepth(o.point_type == "xyzi" ? depthImage(cloud_i) : depthImage(cloud), 0, 0, 2);
-      if (!o.depth_png.empty()) {
-        writeImageAtomic(o.depth_png, depth);
-        outputs.add(o.depth_png);
-      }
-      if (!o.preview.empty()) {
-        writeImageAtomic(o.preview, makePreview(frame.left.front(), frame.right.front(), depth,
-                                                what + std::string(", depth (near = red)")));
-        outputs.add(o.preview);
-      }
+  if (o.point_type == "xyzi") savePCDAtomic(o.out, cloud_i, !o.ascii);
+  else savePCDAtomic(o.out, cloud, !o.ascii);
+  outputs.add(o.out);
+  if (!o.depth_png.empty() || !o.preview.empty()) {
+    const cv::Mat depth = colorizeDepth(o.point_type == "xyzi" ? depthImage(cloud_i) : depthImage(cloud), 0, 0, 2);
+    if (!o.depth_png.empty()) {
+      writeImageAtomic(o.depth_png, depth);
+      outputs.add(o.depth_png);
     }
-  } catch (...) {
-    outputs.rollback();
-    throw;
+    if (!o.preview.empty()) {
+      writeImageAtomic(o.preview, makePreview(frame.left.front(), frame.right.front(), depth,
+                                              what + std::string(", depth (near = red)")));
+      outputs.add(o.preview);
+    }
   }
+  outputs.commit();
   if (!o.quiet) std::cout << "wrote " << o.out << (o.depth_png.empty() ? "" : ", " + o.depth_png)
                           << (o.preview.empty() ? "" : ", " + o.preview) << "\n";
   return 0;

@@ -40,6 +40,7 @@ add_dependencies(test_moire_measure moire_measure)
 moire_test(test_moire_experiments)
 add_dependencies(test_moire_experiments moire_experiments)
 moire_test(test_real_data)
+add_dependencies(test_real_data moire_dataset)
 moire_test(test_io_robustness)
 
 # Bad numbers on the command line: a clear message (checked by the regex) and no hang (TIMEOUT).

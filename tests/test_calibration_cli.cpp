@@ -137,6 +137,33 @@ TEST(MoireCalibrateCli, BadInputGivesAClearErrorAndNoRigFile) {
                 out, "no 9x6 chessboard found in the board image");
 }
 
+TEST(MoireCalibrateCli, PreviewsGoWhenTheRigFileCannotBeWritten) {
+  TempDir d;
+  const StereoMoireRig rig = makeSeedRig();
+  ImagingParams im = test::calibrationImaging(92);
+  im.supersampling = 1;
+  const ChessboardTarget board;
+  const auto views = renderChessboardViews(rig, board, randomBoardPoses(rig, board, 4), im);
+  fs::create_directories(d.file("boards"));
+  for (std::size_t i = 0; i < views.size(); ++i) {
+    writePng(d.file("boards/left" + std::to_string(i) + ".png"), views[i].left[0]);
+    writePng(d.file("boards/right" + std::to_string(i) + ".png"), views[i].right[0]);
+  }
+  const std::string args = "stereo -q --board 9x6 --square " + std::to_string(board.square_mm) + " --left '" +
+                           d.file("boards/left*.png") + "' --right '" + d.file("boards/right*.png") + "' --previews " +
+                           d.file("previews");
+  const CmdResult bad = calibrate(args + " --out " + d.file("no/such/dir/rig.yml"));
+  EXPECT_EQ(bad.code, 1) << bad.output;
+  EXPECT_NE(bad.output.find("cannot write"), std::string::npos) << bad.output;
+  ASSERT_TRUE(fs::is_directory(d.file("previews"))) << bad.output;
+  EXPECT_TRUE(fs::is_empty(d.file("previews"))) << "previews of a failed run were left behind";
+  // And with a writable rig file, the previews stay.
+  const CmdResult ok = calibrate(args + " --out " + d.file("rig.yml"));
+  ASSERT_EQ(ok.code, 0) << ok.output;
+  EXPECT_TRUE(fs::exists(d.file("rig.yml")));
+  EXPECT_TRUE(fs::exists(d.file("previews/view_04.png")));
+}
+
 TEST(MoireCalibrateCli, RealChessboardPhotos) {
   if (!fs::exists(kReal / "left01.jpg")) GTEST_SKIP() << kReal << " is absent";
   TempDir d;

@@ -200,3 +200,35 @@ TEST(DatasetLayoutPattern, NegativeFrameNumbersAreNotShots) {
   const DatasetLayout l = DatasetLayout::load(writeLayout(d, "l_%d.png"));
   EXPECT_THROW(l.shot(d.path(), "-3"), ParameterError);
 }
+
+// ---------------------------------------------------------------------------------------------
+// All-or-none outputs of one run
+
+TEST(OutputFiles, RemovesWhatWasWrittenUnlessCommitted) {
+  TempDir d;
+  {
+    OutputFiles out;
+    writeTextFileAtomic(d.file("a.txt"), "a");
+    out.add(d.file("a.txt"));
+    writeTextFileAtomic(d.file("b.txt"), "b");
+    out.add(d.file("b.txt"));
+    EXPECT_TRUE(fs::exists(d.file("b.txt")));
+  }  // as when an exception leaves the run
+  EXPECT_FALSE(fs::exists(d.file("a.txt")));
+  EXPECT_FALSE(fs::exists(d.file("b.txt")));
+  {
+    OutputFiles out;
+    writeTextFileAtomic(d.file("c.txt"), "c");
+    out.add(d.file("c.txt"));
+    out.commit();
+  }
+  EXPECT_EQ(slurp(d.file("c.txt")), "c");
+  // Files written by nobody's run are never touched.
+  writeTextFileAtomic(d.file("other.txt"), "mine");
+  {
+    OutputFiles out;
+    out.add(d.file("c.txt"));
+  }
+  EXPECT_FALSE(fs::exists(d.file("c.txt")));
+  EXPECT_EQ(slurp(d.file("other.txt")), "mine");
+}

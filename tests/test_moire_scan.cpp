@@ -208,3 +208,35 @@ TEST(MoireScan, BadInputGivesAClearErrorAndNoOutput) {
   EXPECT_NE(r.output.find("cannot write"), std::string::npos) << r.output;
   EXPECT_FALSE(fs::exists(d.file("no")));
 }
+
+TEST(MoireScan, AFailedLaterWriteRemovesTheEarlierOutputsOfTheRun) {
+  // --save-images, the cloud and the depth image are written in this order; the depth image
+  // cannot be (no such folder), so the run fails and must take the others with it.
+  TempDir d;
+  const CmdResult r = scan("--simulate paper-plane -q --save-images " + d.file("frame") + " --out " + d.file("c.pcd") +
+                           " --depth-png " + d.file("no/such/dir/depth.png"));
+  EXPECT_EQ(r.code, 1) << r.output;
+  EXPECT_NE(r.output.find("cannot write"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("depth.png"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(d.file("c.pcd")));
+  EXPECT_FALSE(fs::exists(d.file("c.pcd.tmp.pcd")));
+  ASSERT_TRUE(fs::is_directory(d.file("frame")));
+  EXPECT_TRUE(fs::is_empty(d.file("frame"))) << "left " << fs::directory_iterator(d.file("frame"))->path();
+  // The same run with a writable depth image keeps everything.
+  const CmdResult ok = scan("--simulate paper-plane -q --save-images " + d.file("frame") + " --out " + d.file("c.pcd") +
+                            " --depth-png " + d.file("depth.png"));
+  ASSERT_EQ(ok.code, 0) << ok.output;
+  for (const char* f : {"c.pcd", "depth.png", "frame/left.png", "frame/right.png", "frame/reference_left.png",
+                        "frame/reference_right.png", "frame/rig.yml"})
+    EXPECT_TRUE(fs::exists(d.file(f))) << f;
+}
+
+TEST(MoireScan, UnorganizedWithDepthImageFailsBeforeAnyWork) {
+  TempDir d;
+  const CmdResult r = scan("--simulate paper-plane -q --unorganized --save-images " + d.file("frame") + " --out " +
+                           d.file("c.pcd") + " --depth-png " + d.file("depth.png"));
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("need an organized cloud"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(d.file("frame")));
+  EXPECT_FALSE(fs::exists(d.file("c.pcd")));
+}

@@ -6,11 +6,15 @@
 #include "moire_pcl/measurement/plane_measurement.h"
 #include "moire_pcl/reconstruction/gray_code_stereo.h"
 #include "moire_pcl/reconstruction/stripe_stereo_reconstructor.h"
+#include "test_util.h"
 
 #include <gtest/gtest.h>
 
+#include <sys/wait.h>
+
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 
@@ -182,4 +186,28 @@ TEST(RealData, NormalisedShotWorksToo) {
   EXPECT_GT(ws.stats().matched, 4000u);
   EXPECT_GE(a.withinRatio(), 0.95);
   EXPECT_EQ(a.order_errors, 0u);
+}
+
+TEST(RealData, MoireDatasetAFailedLaterWriteRemovesTheCloud) {
+  if (!haveData()) GTEST_SKIP() << kRoot << " is absent";
+  // The cloud is written first, then the depth image, which cannot be: nothing may remain.
+  TempDir d;
+  const std::string base = std::string(MOIRE_BIN_DIR) + "/moire_dataset --layout " + kLayout + " --root " + kRoot +
+                           " --shot bit6 --out " + d.file("bit6.pcd");
+  auto run = [](const std::string& cmd, std::string& out) {
+    FILE* p = popen((cmd + " 2>&1").c_str(), "r");
+    char buf[4096];
+    while (size_t n = fread(buf, 1, sizeof buf, p)) out.append(buf, n);
+    const int status = pclose(p);
+    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  };
+  std::string out;
+  EXPECT_EQ(run(base + " --depth-png " + d.file("no/such/dir/depth.png"), out), 1) << out;
+  EXPECT_NE(out.find("cannot write"), std::string::npos) << out;
+  EXPECT_FALSE(fs::exists(d.file("bit6.pcd")));
+  EXPECT_TRUE(fs::is_empty(d.path()));
+  out.clear();
+  ASSERT_EQ(run(base + " --depth-png " + d.file("depth.png"), out), 0) << out;
+  EXPECT_TRUE(fs::exists(d.file("bit6.pcd")));
+  EXPECT_TRUE(fs::exists(d.file("depth.png")));
 }

@@ -39,4 +39,9 @@ void writeTextFileAtomic(const std::string& path, const std::string& text) {
   commitTemporaryFile(tmp, path);
 }
 
+void OutputFiles::rollback() {
+  for (auto it = files_.rbegin(); it != files_.rend(); ++it) std::remove(it->c_str());
+  files_.clear();
+}
+
 }  // namespace moire_pcl

@@ -1,6 +1,7 @@
 #include "moire_pcl/io/cloud_io.h"
 
 #include "moire_pcl/common/exceptions.h"
+#include "moire_pcl/io/atomic_file.h"
 
 #include <pcl/io/pcd_io.h>
 
@@ -17,7 +18,7 @@ namespace moire_pcl {
 template <typename PointT>
 void savePCDAtomic(const std::string& path, const pcl::PointCloud<PointT>& cloud, bool binary) {
   if (cloud.empty()) throw IoError("refusing to write an empty cloud to '" + path + "'");
-  const std::string tmp = path + ".tmp.pcd";
+  const std::string tmp = temporaryPathFor(path, ".pcd");  // same directory: the rename stays atomic
   int rc = -1;
   try {
     pcl::PCDWriter w;
@@ -26,10 +27,11 @@ void savePCDAtomic(const std::string& path, const pcl::PointCloud<PointT>& cloud
     std::remove(tmp.c_str());
     throw IoError("cannot write cloud '" + path + "': " + e.what());
   }
-  if (rc != 0 || std::rename(tmp.c_str(), path.c_str()) != 0) {
+  if (rc != 0) {
     std::remove(tmp.c_str());
     throw IoError("cannot write cloud '" + path + "'");
   }
+  commitTemporaryFile(tmp, path);
 }
 
 namespace {

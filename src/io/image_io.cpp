@@ -1,6 +1,7 @@
 #include "moire_pcl/io/image_io.h"
 
 #include "moire_pcl/common/exceptions.h"
+#include "moire_pcl/io/atomic_file.h"
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -74,7 +75,7 @@ StereoFrame loadStereoFrame(const std::vector<std::string>& left, const std::vec
 void writeImageAtomic(const std::string& path, const cv::Mat& image) {
   const auto dot = path.find_last_of('.');
   const std::string ext = dot == std::string::npos ? ".png" : path.substr(dot);
-  const std::string tmp = path + ".tmp" + ext;
+  const std::string tmp = temporaryPathFor(path, ext);  // the extension picks the encoder
   bool ok = false;
   try {
     ok = cv::imwrite(tmp, image);
@@ -82,10 +83,11 @@ void writeImageAtomic(const std::string& path, const cv::Mat& image) {
     std::remove(tmp.c_str());
     throw IoError("cannot write image '" + path + "': " + e.msg);
   }
-  if (!ok || std::rename(tmp.c_str(), path.c_str()) != 0) {
+  if (!ok) {
     std::remove(tmp.c_str());
     throw IoError("cannot write image '" + path + "'");
   }
+  commitTemporaryFile(tmp, path);
 }
 
 cv::Mat colorizeDepth(const cv::Mat& depth, double z_min, double z_max, int dilate_px) {
