@@ -4,7 +4,10 @@
 #include "moire_pcl/calibration/projector_calibrator.h"
 #include "moire_pcl/calibration/stereo_calibrator.h"
 #include "moire_pcl/common/exceptions.h"
+#include "moire_pcl/io/atomic_file.h"
 #include "moire_pcl/io/image_io.h"
+
+#include "option_checks.h"
 
 #include <boost/program_options.hpp>
 
@@ -100,17 +103,22 @@ int stereo(const std::vector<std::string>& args) {
   for (const auto& f : R) ri.push_back(readGrayImage(f));
   const StereoCalibrationResult r = cal.calibrate(li, ri, L, R);
   if (!quiet) std::cout << r.report();
+  OutputFiles outputs;  // the previews go again if the rig file cannot be written
   if (!previews.empty()) {
-    std::filesystem::create_directories(previews);
+    std::error_code ec;
+    std::filesystem::create_directories(previews, ec);
+    if (ec || !std::filesystem::is_directory(previews)) throw IoError("cannot create folder '" + previews + "'");
     for (size_t i = 0; i < r.views.size(); ++i) {
       char name[32];
       std::snprintf(name, sizeof name, "view_%02zu.png", i + 1);
-      writeImageAtomic((std::filesystem::path(previews) / name).string(),
-                       drawCalibrationView(li[i], ri[i], r.views[i], p.board.board_size));
+      const std::string path = (std::filesystem::path(previews) / name).string();
+      writeImageAtomic(path, drawCalibrationView(li[i], ri[i], r.views[i], p.board.board_size));
+      outputs.add(path);
     }
     if (!quiet) std::cout << "wrote " << r.views.size() << " corner previews to " << previews << "/\n";
   }
   r.rig.save(out);
+  outputs.commit();
   if (!quiet) std::cout << "wrote " << out << "\n";
   return 0;
 }
@@ -132,7 +140,7 @@ int projector(const std::vector<std::string>& args) {
        "gives, seen by the left camera in BOARD.png; one of LEFT/RIGHT may be left out")
       ("out,o", po::value(&out), "rig file to write (may be --rig itself)")
       ("board", po::value(&board)->default_value(board), "board=: inner corners")
-      ("square", po::value(&square)->default_value(square), "board=: square side, mm")
+      ("square", po::value(&square)->default_value(square)->notifier(moire_cli::above("square", 0.0)), "board=: square side, mm")
       ("projector-size", po::value(&projector_size), "projector resolution WxH (default 1024x768)")
       ("projector-focal", po::value(&p.projector_focal_px), "projector focal length, px (default: from --pattern-period, else the width)")
       ("pattern-period", po::value(&p.pattern_period_px), "known stripe period, projector px (then the focal length is found)")

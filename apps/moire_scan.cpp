@@ -3,11 +3,14 @@
 #include "moire_pcl/common/exceptions.h"
 #include "moire_pcl/evaluation/ground_truth_evaluator.h"
 #include "moire_pcl/fringe/gray_code_decoder.h"
+#include "moire_pcl/io/atomic_file.h"
 #include "moire_pcl/io/cloud_io.h"
 #include "moire_pcl/io/image_io.h"
 #include "moire_pcl/reconstruction/moire_profilometry.h"
 #include "moire_pcl/reconstruction/single_shot_reconstructor.h"
 #include "moire_pcl/simulation/paper_scenes.h"
+
+#include "option_checks.h"
 
 #include <boost/program_options.hpp>
 
@@ -29,24 +32,13 @@ struct Options {
   std::string white, black;  // "L.png,R.png"
   bool ascii = false, unorganized = false, quiet = false;
   double min_depth = 150, max_depth = 3000, gate_sigmas = 4.0;
+  long long seed = 1;  // signed: see option_checks.h
   PaperSceneParams scene;
 };
 
 void printSummary(const std::string& what, const std::vector<EdgeMatch>& matches, double ms) {
   std::cout << what << ": " << matches.size() << " points in " << ms << " ms\n";
 }
-
-// Writes outputs only after everything succeeded; on a failure, removes what this run wrote.
-class Outputs {
- public:
-  void add(const std::string& p) { written_.push_back(p); }
-  void rollback() {
-    for (const auto& p : written_) std::remove(p.c_str());
-  }
-
- private:
-  std::vector<std::string> written_;
-};
 
 int run(const Options& o) {
   const bool sim = !o.simulate.empty();
@@ -57,8 +49,11 @@ int run(const Options& o) {
     throw ParameterError("--point-type must be 'xyz' or 'xyzi'");
   if (o.moire_camera != "left" && o.moire_camera != "right")
     throw ParameterError("--moire-camera must be 'left' or 'right'");
+  if (o.unorganized && (!o.depth_png.empty() || !o.preview.empty()))  // before any work is done
+    throw ParameterError("--depth-png and --preview need an organized cloud (drop --unorganized)");
   const bool moire = o.method == "moire";
   const bool use_right = o.moire_camera == "right";
+  OutputFiles outputs;  // all or none: a failure anywhere below removes what this run wrote
 
   StereoMoireRig rig;
   StereoFrame frame;
@@ -79,14 +74,21 @@ int run(const Options& o) {
     }
     if (!o.save_images.empty()) {
       namespace fs = std::filesystem;
-      fs::create_directories(o.save_images);
+      std::error_code ec;
+      fs::create_directories(o.save_images, ec);
+      if (ec || !fs::is_directory(o.save_images)) throw IoError("cannot create folder '" + o.save_images + "'");
       const fs::path d(o.save_images);
-      writeImageAtomic((d / "left.png").string(), frame.left.front());
-      writeImageAtomic((d / "right.png").string(), frame.right.front());
+      auto image = [&](const char* name, const cv::Mat& img) {
+        writeImageAtomic((d / name).string(), img);
+        outputs.add((d / name).string());
+      };
+      image("left.png", frame.left.front());
+      image("right.png", frame.right.front());
       VirtualRig ref_rig(setup->rig, setup->reference_scene, setup->imaging);
-      writeImageAtomic((d / "reference_left.png").string(), ref_rig.renderImage(CameraId::Left, 0, setup->imaging.seed + 1000));
-      writeImageAtomic((d / "reference_right.png").string(), ref_rig.renderImage(CameraId::Right, 0, setup->imaging.seed + 1001));
+      image("reference_left.png", ref_rig.renderImage(CameraId::Left, 0, setup->imaging.seed + 1000));
+      image("reference_right.png", ref_rig.renderImage(CameraId::Right, 0, setup->imaging.seed + 1001));
       setup->rig.save((d / "rig.yml").string());
+      outputs.add((d / "rig.yml").string());
       if (!o.quiet) std::cout << "saved images and rig file to " << o.save_images << "/\n";
     }
   } else {
@@ -161,28 +163,22 @@ int run(const Options& o) {
                 100.0 * r.wrongOrderRatio(), r.off_plane, 100.0 * r.coverage(), r.truth_found, r.truth_edges);
   }
 
-  Outputs outputs;
-  try {
-    if (o.point_type == "xyzi") savePCDAtomic(o.out, cloud_i, !o.ascii);
-    else savePCDAtomic(o.out, cloud, !o.ascii);
-    outputs.add(o.out);
-    if (!o.depth_png.empty() || !o.preview.empty()) {
-      if (o.unorganized) throw ParameterError("--depth-png and --preview need an organized cloud (drop --unorganized)");
-      const cv::Mat depth = colorizeDepth(o.point_type == "xyzi" ? depthImage(cloud_i) : depthImage(cloud), 0, 0, 2);
-      if (!o.depth_png.empty()) {
-        writeImageAtomic(o.depth_png, depth);
-        outputs.add(o.depth_png);
-      }
-      if (!o.preview.empty()) {
-        writeImageAtomic(o.preview, makePreview(frame.left.front(), frame.right.front(), depth,
-                                                what + std::string(", depth (near = red)")));
-        outputs.add(o.preview);
-      }
+  if (o.point_type == "xyzi") savePCDAtomic(o.out, cloud_i, !o.ascii);
+  else savePCDAtomic(o.out, cloud, !o.ascii);
+  outputs.add(o.out);
+  if (!o.depth_png.empty() || !o.preview.empty()) {
+    const cv::Mat depth = colorizeDepth(o.point_type == "xyzi" ? depthImage(cloud_i) : depthImage(cloud), 0, 0, 2);
+    if (!o.depth_png.empty()) {
+      writeImageAtomic(o.depth_png, depth);
+      outputs.add(o.depth_png);
     }
-  } catch (...) {
-    outputs.rollback();
-    throw;
+    if (!o.preview.empty()) {
+      writeImageAtomic(o.preview, makePreview(frame.left.front(), frame.right.front(), depth,
+                                              what + std::string(", depth (near = red)")));
+      outputs.add(o.preview);
+    }
   }
+  outputs.commit();
   if (!o.quiet) std::cout << "wrote " << o.out << (o.depth_png.empty() ? "" : ", " + o.depth_png)
                           << (o.preview.empty() ? "" : ", " + o.preview) << "\n";
   return 0;
@@ -229,7 +225,7 @@ int main(int argc, char** argv) {
       ("blur", po::value(&s.imaging.camera_blur_px)->default_value(s.imaging.camera_blur_px), "camera lens blur sigma, px")
       ("supersampling", po::value(&s.imaging.supersampling)->default_value(s.imaging.supersampling), "rays per pixel side")
       ("bit-depth", po::value(&s.imaging.bit_depth)->default_value(s.imaging.bit_depth), "8 | 16")
-      ("seed", po::value(&s.imaging.seed)->default_value(s.imaging.seed), "noise seed")
+      ("seed", po::value(&o.seed)->default_value(static_cast<long long>(s.imaging.seed))->notifier(moire_cli::atLeast<long long>("seed", 0)), "noise seed")
       ("save-images", po::value(&o.save_images), "write the rendered images, reference images and rig.yml to DIR");
   po::options_description all;
   all.add(io).add(simo);
@@ -244,6 +240,7 @@ int main(int argc, char** argv) {
       return 0;
     }
     po::notify(vm);
+    s.imaging.seed = static_cast<std::uint64_t>(o.seed);
   } catch (const po::error& e) {
     std::cerr << "moire_scan: " << e.what() << " (see --help)\n";
     return 2;

@@ -1,0 +1,234 @@
+// Robustness of the file I/O: atomic whole-file writes, unreadable clouds, layout patterns.
+#include "moire_pcl/common/exceptions.h"
+#include "moire_pcl/io/atomic_file.h"
+#include "moire_pcl/io/cloud_io.h"
+#include "moire_pcl/io/dataset_layout.h"
+#include "test_util.h"
+
+#include <gtest/gtest.h>
+
+#include <opencv2/core/persistence.hpp>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+using namespace moire_pcl;
+namespace fs = std::filesystem;
+
+namespace {
+std::string slurp(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  std::stringstream s;
+  s << f.rdbuf();
+  return s.str();
+}
+}  // namespace
+
+TEST(AtomicFile, WritesTheWholeTextAndLeavesNoTemporary) {
+  TempDir d;
+  const std::string path = d.file("report.txt");
+  std::string text = "first line\n";
+  for (int i = 0; i < 10000; ++i) text += std::to_string(i) + (i % 10 ? " " : "\n");  // larger than one buffer
+  text.push_back('\0');                                                               // binary-safe
+  text += "tail";
+  writeTextFileAtomic(path, text);
+  EXPECT_EQ(slurp(path), text);
+  EXPECT_FALSE(fs::exists(temporaryPathFor(path)));
+  // Replacing an existing file.
+  writeTextFileAtomic(path, "short\n");
+  EXPECT_EQ(slurp(path), "short\n");
+  EXPECT_EQ(std::distance(fs::directory_iterator(d.path()), fs::directory_iterator()), 1);
+}
+
+TEST(AtomicFile, MissingDirectoryThrowsIoErrorNamingThePathAndLeavesNothing) {
+  TempDir d;
+  const std::string path = d.file("no/such/dir/report.txt");
+  try {
+    writeTextFileAtomic(path, "text");
+    FAIL() << "expected IoError";
+  } catch (const IoError& e) {
+    EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
+  }
+  EXPECT_FALSE(fs::exists(path));
+  EXPECT_FALSE(fs::exists(temporaryPathFor(path)));
+  EXPECT_TRUE(fs::is_empty(d.path()));
+}
+
+TEST(AtomicFile, FailedRenameKeepsTheOldTargetAndRemovesTheTemporary) {
+  TempDir d;
+  // A non-empty directory in the way: the temporary file is written, the rename over it fails.
+  const std::string path = d.file("target");
+  fs::create_directories(fs::path(path) / "child");
+  EXPECT_THROW(writeTextFileAtomic(path, "text"), IoError);
+  EXPECT_TRUE(fs::is_directory(fs::path(path) / "child"));
+  EXPECT_FALSE(fs::exists(temporaryPathFor(path)));
+}
+
+// ---------------------------------------------------------------------------------------------
+// Clouds that are not clouds
+
+namespace {
+void writeFile(const std::string& path, const std::string& content) {
+  std::ofstream f(path, std::ios::binary);
+  f << content;
+}
+const char* kXyzHeader = "VERSION .7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n";
+
+// loadPCD must throw IoError whose message names the file and says `why`.
+void expectUnreadable(const std::string& path, const std::string& why) {
+  try {
+    const auto c = loadPCD<pcl::PointXYZ>(path);
+    FAIL() << path << ": expected IoError, got a cloud of " << c->size() << " points";
+  } catch (const IoError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find(path), std::string::npos) << m;
+    EXPECT_NE(m.find(why), std::string::npos) << m;
+  }
+}
+}  // namespace
+
+TEST(LoadPCD, ZeroByteFileIsAnIoError) {
+  TempDir d;
+  writeFile(d.file("empty.pcd"), "");
+  expectUnreadable(d.file("empty.pcd"), "empty");
+}
+
+TEST(LoadPCD, TextFileIsAnIoError) {
+  TempDir d;
+  writeFile(d.file("notes.pcd"), "these are my notes, not a point cloud\nsecond line\n");
+  expectUnreadable(d.file("notes.pcd"), "not a PCD");
+  std::string noise(64, '\0');
+  for (std::size_t i = 0; i < noise.size(); ++i) noise[i] = static_cast<char>(i * 37 + 11);
+  writeFile(d.file("noise.pcd"), noise);
+  expectUnreadable(d.file("noise.pcd"), "not a PCD");
+}
+
+TEST(LoadPCD, CloudWithoutPointsIsAnIoError) {
+  TempDir d;
+  writeFile(d.file("zero.pcd"), std::string(kXyzHeader) + "WIDTH 0\nHEIGHT 1\nPOINTS 0\nDATA ascii\n");
+  expectUnreadable(d.file("zero.pcd"), "no points");
+}
+
+TEST(LoadPCD, CloudWithoutXyzIsAnIoError) {
+  TempDir d;
+  writeFile(d.file("rgb.pcd"), "VERSION .7\nFIELDS rgb\nSIZE 4\nTYPE F\nCOUNT 1\nWIDTH 2\nHEIGHT 1\nPOINTS 2\nDATA ascii\n1\n2\n");
+  expectUnreadable(d.file("rgb.pcd"), "x, y, z");
+}
+
+TEST(LoadPCD, TruncatedBinaryCloudIsAnIoError) {
+  TempDir d;
+  writeFile(d.file("cut.pcd"), std::string(kXyzHeader) + "WIDTH 1000\nHEIGHT 1\nPOINTS 1000\nDATA binary\n" +
+                                   std::string(12 * 10, '\0'));
+  expectUnreadable(d.file("cut.pcd"), "cannot read");
+}
+
+TEST(LoadPCD, DirectoryAndMissingFileAreIoErrors) {
+  TempDir d;
+  fs::create_directories(d.file("folder.pcd"));
+  expectUnreadable(d.file("folder.pcd"), "not a file");
+  expectUnreadable(d.file("missing.pcd"), "cannot open");
+}
+
+TEST(LoadPCD, AValidCloudStillLoads) {
+  TempDir d;
+  pcl::PointCloud<pcl::PointXYZ> c;
+  for (int i = 0; i < 5; ++i) c.push_back(pcl::PointXYZ(0.1f * i, 0.2f, 0.5f));
+  savePCDAtomic(d.file("ok.pcd"), c);
+  const auto back = loadPCD<pcl::PointXYZ>(d.file("ok.pcd"));
+  ASSERT_EQ(back->size(), 5u);
+  EXPECT_FLOAT_EQ((*back)[3].x, 0.3f);
+  // An ASCII cloud with the intensity field read as XYZ, and XYZ read as XYZI, both work.
+  writeFile(d.file("ascii.pcd"), std::string(kXyzHeader) + "WIDTH 2\nHEIGHT 1\nPOINTS 2\nDATA ascii\n1 2 3\n4 5 6\n");
+  const auto a = loadPCD<pcl::PointXYZI>(d.file("ascii.pcd"));
+  ASSERT_EQ(a->size(), 2u);
+  EXPECT_FLOAT_EQ((*a)[1].z, 6.0f);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Dataset layout file patterns
+
+namespace {
+// A minimal layout (inline cameras) whose left pattern is `left`.
+std::string writeLayout(const TempDir& d, const std::string& left, const std::string& right = "r_%d.png") {
+  const std::string path = d.file("layout.yml");
+  cv::FileStorage f(path, cv::FileStorage::WRITE | cv::FileStorage::FORMAT_YAML);
+  f << "name" << "test" << "left" << left << "right" << right;
+  f << "image_width" << 64 << "image_height" << 48 << "fx" << 50.0 << "fy" << 50.0 << "cx" << 32.0 << "cy" << 24.0
+    << "baseline_mm" << 10.0;
+  f.release();
+  return path;
+}
+}  // namespace
+
+TEST(DatasetLayoutPattern, ValidPatternsFormatLikePrintf) {
+  TempDir d;
+  for (const std::string pattern : {"frames/%02d-left.png", "%d.png", "img_%5d.tif", "img%06d", "100%%/%d%%.png",
+                                    "%%d_%03d.png", "cam%12d.png"}) {
+    const DatasetLayout l = DatasetLayout::load(writeLayout(d, pattern));
+    for (int frame : {0, 7, 42, 123456}) {
+      char expect[256];
+      std::snprintf(expect, sizeof expect, pattern.c_str(), frame);  // the patterns here are known to be safe
+      EXPECT_EQ(l.leftPath("root", frame), (fs::path("root") / expect).string()) << pattern << " " << frame;
+    }
+  }
+  EXPECT_EQ(DatasetLayout::load(writeLayout(d, "f/%03d-l.png")).leftPath("R", 5), (fs::path("R") / "f/005-l.png").string());
+  EXPECT_EQ(DatasetLayout::load(writeLayout(d, "%4d")).rightPath("R", 5), (fs::path("R") / "r_5.png").string());
+}
+
+TEST(DatasetLayoutPattern, InvalidPatternsThrowNamingThePattern) {
+  TempDir d;
+  for (const std::string pattern : {"frames/left.png", "%s.png", "%d_%d.png", "%x.png", "%n", "%ld.png", "%-3d.png",
+                                    "%+d.png", "%.3d.png", "%1$d.png", "img%", "%d%", "%d%s", "%123d.png", "%99d.png",
+                                    "%p%d", "%%", "%0d.png"}) {
+    try {
+      DatasetLayout::load(writeLayout(d, pattern));
+      ADD_FAILURE() << "pattern '" << pattern << "' was accepted";
+    } catch (const IoError& e) {
+      const std::string m = e.what();
+      EXPECT_NE(m.find("'" + pattern + "'"), std::string::npos) << m;
+      EXPECT_NE(m.find("'left'"), std::string::npos) << m;
+    }
+  }
+  // The right pattern is checked as well.
+  EXPECT_THROW(DatasetLayout::load(writeLayout(d, "l_%d.png", "r_%s.png")), IoError);
+}
+
+TEST(DatasetLayoutPattern, NegativeFrameNumbersAreNotShots) {
+  TempDir d;
+  const DatasetLayout l = DatasetLayout::load(writeLayout(d, "l_%d.png"));
+  EXPECT_THROW(l.shot(d.path(), "-3"), ParameterError);
+}
+
+// ---------------------------------------------------------------------------------------------
+// All-or-none outputs of one run
+
+TEST(OutputFiles, RemovesWhatWasWrittenUnlessCommitted) {
+  TempDir d;
+  {
+    OutputFiles out;
+    writeTextFileAtomic(d.file("a.txt"), "a");
+    out.add(d.file("a.txt"));
+    writeTextFileAtomic(d.file("b.txt"), "b");
+    out.add(d.file("b.txt"));
+    EXPECT_TRUE(fs::exists(d.file("b.txt")));
+  }  // as when an exception leaves the run
+  EXPECT_FALSE(fs::exists(d.file("a.txt")));
+  EXPECT_FALSE(fs::exists(d.file("b.txt")));
+  {
+    OutputFiles out;
+    writeTextFileAtomic(d.file("c.txt"), "c");
+    out.add(d.file("c.txt"));
+    out.commit();
+  }
+  EXPECT_EQ(slurp(d.file("c.txt")), "c");
+  // Files written by nobody's run are never touched.
+  writeTextFileAtomic(d.file("other.txt"), "mine");
+  {
+    OutputFiles out;
+    out.add(d.file("c.txt"));
+  }
+  EXPECT_FALSE(fs::exists(d.file("c.txt")));
+  EXPECT_EQ(slurp(d.file("other.txt")), "mine");
+}
