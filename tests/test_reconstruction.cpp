@@ -3,6 +3,7 @@
 #include "moire_pcl/common/exceptions.h"
 #include "moire_pcl/evaluation/ground_truth_evaluator.h"
 #include "moire_pcl/reconstruction/moire_profilometry.h"
+#include "moire_pcl/reconstruction/single_shot_reconstructor.h"
 #include "moire_pcl/reconstruction/stereo_moire_reconstructor.h"
 #include "test_util.h"
 
@@ -352,6 +353,64 @@ TEST(StereoMoire, LightPlanesInAnyOrderGiveTheSamePoints) {
       same += m[i].plane == ref[i].plane && (m[i].point_mm - ref[i].point_mm).norm() < 1e-3f;
     EXPECT_EQ(same, m.size());
   }
+}
+
+// The single-shot entry point picks the method from the rig and gives exactly what the chosen
+// reconstructor gives; a method that cannot run on the rig is a RigError.
+TEST(SingleShot, PicksTheMethodFromTheRig) {
+  const auto& s = test::rendered("paper-env2");
+  const SingleShotReconstructor sm(s.setup.rig);
+  EXPECT_EQ(sm.method(), SingleShotReconstructor::Method::StereoMoire);
+  ASSERT_NE(sm.stereoMoire(), nullptr);
+  EXPECT_EQ(sm.stripeStereo(), nullptr);
+  SingleShotReconstructor::Workspace ws;
+  pcl::PointCloud<pcl::PointXYZ> a, b;
+  sm.reconstruct(s.frame, a, ws);
+  StereoMoireReconstructor::Workspace ws_ref;
+  StereoMoireReconstructor(s.setup.rig).reconstruct(s.frame, b, ws_ref);
+  ASSERT_EQ(a.size(), b.size());
+  size_t same = 0, valid = 0;
+  for (size_t i = 0; i < a.size(); ++i) {
+    valid += std::isfinite(b[i].z);
+    same += std::isfinite(a[i].z) ? a[i].z == b[i].z : !std::isfinite(b[i].z);
+  }
+  EXPECT_EQ(same, a.size());
+  EXPECT_GT(valid, 3000u);
+  EXPECT_EQ(ws.matches().size(), ws_ref.matches().size());
+  EXPECT_NE(ws.summary().find("matched " + std::to_string(ws_ref.stats().matched)), std::string::npos) << ws.summary();
+
+  StereoMoireRig cams = s.setup.rig;
+  cams.clearProjector();
+  const SingleShotReconstructor ss(cams);
+  EXPECT_EQ(ss.method(), SingleShotReconstructor::Method::StripeStereo);
+  EXPECT_EQ(ss.methodName(), "stripe stereo (eq. 4 depth)");
+  ss.reconstruct(s.frame, a, ws);
+  EXPECT_GT(ws.matches().size(), 1000u);
+  EXPECT_NE(ws.summary().find("cameras only"), std::string::npos);
+
+  SingleShotReconstructor::Params force;
+  force.method = SingleShotReconstructor::Method::StereoMoire;
+  EXPECT_THROW(SingleShotReconstructor(cams, force), RigError);
+  // Forced stripe stereo on a rig with a projector ignores the projector.
+  force.method = SingleShotReconstructor::Method::StripeStereo;
+  EXPECT_EQ(SingleShotReconstructor(s.setup.rig, force).method(), SingleShotReconstructor::Method::StripeStereo);
+  // A sinusoid projector has no stripe edges: refused whatever the method, naming the key.
+  StereoMoireRig sine = s.setup.rig;
+  ProjectorModel proj = sine.projector();
+  FringePattern pattern = proj.pattern();
+  pattern.type = PatternType::Sinusoid;
+  proj.setPattern(pattern);
+  sine.setProjector(proj);
+  for (auto m : {SingleShotReconstructor::Method::Auto, SingleShotReconstructor::Method::StripeStereo}) {
+    force.method = m;
+    try {
+      SingleShotReconstructor rec(sine, force);
+      ADD_FAILURE() << "a sinusoid rig was accepted";
+    } catch (const RigError& e) {
+      EXPECT_EQ(e.key(), "pattern_type");
+    }
+  }
+  EXPECT_THROW(StereoMoireReconstructor{sine}, RigError);
 }
 
 TEST(PlainMoire, WrapsThe140mmStepTo38mmLikeTheSeed) {
