@@ -52,11 +52,13 @@ void BM_StereoMoireMatch(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations());
 }
 
+// An organized cloud rewritten every frame, as reconstruct() does (XYZ: 16 bytes a point, XYZI: 32).
+template <typename PointT>
 void BM_StereoMoireOrganizedCloud(benchmark::State& state) {
   const auto& f = fixture();
   StereoMoireReconstructor rec(f.setup.rig);
   StereoMoireReconstructor::Workspace ws;
-  pcl::PointCloud<pcl::PointXYZ> cloud;
+  pcl::PointCloud<PointT> cloud;
   for (auto _ : state) {
     rec.reconstruct(f.frame, cloud, ws);
     benchmark::DoNotOptimize(cloud.points.data());
@@ -64,8 +66,8 @@ void BM_StereoMoireOrganizedCloud(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations());
 }
 
-// What the grabber does with its pooled clouds: the organized cloud is refilled incrementally
-// (the previous frame's points reset, the new ones written) instead of rewritten pixel by pixel.
+// What the grabber does with its pooled clouds: the organized XYZI cloud is refilled
+// incrementally (the previous frame's points reset, the new ones written), not rewritten.
 void BM_StereoMoireOrganizedCloudReused(benchmark::State& state) {
   const auto& f = fixture();
   StereoMoireReconstructor rec(f.setup.rig);
@@ -75,19 +77,6 @@ void BM_StereoMoireOrganizedCloudReused(benchmark::State& state) {
   for (auto _ : state) {
     rec.match(f.frame.left[0], f.frame.right[0], ws);
     updateOrganizedCloud(ws.matches(), rec.outputSize(), cloud, written);
-    benchmark::DoNotOptimize(cloud.points.data());
-  }
-  state.SetItemsProcessed(state.iterations());
-}
-
-// The same with a PointXYZI cloud rewritten every frame (the reference for the one above).
-void BM_StereoMoireOrganizedCloudXYZI(benchmark::State& state) {
-  const auto& f = fixture();
-  StereoMoireReconstructor rec(f.setup.rig);
-  StereoMoireReconstructor::Workspace ws;
-  pcl::PointCloud<pcl::PointXYZI> cloud;
-  for (auto _ : state) {
-    rec.reconstruct(f.frame, cloud, ws);
     benchmark::DoNotOptimize(cloud.points.data());
   }
   state.SetItemsProcessed(state.iterations());
@@ -134,8 +123,8 @@ void BM_OpenCV_StereoSGBM(benchmark::State& state) {
 
 BENCHMARK(BM_EdgeDetection)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_StereoMoireMatch)->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_StereoMoireOrganizedCloud)->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_StereoMoireOrganizedCloudXYZI)->Unit(benchmark::kMicrosecond);
+BENCHMARK_TEMPLATE(BM_StereoMoireOrganizedCloud, pcl::PointXYZ)->Unit(benchmark::kMicrosecond);
+BENCHMARK_TEMPLATE(BM_StereoMoireOrganizedCloud, pcl::PointXYZI)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_StereoMoireOrganizedCloudReused)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_StereoMoireUnorganizedCloud)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_OpenCV_StereoBM)->Arg(64)->Unit(benchmark::kMicrosecond);

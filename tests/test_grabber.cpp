@@ -216,6 +216,21 @@ TEST(StereoMoireGrabber, SourceThatThrowsEndsInTheErrorSignal) {
   EXPECT_EQ(errors.errors.size(), 1u);
 }
 
+// An error slot that throws itself does not take the process down with it.
+TEST(StereoMoireGrabber, AThrowingErrorSlotDoesNotTerminate) {
+  G g(memorySource(3, false, true, /*fail_at=*/1));
+  Counter errors;
+  g.connect<G::sig_cb_moire_error>([&](const std::string& e) {
+    errors.error(e);
+    throw std::runtime_error("slot failed too");
+  });
+  g.start();
+  ASSERT_TRUE(errors.waitFor([&] { return !errors.errors.empty(); }));
+  ASSERT_TRUE(waitUntilStopped(g));
+  g.stop();
+  EXPECT_EQ(errors.errors.size(), 1u);
+}
+
 // A reconstruction error (here a frame with two images per camera) reaches the error signal too.
 TEST(StereoMoireGrabber, ReconstructionErrorEndsInTheErrorSignal) {
   const auto& a = test::rendered("paper-env1");

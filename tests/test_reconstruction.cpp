@@ -413,6 +413,42 @@ TEST(SingleShot, PicksTheMethodFromTheRig) {
   EXPECT_THROW(StereoMoireReconstructor{sine}, RigError);
 }
 
+// A reused organized cloud, refilled incrementally, equals one written from scratch: frame after
+// frame with different point sets, and after the grid changes.
+TEST(EdgeMatchCloud, IncrementalRefillEqualsAFreshCloud) {
+  std::vector<std::vector<EdgeMatch>> frames(3);
+  for (int k = 0; k < 3; ++k)
+    for (int i = 0; i < 200; ++i) {
+      EdgeMatch m;
+      m.row = (i * 7 + k * 3) % 48;
+      m.x_left = static_cast<float>((i * 13 + k * 5) % 64) + 0.3f;
+      m.point_mm = Eigen::Vector3f(i, k, 500 + i);
+      m.intensity = static_cast<float>(k + 1);
+      frames[k].push_back(m);
+    }
+  pcl::PointCloud<pcl::PointXYZI> reused;
+  std::vector<int> written;
+  auto check = [&](const std::vector<EdgeMatch>& m, cv::Size grid) {
+    updateOrganizedCloud(m, grid, reused, written);
+    pcl::PointCloud<pcl::PointXYZI> fresh;
+    matchesToCloud(m, grid, true, fresh);
+    ASSERT_EQ(reused.width, fresh.width);
+    ASSERT_EQ(reused.height, fresh.height);
+    EXPECT_FALSE(reused.is_dense);
+    size_t same = 0;
+    for (size_t i = 0; i < fresh.size(); ++i) {
+      const bool f = std::isfinite(fresh[i].z);
+      same += f == std::isfinite(reused[i].z) && (!f || (fresh[i].x == reused[i].x && fresh[i].z == reused[i].z &&
+                                                        fresh[i].intensity == reused[i].intensity));
+    }
+    EXPECT_EQ(same, fresh.size());
+  };
+  for (int k : {0, 1, 2, 0, 2}) check(frames[k], cv::Size(64, 48));
+  check(frames[1], cv::Size(40, 30));  // a new grid: rebuilt, stale indices not reused
+  check(frames[0], cv::Size(40, 30));
+  check(frames[2], cv::Size(64, 48));
+}
+
 TEST(PlainMoire, WrapsThe140mmStepTo38mmLikeTheSeed) {
   const auto& s = test::rendered("paper-env2");
   MoireProfilometry m(s.setup.rig);

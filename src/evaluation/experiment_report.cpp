@@ -596,13 +596,20 @@ std::string markdown(const PaperExperimentResults& R, const std::string& assets_
     if (cf && cfs && cs) {
       std::vector<bool> found(cf->cells.size()), missing(cf->cells.size());
       for (std::size_t i = 0; i < found.size(); ++i) found[i] = cf->cells[i].value.found(), missing[i] = !found[i];
+      const bool all_found = std::find(missing.begin(), missing.end(), true) == missing.end();
       o << "- **Diameter of the cylinder (70).** The fit reads " << joinValues(*cf, 2) << " mm fused and " << joinValues(*cfs, 2)
-        << " mm eq. (4) (seed " << joinSeed(*cf) << "). It is found at " << listSettings(R.baselines_mm, found)
-        << " mm, where three stripes lie on the cylinder; at " << listSettings(R.baselines_mm, missing)
-        << " mm the reconstruction keeps only two (" << samples(*cs) << " stripes per row; the curve-bias test of "
-           "`docs/architecture.md` removed " << dropped(*cf)
-        << " points of the fused clouds, a true stripe near the cylinder's silhouette where it removes any), and two stripes fit "
-           "every radius. The span across X (" << joinValues(*cs)
+        << " mm eq. (4) (seed " << joinSeed(*cf) << "). ";
+      if (all_found)
+        o << "It is found at every camera distance, with " << samples(*cs)
+          << " stripes per row on the cylinder (the curve-bias test of `docs/architecture.md` removed " << dropped(*cf)
+          << " points of the fused clouds); with two stripes a fit would take any radius.";
+      else
+        o << "It is found at " << listSettings(R.baselines_mm, found) << " mm, where three stripes lie on the cylinder; at "
+          << listSettings(R.baselines_mm, missing) << " mm the reconstruction keeps only two (" << samples(*cs)
+          << " stripes per row; the curve-bias test of `docs/architecture.md` removed " << dropped(*cf)
+          << " points of the fused clouds, a true stripe near the cylinder's silhouette where it removes any), and two "
+             "stripes fit every radius.";
+      o << " The span across X (" << joinValues(*cs)
         << " mm) is limited by the lit arc and the stripe sampling as in Table II; at 13 mm it equals Table II's 70 mm "
            "column, as the seed's 72 does in both tables, which suggests that the seed's diameter is such a span.\n";
     }

@@ -41,24 +41,22 @@ bool StereoMoireFileGrabberBase::getCloudAt(std::size_t idx, pcl::PCLPointCloud2
 }
 
 bool StereoMoireFileGrabberBase::publishNext() {
-  std::size_t idx;
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    if (source_.size() == 0) return false;
-    if (next_ >= source_.size()) {
-      if (!repeat_) return false;
-      next_ = 0;
-    }
-    idx = next_++;
+  // One publication at a time, in order; the lock is recursive so that a slot may call
+  // trigger() or rewind() itself.
+  std::lock_guard<std::recursive_mutex> lock(mutex_);
+  if (source_.size() == 0) return false;
+  if (next_ >= source_.size()) {
+    if (!repeat_) return false;
+    next_ = 0;
   }
-  publish(idx);  // outside the lock: a slot may trigger or rewind
+  publish(next_++);
   return true;
 }
 
 bool StereoMoireFileGrabberBase::trigger() { return publishNext(); }
 
 void StereoMoireFileGrabberBase::rewind() {
-  std::lock_guard<std::mutex> lock(mutex_);
+  std::lock_guard<std::recursive_mutex> lock(mutex_);
   next_ = 0;
 }
 
@@ -78,12 +76,22 @@ void StereoMoireFileGrabberBase::start() {
 }
 
 void StereoMoireFileGrabberBase::stop() {
-  stop_requested_ = true;
   // From a slot on the playback thread: only ask it to end (see StereoMoireGrabber::stop).
-  if (std::this_thread::get_id() == play_id_.load()) return;
+  if (std::this_thread::get_id() == play_id_.load()) {
+    stop_requested_ = true;
+    return;
+  }
   std::lock_guard<std::mutex> lifecycle(lifecycle_mutex_);
+  stop_requested_ = true;
   if (thread_.joinable()) thread_.join();
   running_ = false;
+}
+
+void StereoMoireFileGrabberBase::signalError(const std::string& what) {
+  try {
+    if (sig_error_->num_slots() > 0) (*sig_error_)(what);
+  } catch (...) {  // a throwing error slot must not terminate the process from our thread
+  }
 }
 
 void StereoMoireFileGrabberBase::playLoop() {
@@ -100,7 +108,9 @@ void StereoMoireFileGrabberBase::playLoop() {
         std::this_thread::sleep_for(std::min<clock::duration>(next - clock::now(), std::chrono::milliseconds(5)));
     }
   } catch (const std::exception& e) {  // a broken frame ends playback (trigger() throws instead)
-    if (sig_error_->num_slots() > 0) (*sig_error_)(e.what());
+    signalError(e.what());
+  } catch (...) {
+    signalError("unknown error");
   }
   running_ = false;
   play_id_ = std::thread::id();

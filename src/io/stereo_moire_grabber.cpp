@@ -120,12 +120,18 @@ void StereoMoireGrabber::start() {
 }
 
 void StereoMoireGrabber::stop() {
+  // A slot may call stop() on one of our own threads: there it only asks the threads to end
+  // (they do by themselves; joining or locking here could deadlock against start() or stop()).
+  if (onOwnThread()) {
+    stop_requested_ = true;
+    queue_.stop();
+    return;
+  }
+  // From outside, the request is made under the lifecycle lock, so that a start() running
+  // concurrently cannot clear it again before this call joins the threads it asked to end.
+  std::lock_guard<std::mutex> lifecycle(lifecycle_mutex_);
   stop_requested_ = true;
   queue_.stop();
-  // A slot may call stop() on one of our own threads: there it only asks the threads to end
-  // (they do by themselves; joining or locking here could deadlock against another stop()).
-  if (onOwnThread()) return;
-  std::lock_guard<std::mutex> lifecycle(lifecycle_mutex_);
   if (capture_thread_.joinable()) capture_thread_.join();
   if (process_thread_.joinable()) process_thread_.join();
   running_ = false;
@@ -140,7 +146,10 @@ float StereoMoireGrabber::getFramesPerSecond() const {
 void StereoMoireGrabber::fail(const std::string& what) {
   stop_requested_ = true;
   queue_.stop();
-  if (sig_error_->num_slots() > 0) (*sig_error_)(what);
+  try {
+    if (sig_error_->num_slots() > 0) (*sig_error_)(what);
+  } catch (...) {  // an error slot that throws must not terminate the process from our thread
+  }
 }
 
 void StereoMoireGrabber::captureLoop() {

@@ -36,8 +36,8 @@ class StereoMoireFileGrabberBase : public pcl::Grabber {
   float getFramesPerSecond() const override { return running_ && fps_ > 0 ? fps_ : 0.0f; }
 
   /// Publishes the next frame now (after the last: the first again if repeat is on, else
-  /// nothing). Synchronous; slots run on the caller's thread without any lock held, so they may
-  /// call trigger() or rewind() themselves. Returns false when nothing was published.
+  /// nothing). Synchronous; publications are serialised (with playback too) and a slot may call
+  /// trigger() or rewind() itself. Returns false when nothing was published.
   bool trigger();
   void rewind();
   bool isRepeatOn() const { return repeat_; }
@@ -67,10 +67,11 @@ class StereoMoireFileGrabberBase : public pcl::Grabber {
  private:
   void playLoop();
   bool publishNext();
+  void signalError(const std::string& what);
   float fps_;
   bool repeat_;
   std::atomic<std::size_t> next_{0};
-  std::mutex mutex_;            // picks the next index (trigger vs the playback thread)
+  std::recursive_mutex mutex_;  // one publication at a time (trigger, playback, a slot's trigger)
   std::mutex lifecycle_mutex_;  // start() / stop() from outside the playback thread
   std::thread thread_;
   std::atomic<std::thread::id> play_id_{};

@@ -12,7 +12,8 @@
 /// count it; recorded sources wait). Callbacks are called on the reconstruction thread (or, for
 /// trigger(), on the caller's). Work is done only for signals that have slots. Clouds come from a
 /// small pool and are reused once no slot holds them any more, so a slot may keep a ConstPtr as
-/// long as it likes. An exception in the source reaches the error signal after the frames
+/// long as it likes (a std::weak_ptr does not count as holding). Do not destroy the grabber
+/// from one of its own slots (its threads cannot join themselves). An exception in the source reaches the error signal after the frames
 /// captured before it were published; one in the reconstruction reaches it at once; either
 /// stops the grabber and never terminates the process. stop() and the destructor join both
 /// threads, also with slots still connected.

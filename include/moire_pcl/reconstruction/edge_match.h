@@ -40,6 +40,16 @@ void setInvalid(PointT& p) {
   p.x = p.y = p.z = std::numeric_limits<float>::quiet_NaN();
   if constexpr (pcl::traits::has_intensity_v<PointT>) p.intensity = 0.0f;
 }
+/// An organized grid-sized cloud of NaN points.
+template <typename PointT>
+void allInvalid(cv::Size grid, pcl::PointCloud<PointT>& cloud) {
+  PointT invalid;
+  setInvalid(invalid);
+  cloud.points.assign(static_cast<size_t>(grid.width) * grid.height, invalid);
+  cloud.width = static_cast<std::uint32_t>(grid.width);
+  cloud.height = static_cast<std::uint32_t>(grid.height);
+  cloud.is_dense = false;
+}
 /// Index of a match's pixel on the grid, -1 outside.
 inline long gridIndex(const EdgeMatch& m, cv::Size grid) {
   const long u = std::lround(m.x_left);
@@ -74,19 +84,15 @@ void matchesToCloud(const std::vector<EdgeMatch>& matches, cv::Size grid, bool o
     cloud.is_dense = true;
     return;
   }
-  PointT invalid;
-  detail::setInvalid(invalid);
-  cloud.points.assign(static_cast<size_t>(grid.width) * grid.height, invalid);
-  cloud.width = static_cast<std::uint32_t>(grid.width);
-  cloud.height = static_cast<std::uint32_t>(grid.height);
-  cloud.is_dense = false;
+  detail::allInvalid(grid, cloud);
   detail::scatter(matches, grid, cloud, nullptr);
 }
 
 /// matchesToCloud(organized) for a cloud reused frame after frame: when `cloud` already has the
 /// grid's shape, only the points the previous call wrote (`written`) are reset to NaN, so a frame
 /// costs its matches rather than every pixel (a 640x480 XYZI cloud is 10 MB to refill). Pass an
-/// empty `written` with a fresh cloud; it is updated.
+/// empty `written` with a fresh cloud; it is updated. Between calls the cloud must not be
+/// written by anything else (its points would not be in `written` and would stay).
 template <typename PointT>
 void updateOrganizedCloud(const std::vector<EdgeMatch>& matches, cv::Size grid, pcl::PointCloud<PointT>& cloud,
                           std::vector<int>& written) {
@@ -95,14 +101,10 @@ void updateOrganizedCloud(const std::vector<EdgeMatch>& matches, cv::Size grid, 
                           cloud.size() == static_cast<size_t>(grid.width) * grid.height;
   if (same_shape) {
     for (int i : written) detail::setInvalid(cloud.points[i]);
+    cloud.is_dense = false;
   } else {
-    PointT invalid;
-    detail::setInvalid(invalid);
-    cloud.points.assign(static_cast<size_t>(grid.width) * grid.height, invalid);
-    cloud.width = static_cast<std::uint32_t>(grid.width);
-    cloud.height = static_cast<std::uint32_t>(grid.height);
+    detail::allInvalid(grid, cloud);
   }
-  cloud.is_dense = false;
   detail::scatter(matches, grid, cloud, &written);
 }
 
