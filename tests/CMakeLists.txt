@@ -1,12 +1,16 @@
 include(GoogleTest)
 set(MOIRE_TEST_TIMEOUT 600)
+# The shared real images (never copied into the repository); tests that need them skip when the
+# folder is absent.
+set(MOIRE_REAL_DATA_DIR "${CMAKE_SOURCE_DIR}/../shared/data/real" CACHE PATH
+    "Folder of the real stereo data sets (../shared/data/real)")
 
 function(moire_test name)
   add_executable(${name} ${name}.cpp)
   target_link_libraries(${name} PRIVATE moire_pcl GTest::gtest GTest::gtest_main)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(${name} PRIVATE
-    MOIRE_SHARED_DATA_DIR="${CMAKE_SOURCE_DIR}/../shared/data/real"
+    MOIRE_SHARED_DATA_DIR="${MOIRE_REAL_DATA_DIR}"
     MOIRE_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
     MOIRE_BIN_DIR="$<TARGET_FILE_DIR:moire_scan>")
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT ${MOIRE_TEST_TIMEOUT})
@@ -22,8 +26,12 @@ add_dependencies(test_moire_scan moire_scan)
 moire_test(test_grabber)
 moire_test(test_filters)
 moire_test(test_grab_apps)
-add_dependencies(test_grab_apps moire_grab grabber_lambda)
-if(MOIRE_HAVE_OCTOMAP)
+add_dependencies(test_grab_apps moire_grab)
+if(TARGET grabber_lambda)  # examples built (MOIRE_PCL_BUILD_EXAMPLES)
+  add_dependencies(test_grab_apps grabber_lambda)
+  target_compile_definitions(test_grab_apps PRIVATE MOIRE_HAVE_EXAMPLES)
+endif()
+if(MOIRE_HAVE_OCTOMAP AND TARGET moire_mapping)
   add_dependencies(test_grab_apps moire_mapping)
   target_compile_definitions(test_grab_apps PRIVATE MOIRE_HAVE_OCTOMAP)
   target_include_directories(test_grab_apps SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})

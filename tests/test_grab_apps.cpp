@@ -35,6 +35,9 @@ CmdResult run(const std::string& cmd) {
 }  // namespace
 
 TEST(GrabberLambdaExample, ReceivesCloudsThroughAPlainLambda) {
+#ifndef MOIRE_HAVE_EXAMPLES
+  GTEST_SKIP() << "examples not built (MOIRE_PCL_BUILD_EXAMPLES=OFF)";
+#endif
   const CmdResult r = run("grabber_lambda");
   EXPECT_EQ(r.code, 0) << r.output;
   EXPECT_NE(r.output.find("received 3 clouds"), std::string::npos) << r.output;
