@@ -27,21 +27,9 @@ namespace fs = std::filesystem;
 
 namespace {
 
-struct CmdResult {
-  int code;
-  std::string output;
-};
+using test::CmdResult;
 
-CmdResult calibrate(const std::string& args) {
-  const std::string cmd = std::string(MOIRE_BIN_DIR) + "/moire_calibrate " + args + " 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return {-1, "popen failed"};
-  std::string out;
-  char buf[4096];
-  while (size_t n = fread(buf, 1, sizeof buf, p)) out.append(buf, n);
-  const int status = pclose(p);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
-}
+CmdResult calibrate(const std::string& args) { return test::runApp("moire_calibrate " + args); }
 
 void expectFailure(const std::string& args, const std::string& out_file, const std::string& fragment) {
   const CmdResult r = calibrate(args + " --out " + out_file);

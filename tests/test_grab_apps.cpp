@@ -20,18 +20,8 @@ using namespace moire_pcl;
 namespace fs = std::filesystem;
 
 namespace {
-struct CmdResult {
-  int code;
-  std::string output;
-};
-CmdResult run(const std::string& cmd) {
-  FILE* p = popen((std::string(MOIRE_BIN_DIR) + "/" + cmd + " 2>&1").c_str(), "r");
-  std::string out;
-  char buf[4096];
-  while (size_t n = fread(buf, 1, sizeof buf, p)) out.append(buf, n);
-  const int status = pclose(p);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
-}
+using test::CmdResult;
+CmdResult run(const std::string& cmd) { return test::runApp(cmd); }
 }  // namespace
 
 TEST(GrabberLambdaExample, ReceivesCloudsThroughAPlainLambda) {

@@ -78,12 +78,9 @@ const QuickRun& quickRun() {
   static QuickRun run;
   static bool done = false;
   if (!done) {
-    const std::string cmd = std::string(MOIRE_BIN_DIR) + "/moire_experiments --quick --out " + run.dir.file("exp.md") + " 2>&1";
-    FILE* p = popen(cmd.c_str(), "r");
-    char buf[4096];
-    while (size_t n = fread(buf, 1, sizeof buf, p)) run.output.append(buf, n);
-    const int status = pclose(p);
-    run.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    const moire_pcl::test::CmdResult r = moire_pcl::test::runApp("moire_experiments --quick --out " + run.dir.file("exp.md"));
+    run.code = r.code;
+    run.output = r.output;
     done = true;
   }
   return run;

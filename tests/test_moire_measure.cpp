@@ -29,16 +29,10 @@ struct CmdResult {
 CmdResult measure(const std::string& args) {
   static TempDir errdir;
   const std::string errfile = errdir.file("stderr.txt");
-  const std::string cmd = std::string(MOIRE_BIN_DIR) + "/moire_measure " + args + " 2>" + errfile;
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return {-1, "popen failed", ""};
-  std::string out;
-  char buf[4096];
-  while (size_t n = fread(buf, 1, sizeof buf, p)) out.append(buf, n);
-  const int status = pclose(p);
+  const test::CmdResult r = test::runCommand(std::string(MOIRE_BIN_DIR) + "/moire_measure " + args + " 2>" + errfile);
   std::ifstream e(errfile);
   std::string err((std::istreambuf_iterator<char>(e)), std::istreambuf_iterator<char>());
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out, err};
+  return {r.code, r.output, err};
 }
 
 /// The number after "key": in a JSON text (first occurrence after `after`, if given).

@@ -21,21 +21,9 @@ namespace fs = std::filesystem;
 
 namespace {
 
-struct CmdResult {
-  int code;
-  std::string output;
-};
+using test::CmdResult;
 
-CmdResult scan(const std::string& args) {
-  const std::string cmd = std::string(MOIRE_BIN_DIR) + "/moire_scan " + args + " 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return {-1, "popen failed"};
-  std::string out;
-  char buf[4096];
-  while (size_t n = fread(buf, 1, sizeof buf, p)) out.append(buf, n);
-  const int status = pclose(p);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
-}
+CmdResult scan(const std::string& args) { return test::runApp("moire_scan " + args); }
 
 // The simulated env2 frame saved to disk once: left.png, right.png, reference_*.png, rig.yml.
 const std::string& savedFrame() {

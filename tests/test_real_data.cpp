@@ -195,11 +195,9 @@ TEST(RealData, MoireDatasetAFailedLaterWriteRemovesTheCloud) {
   const std::string base = std::string(MOIRE_BIN_DIR) + "/moire_dataset --layout " + kLayout + " --root " + kRoot +
                            " --shot bit6 --out " + d.file("bit6.pcd");
   auto run = [](const std::string& cmd, std::string& out) {
-    FILE* p = popen((cmd + " 2>&1").c_str(), "r");
-    char buf[4096];
-    while (size_t n = fread(buf, 1, sizeof buf, p)) out.append(buf, n);
-    const int status = pclose(p);
-    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    const test::CmdResult r = test::runCommand(cmd + " 2>&1");
+    out += r.output;
+    return r.code;
   };
   std::string out;
   EXPECT_EQ(run(base + " --depth-png " + d.file("no/such/dir/depth.png"), out), 1) << out;

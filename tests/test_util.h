@@ -3,6 +3,9 @@
 #include "moire_pcl/simulation/paper_scenes.h"
 #include "moire_pcl/simulation/virtual_rig.h"
 
+#include <sys/wait.h>
+
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <map>
@@ -31,6 +34,31 @@ class TempDir {
  private:
   std::string path_;
 };
+
+/// Exit code (-1 when the process did not exit normally) and standard output of a command.
+struct CmdResult {
+  int code = -1;
+  std::string output;
+};
+
+/// Runs a shell command line and collects its standard output (redirect stderr in `command`).
+inline CmdResult runCommand(const std::string& command) {
+  FILE* p = popen(command.c_str(), "r");
+  if (!p) return {-1, "popen failed"};
+  CmdResult r;
+  char buf[4096];
+  while (size_t n = fread(buf, 1, sizeof buf, p)) r.output.append(buf, n);
+  const int status = pclose(p);
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+#ifdef MOIRE_BIN_DIR
+/// Runs one of the project's programs ("moire_scan --simulate ..."), stdout and stderr together.
+inline CmdResult runApp(const std::string& app_and_args) {
+  return runCommand(std::string(MOIRE_BIN_DIR) + "/" + app_and_args + " 2>&1");
+}
+#endif
 
 /// A built-in scene with its virtual rig and one rendered frame.
 struct RenderedScene {

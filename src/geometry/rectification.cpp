@@ -68,4 +68,19 @@ Eigen::Vector4d StereoRectification::planeToRectified(const Eigen::Vector4d& p) 
   return q;
 }
 
+void StereoRectification::checkImage(const cv::Mat& m, const std::string& what) const {
+  if (m.empty()) throw ImageError(what + " is empty");
+  if (m.channels() != 1 || (m.depth() != CV_8U && m.depth() != CV_16U))
+    throw ImageError(what + " must be 8- or 16-bit grayscale");
+  if (m.size() != size_)
+    throw ImageError(what + " is " + std::to_string(m.cols) + "x" + std::to_string(m.rows) + " but the rig's cameras are " +
+                     std::to_string(size_.width) + "x" + std::to_string(size_.height));
+}
+
+void StereoRectification::checkPair(const cv::Mat& left, const cv::Mat& right) const {
+  checkImage(left, "left image");
+  checkImage(right, "right image");
+  if (left.depth() != right.depth()) throw ImageError("left and right images must have the same bit depth");
+}
+
 }  // namespace moire_pcl

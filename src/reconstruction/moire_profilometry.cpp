@@ -10,16 +10,6 @@
 
 namespace moire_pcl {
 
-namespace {
-void checkImage(const cv::Mat& m, cv::Size size, const char* what) {
-  if (m.empty()) throw ImageError(std::string(what) + " is empty");
-  if (m.channels() != 1 || (m.depth() != CV_8U && m.depth() != CV_16U))
-    throw ImageError(std::string(what) + " must be 8- or 16-bit grayscale");
-  if (m.size() != size)
-    throw ImageError(std::string(what) + " is " + std::to_string(m.cols) + "x" + std::to_string(m.rows) +
-                     " but the rig's cameras are " + std::to_string(size.width) + "x" + std::to_string(size.height));
-}
-}  // namespace
 
 MoireProfilometry::MoireProfilometry(const StereoMoireRig& rig) : MoireProfilometry(rig, Params()) {}
 
@@ -41,7 +31,7 @@ MoireProfilometry::MoireProfilometry(const StereoMoireRig& rig, const Params& pa
 
 void MoireProfilometry::setReference(const cv::Mat& reference) {
   const cv::Size size = rect_.imageSize();
-  checkImage(reference, size, "reference image");
+  rect_.checkImage(reference, "reference image");
   cv::Mat img;
   if (params_.use_right_camera) rect_.rectifyRight(reference, img);
   else rect_.rectifyLeft(reference, img);
@@ -77,7 +67,7 @@ void MoireProfilometry::setReference(const cv::Mat& reference) {
 void MoireProfilometry::match(const cv::Mat& image, Workspace& ws) const {
   if (!hasReference()) throw ParameterError("plain moire: setReference() must be called before match()");
   const cv::Size size = rect_.imageSize();
-  checkImage(image, size, "image");
+  rect_.checkImage(image, "image");
   if (params_.use_right_camera) rect_.rectifyRight(image, ws.image_);
   else rect_.rectifyLeft(image, ws.image_);
   StripeEdgeDetector(params_.edges).detect(ws.image_, ws.edges_);

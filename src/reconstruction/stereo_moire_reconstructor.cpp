@@ -94,16 +94,7 @@ StereoMoireReconstructor::StereoMoireReconstructor(const StereoMoireRig& rig, co
 
 void StereoMoireReconstructor::match(const cv::Mat& left_in, const cv::Mat& right_in, Workspace& ws) const {
   const cv::Size size = rect_.imageSize();
-  for (const cv::Mat* m : {&left_in, &right_in}) {
-    const char* which = m == &left_in ? "left" : "right";
-    if (m->empty()) throw ImageError(std::string(which) + " image is empty");
-    if (m->channels() != 1 || (m->depth() != CV_8U && m->depth() != CV_16U))
-      throw ImageError(std::string(which) + " image must be 8- or 16-bit grayscale");
-    if (m->size() != size)
-      throw ImageError(std::string(which) + " image is " + std::to_string(m->cols) + "x" + std::to_string(m->rows) +
-                       " but the rig's cameras are " + std::to_string(size.width) + "x" + std::to_string(size.height));
-  }
-  if (left_in.depth() != right_in.depth()) throw ImageError("left and right images must have the same bit depth");
+  rect_.checkPair(left_in, right_in);
 
   rect_.rectifyLeft(left_in, ws.left_);
   rect_.rectifyRight(right_in, ws.right_);

@@ -9,6 +9,8 @@
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
 
+#include <string>
+
 namespace moire_pcl {
 
 class StereoRectification {
@@ -42,6 +44,12 @@ class StereoRectification {
   /// Rectified image of the left / right camera (a shallow copy when isIdentity()).
   void rectifyLeft(const cv::Mat& in, cv::Mat& out) const;
   void rectifyRight(const cv::Mat& in, cv::Mat& out) const;
+
+  /// Throws ImageError (naming `what`) unless `image` is a non-empty 8- or 16-bit grayscale
+  /// image of the rig's size: what the rectification and the edge detector accept.
+  void checkImage(const cv::Mat& image, const std::string& what) const;
+  /// checkImage() for both cameras, and the same bit depth for both.
+  void checkPair(const cv::Mat& left, const cv::Mat& right) const;
 
   Eigen::Vector4d planeToRectified(const Eigen::Vector4d& plane_left) const;
   Eigen::Vector3d pointToLeft(const Eigen::Vector3d& X_rect) const { return R1_.transpose() * X_rect; }
