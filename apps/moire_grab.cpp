@@ -98,26 +98,22 @@ int run(const Options& o) {
   if (writer)
     grabber.connect<StereoMoireGrabber::sig_cb_moire_images>([&](const StereoMoireGrabber::FrameConstPtr& f) { writer->write(*f); });
   if (!o.out_dir.empty()) {
+    // Either point type; the slots hold a copy (this block ends before the grabber runs).
+    auto save = [&](const auto& c) {
+      savePCDAtomic(pcdName(c->header.seq), *c);
+      std::size_t n = 0;
+      for (const auto& p : *c) n += std::isfinite(p.z);
+      std::lock_guard<std::mutex> l(m);
+      ++written;
+      points += n;
+      progress(c->header.seq, n);
+    };
     if (o.point_type == "xyzi")
-      grabber.connect<StereoMoireGrabber::sig_cb_moire_point_cloud_i>([&](const pcl::PointCloud<pcl::PointXYZI>::ConstPtr& c) {
-        savePCDAtomic(pcdName(c->header.seq), *c);
-        std::size_t n = 0;
-        for (const auto& p : *c) n += std::isfinite(p.z);
-        std::lock_guard<std::mutex> l(m);
-        ++written;
-        points += n;
-        progress(c->header.seq, n);
-      });
+      grabber.connect<StereoMoireGrabber::sig_cb_moire_point_cloud_i>(
+          [save](const pcl::PointCloud<pcl::PointXYZI>::ConstPtr& c) { save(c); });
     else
-      grabber.connect<StereoMoireGrabber::sig_cb_moire_point_cloud>([&](const pcl::PointCloud<pcl::PointXYZ>::ConstPtr& c) {
-        savePCDAtomic(pcdName(c->header.seq), *c);
-        std::size_t n = 0;
-        for (const auto& p : *c) n += std::isfinite(p.z);
-        std::lock_guard<std::mutex> l(m);
-        ++written;
-        points += n;
-        progress(c->header.seq, n);
-      });
+      grabber.connect<StereoMoireGrabber::sig_cb_moire_point_cloud>(
+          [save](const pcl::PointCloud<pcl::PointXYZ>::ConstPtr& c) { save(c); });
   } else {
     grabber.connect<StereoMoireGrabber::sig_cb_moire_images>([&](const StereoMoireGrabber::FrameConstPtr& f) {
       std::lock_guard<std::mutex> l(m);

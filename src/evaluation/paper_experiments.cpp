@@ -55,6 +55,16 @@ std::string fmt(double v, int decimals = 2) {
 }
 
 /// One rendered frame of a scene.
+// One row of Tables II and III: what is measured, on which scene, how, its true value and the
+// seed's readings per setting.
+struct RowSpec {
+  const char* quantity;
+  const char* scene;
+  const char* how;
+  double real;
+  std::vector<double> seed;
+};
+
 struct Frame {
   SimulatedSetup setup;
   std::unique_ptr<VirtualRig> vr;
@@ -288,21 +298,14 @@ class Runner {
     const int phases = p_.quick ? 1 : std::max(1, p_.width_phases);
     out.width_phases = phases;
     const std::vector<double> none(kFringeWidths.size(), kNaN);
-    struct Spec {
-      const char* quantity;
-      const char* scene;
-      const char* how;
-      double real;
-      std::vector<double> seed;
-    };
-    const std::vector<Spec> specs = {
+    const std::vector<RowSpec> specs = {
         {"width of object 1", "paper-env1", "span across X", 80, kSeedWidthObj1},
         {"width of object 2 (our scene: 222 mm)", "paper-env2", "span across X", 222, none},
         {"width of object 2 (94 mm variant)", "paper-env2-94", "span across X", 94, kSeedWidthObj2},
         {"diameter of the cylinder", "paper-cylinder", "span across X", 70, kSeedDiameter2},
         {"diameter of the cylinder", "paper-cylinder", "cylinder fit", 70, none},
     };
-    for (const Spec& s : specs) {
+    for (const RowSpec& s : specs) {
       SweepRow row;
       row.quantity = s.quantity;
       row.scene = s.scene;
@@ -315,7 +318,7 @@ class Runner {
       const double fw = kFringeWidths[c];
       for (std::size_t k = 0; k < specs.size(); ++k) {
         if (k == 4) continue;  // filled with row 3 (same scans)
-        const Spec& s = specs[k];
+        const RowSpec& s = specs[k];
         const bool cyl = k == 3;
         SweepCell cell, fit;
         std::vector<double> spans, intervals;
@@ -372,14 +375,7 @@ class Runner {
 
   void table3(PaperExperimentResults& out) {
     out.baselines_mm = kBaselines;
-    struct Spec {
-      const char* quantity;
-      const char* scene;
-      const char* how;
-      double real;
-      std::vector<double> seed;
-    };
-    const std::vector<Spec> specs = {
+    const std::vector<RowSpec> specs = {
         {"thickness of object 1", "paper-env1", "parallel planes", 50, kSeedThickness3},
         {"distance of object 2's front face to the reference plane", "paper-env2", "parallel planes", 140, kSeedDistance3},
         {"diameter of the cylinder", "paper-cylinder", "cylinder fit", 70, kSeedDiameter3},
@@ -388,7 +384,7 @@ class Runner {
     };
     const ExperimentMethod methods[2] = {ExperimentMethod::Fused, ExperimentMethod::Stereo};
     for (ExperimentMethod m : methods)
-      for (const Spec& s : specs) {
+      for (const RowSpec& s : specs) {
         SweepRow row;
         row.quantity = s.quantity;
         row.scene = s.scene;

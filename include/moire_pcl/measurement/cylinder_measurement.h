@@ -101,7 +101,6 @@ class CylinderMeasurement : public pcl::PCLBase<PointT> {
  public:
   using Params = CylinderMeasurementParams;
 
-
   CylinderMeasurement();
   explicit CylinderMeasurement(const Params& params);
 
