@@ -155,15 +155,34 @@ TEST(StereoMoire, AlbedoEdgesAreNotTakenForLightPlanes) {
 }
 
 TEST(StereoMoire, AmbiguousEdgesAreCountedNotGuessed) {
-  // A 2 mm baseline with 40 mm fringes puts neighbouring fringe orders ~0.4 px apart in the
-  // left image: most edges cannot be told apart and must be left out, not guessed.
+  // A 0.5 mm baseline with 40 mm fringes puts neighbouring fringe orders ~0.1 px apart in the
+  // left image: a shadow boundary would pass as a light-plane edge of some order too often for
+  // any order to be trusted (2 z sigma_c / spacing > max_false_plane_rate), so the curves must
+  // be left out, not guessed.
+  PaperSceneParams p;
+  p.rig.baseline_mm = 0.5;
+  p.rig.fringe_width_mm = 40.0;
+  const auto& s = test::rendered("paper-env2", p, "b05");
+  const Result r = run(s);
+  std::printf("b0.5: %zu ambiguous of %zu right edges, %zu points, %zu wrong order\n", r.stats.ambiguous,
+              r.stats.right_edges, r.all.points, r.all.wrong_order);
+  EXPECT_GT(r.stats.ambiguous, r.stats.right_edges / 2);
+  EXPECT_LE(r.all.wrong_order, std::max<size_t>(2, r.all.points / 100));
+}
+
+TEST(StereoMoire, CurvesResolveOrdersTooCloseForSingleEdges) {
+  // 2 mm baseline, 40 mm fringes: orders 0.4 px apart, about 10 sigma of one edge pair, which the
+  // per-edge gate of the first implementation could not separate (everything ambiguous); a whole
+  // curve's evidence separates them, and the box's shadow boundary is still rejected.
   PaperSceneParams p;
   p.rig.baseline_mm = 2.0;
   p.rig.fringe_width_mm = 40.0;
   const auto& s = test::rendered("paper-env2", p, "b2");
   const Result r = run(s);
-  EXPECT_GT(r.stats.ambiguous, r.stats.right_edges / 2);
-  EXPECT_LE(r.all.wrong_order, std::max<size_t>(2, r.all.points / 100));
+  EXPECT_GE(r.all.coverage(), 0.9);
+  EXPECT_EQ(r.all.wrong_order, 0u);
+  EXPECT_LE(r.all.rms_mm, 0.1);
+  EXPECT_GT(r.stats.biased_curves, 0u);
 }
 
 TEST(StereoMoire, RigWithDistortionAndRotationIsRectified) {

@@ -35,11 +35,17 @@ StereoMoireReconstructor::StereoMoireReconstructor(const StereoMoireRig& rig, co
     : rig_(rig), params_(params), detector_(params.edges) {
   if (!(params.min_depth_mm > 0) || !(params.max_depth_mm > params.min_depth_mm))
     throw ParameterError("working range must satisfy 0 < min_depth_mm < max_depth_mm");
-  if (!(params.gate_sigmas > 0) || params.min_tolerance_px < 0 || !(params.max_tolerance_px >= params.min_tolerance_px))
-    throw ParameterError("gate: gate_sigmas > 0 and 0 <= min_tolerance_px <= max_tolerance_px");
+  if (!(params.gate_sigmas > 0) || !(params.min_model_sigma_px > 0) ||
+      !(params.max_model_sigma_px >= params.min_model_sigma_px) || !(params.max_residual_px > 0))
+    throw ParameterError("gate: gate_sigmas > 0, 0 < min_model_sigma_px <= max_model_sigma_px, max_residual_px > 0");
+  if (!(params.min_margin_edges >= 0) || !(params.margin_fraction >= 0) || params.min_curve_edges < 1)
+    throw ParameterError("order assignment: min_margin_edges >= 0, margin_fraction >= 0, min_curve_edges >= 1");
+  if (!(params.link_fraction > 0 && params.link_fraction <= 0.5) || !(params.max_link_px > 0))
+    throw ParameterError("curve linking: link_fraction in (0, 0.5], max_link_px > 0");
   if (!(params.max_level_ratio >= 1)) throw ParameterError("max_level_ratio must be >= 1");
-  if (!(params.max_gate_fraction > 0 && params.max_gate_fraction <= 0.5))
-    throw ParameterError("gate: max_gate_fraction must lie in (0, 0.5]");
+  if (!(params.curve_bias_sigmas >= 0) || !(params.max_curve_bias_fraction >= 0) ||
+      !(params.max_false_plane_rate > 0 && params.max_false_plane_rate <= 1))
+    throw ParameterError("curve bias test: curve_bias_sigmas, max_curve_bias_fraction >= 0, max_false_plane_rate in (0, 1]");
   rig_.validate();
   if (rig_.hasProjector() && rig_.projector().pattern().type == PatternType::Sinusoid)
     throw RigError("pattern_type", "a sinusoid pattern has no stripe edges; the single-shot reconstruction needs "
@@ -92,6 +98,17 @@ StereoMoireReconstructor::StereoMoireReconstructor(const StereoMoireRig& rig, co
     });
 }
 
+
+namespace {
+constexpr unsigned char kOutOfRange = 0, kUnconfirmed = 1, kAmbiguous = 2, kBiased = 3, kMatched = 4;
+
+double median(std::vector<float>& v) {
+  if (v.empty()) return 0.0;
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
+}  // namespace
+
 void StereoMoireReconstructor::match(const cv::Mat& left_in, const cv::Mat& right_in, Workspace& ws) const {
   const cv::Size size = rect_.imageSize();
   rect_.checkPair(left_in, right_in);
@@ -102,17 +119,67 @@ void StereoMoireReconstructor::match(const cv::Mat& left_in, const cv::Mat& righ
   detector_.detect(ws.right_, ws.right_edges_);
 
   const int H = size.height, cap = ws.right_edges_.capacity();
-  if (ws.row_matches_.size() != static_cast<size_t>(H) * cap) ws.row_matches_.resize(static_cast<size_t>(H) * cap);
+  const size_t N = static_cast<size_t>(H) * cap;
+  if (ws.cands_.size() != N * Workspace::kMaxCandidates) ws.cands_.resize(N * Workspace::kMaxCandidates);
+  ws.ncand_.resize(N);
+  ws.label_.resize(N);
+  ws.fate_.resize(N);
+  ws.up_.assign(N, -1);
+  ws.down_.assign(N, -1);
+  if (ws.row_matches_.size() != N) ws.row_matches_.resize(N);
   ws.row_count_.assign(H, 0);
-  ws.row_stats_.assign(H, Workspace::RowCounts{0, 0, 0});
+
+  // 1. Candidates per right edge, 2. curves across rows (both row-parallel).
   cv::parallel_for_(cv::Range(0, H), [&](const cv::Range& r) {
-    for (int v = r.start; v < r.end; ++v) matchRow(v, ws);
+    for (int v = r.start; v < r.end; ++v) candidatesOfRow(v, ws);
+  });
+  cv::parallel_for_(cv::Range(1, std::max(1, H)), [&](const cv::Range& r) {
+    for (int v = r.start; v < r.end; ++v) linkRow(v, ws);
+  });
+
+  // 3. Order assignment, twice: a first pass with a provisional model error measures the
+  // frame's residual spread and curve biases on the curves it decides; the second decides with
+  // what was measured (and applies the curve-bias test).
+  ReconstructionStats& s = ws.stats_;
+  s = ReconstructionStats{};
+  const double m0 = std::clamp(0.1, params_.min_model_sigma_px, params_.max_model_sigma_px);
+  Noise noise{m0 * m0, 0.0, 0.0, false};
+  ws.est_r2_.clear();
+  ws.est_s2_.clear();
+  ws.est_bias_.clear();
+  ws.est_se2_.clear();
+  assignOrders(ws, noise, true);
+  const double floor2 = params_.min_model_sigma_px * params_.min_model_sigma_px;
+  const double ceil2 = params_.max_model_sigma_px * params_.max_model_sigma_px;
+  if (ws.est_r2_.size() >= 50) {
+    // Median of a chi-square(1) variable is 0.455 of its mean.
+    const double r2 = median(ws.est_r2_) / 0.455, s2 = median(ws.est_s2_);
+    noise.model2 = std::clamp(r2 - s2, floor2, ceil2);
+  } else {
+    noise.model2 = ceil2;  // too little to measure: assume the worst model the gate allows
+  }
+  noise.bias_test = params_.curve_bias_sigmas > 0 && params_.max_curve_bias_fraction > 0;
+  if (ws.est_bias_.size() >= 10) {
+    noise.bias_center = median(ws.est_bias_);
+    for (float& b : ws.est_bias_) b = std::abs(b - static_cast<float>(noise.bias_center));
+    const double mad = 1.4826 * median(ws.est_bias_);
+    noise.bias2 = std::max(mad * mad - median(ws.est_se2_), 0.0625 * floor2);
+  } else {
+    noise.bias2 = noise.model2;
+  }
+  s.decided_curves = assignOrders(ws, noise, false);
+  for (size_t e = 0; e < N; ++e) s.curves += ws.up_[e] < 0 && ws.down_[e] >= 0;
+  s.model_sigma_px = static_cast<float>(std::sqrt(noise.model2));
+  s.curve_bias_sigma_px = static_cast<float>(std::sqrt(noise.bias2));
+  ws.model2_ = noise.model2;
+
+  // Points of the labelled edges.
+  cv::parallel_for_(cv::Range(0, H), [&](const cv::Range& r) {
+    for (int v = r.start; v < r.end; ++v) pointsOfRow(v, ws);
   });
 
   // Gather (rows stay in order, so matches are sorted by row, then x).
   ws.matches_.clear();
-  ReconstructionStats& s = ws.stats_;
-  s = ReconstructionStats{};
   s.left_edges = ws.left_edges_.total();
   s.right_edges = ws.right_edges_.total();
   s.noise_left_gl = ws.left_edges_.noiseSigma();
@@ -120,14 +187,19 @@ void StereoMoireReconstructor::match(const cv::Mat& left_in, const cv::Mat& righ
   for (int v = 0; v < H; ++v) {
     const EdgeMatch* m = ws.row_matches_.data() + static_cast<size_t>(v) * cap;
     ws.matches_.insert(ws.matches_.end(), m, m + ws.row_count_[v]);
-    const auto& c = ws.row_stats_[v];
-    s.ambiguous += c.ambiguous;
-    s.unconfirmed += c.unconfirmed;
-    s.out_of_range += c.out_of_range;
+    const int nr = ws.right_edges_.count(v);
+    const unsigned char* fate = ws.fate_.data() + static_cast<size_t>(v) * cap;
+    for (int j = 0; j < nr; ++j) {
+      switch (fate[j]) {
+        case kOutOfRange: ++s.out_of_range; break;
+        case kUnconfirmed: ++s.unconfirmed; break;
+        case kAmbiguous: ++s.ambiguous; break;
+        case kBiased: ++s.biased_curves; break;
+        default: break;
+      }
+    }
   }
-  // Whole edge curves first (conflict resolution below would cut them into pieces), then the
-  // per-row constraints on what is left.
-  if (params_.max_curve_bias_fraction > 0) s.biased_curves = rejectBiasedCurves(ws);
+  // 4. Per-row constraints.
   auto& m = ws.matches_;
   size_t out = 0;
   RowConflicts rc;
@@ -146,116 +218,45 @@ void StereoMoireReconstructor::match(const cv::Mat& left_in, const cv::Mat& righ
   s.matched = m.size();
 }
 
-size_t StereoMoireReconstructor::rejectBiasedCurves(Workspace& ws) const {
-  // Link matches of one light plane in neighbouring rows into edge curves (one skipped row is
-  // bridged), then test each curve's mean residual. A light-plane edge is seen where the plane
-  // predicts it, so its residuals average out; a shadow or occlusion boundary that happens to
-  // lie near a plane stays off by a fixed amount along its whole length.
-  auto& m = ws.matches_;
-  const size_t K = rig_.lightPlanes().size();
-  // A plane may cross several surfaces, so it keeps a few open curves.
-  constexpr int kOpen = Workspace::kOpenCurves;
-  ws.open_.assign(K * kOpen, Workspace::OpenCurve{-10, 0.f, -1});
-  ws.curve_of_.resize(m.size());
-  ws.curves_.clear();
-  const double link_px = 1.5;
-  for (size_t i = 0; i < m.size(); ++i) {
-    Workspace::OpenCurve* open = ws.open_.data() + static_cast<size_t>(m[i].plane) * kOpen;
-    int slot = -1, stalest = 0;
-    double best = 1e30;
-    for (int q = 0; q < kOpen; ++q) {
-      const int gap = m[i].row - open[q].row;
-      const double dx = std::abs(m[i].x_left - open[q].x);
-      if (gap >= 1 && gap <= 2 && dx <= link_px * gap && dx < best) {
-        best = dx;
-        slot = q;
-      }
-      if (open[q].row < open[stalest].row) stalest = q;
-    }
-    if (slot < 0) {
-      slot = stalest;
-      open[slot].curve = static_cast<int>(ws.curves_.size());
-      ws.curves_.push_back({0, 0.0, 0.0, 0.0});
-    }
-    auto& cv = ws.curves_[open[slot].curve];
-    const double sigma = m[i].tolerance_px / params_.gate_sigmas;
-    cv.n += 1;
-    cv.sum_r += m[i].residual_px;
-    cv.sum_s2 += sigma * sigma;
-    cv.sum_spacing += m[i].order_spacing_px;
-    ws.curve_of_[i] = open[slot].curve;
-    open[slot].row = m[i].row;
-    open[slot].x = m[i].x_left;
-  }
-  // The bias is judged against the distance to the next fringe order: a non-light-plane edge
-  // that far off its plane gives a depth error of that fraction of an order, while true edges
-  // seen at grazing angles may be biased by ~0.1 px however far apart the orders are.
-  const double fraction = params_.max_curve_bias_fraction, floor_px = params_.min_curve_bias_px;
-  const double zmax = params_.curve_bias_sigmas;
-  size_t kept = 0, dropped = 0;
-  for (size_t i = 0; i < m.size(); ++i) {
-    const auto& cv = ws.curves_[ws.curve_of_[i]];
-    const double mean = cv.sum_r / cv.n, se = std::sqrt(cv.sum_s2) / cv.n;
-    const double spacing = cv.sum_spacing / cv.n;
-    const double bias = std::max(floor_px, fraction * (spacing > 0 ? spacing : 1e9));
-    if (cv.n >= 3 && std::abs(mean) > bias && std::abs(mean) > zmax * se) {
-      ++dropped;
-      continue;
-    }
-    m[kept++] = m[i];
-  }
-  m.resize(kept);
-  return dropped;
-}
-
-void StereoMoireReconstructor::matchRow(int v, Workspace& ws) const {
+void StereoMoireReconstructor::candidatesOfRow(int v, Workspace& ws) const {
   const StripeEdges& LE = ws.left_edges_;
   const StripeEdges& RE = ws.right_edges_;
   const StripeEdge* le = LE.row(v);
   const int nl = LE.count(v);
   const StripeEdge* re = RE.row(v);
   const int nr = RE.count(v);
-  const int cap = RE.capacity();
-  EdgeMatch* out = ws.row_matches_.data() + static_cast<size_t>(v) * cap;
-  auto& counts = ws.row_stats_[v];
-  int n = 0;
-  if (nl == 0 || nr == 0) {
-    ws.row_count_[v] = 0;
-    return;
-  }
+  const size_t base = static_cast<size_t>(v) * RE.capacity();
+  constexpr int kC = Workspace::kMaxCandidates;
   const float gainL = StripeEdges::kPositionGain * LE.noiseSigma();
   const float gainR = StripeEdges::kPositionGain * RE.noiseSigma();
   const double W1 = rect_.imageSize().width - 1;
-  const double gate = params_.gate_sigmas, tmin = params_.min_tolerance_px, tmax = params_.max_tolerance_px;
+  const double rmax = params_.max_residual_px;
   const float ratio = static_cast<float>(params_.max_level_ratio);
-  const int max_keep = cap;
-
   const double fb = rect_.fx() * rect_.baseline();
+
   for (int j = 0; j < nr; ++j) {
+    const size_t e = base + j;
+    ws.ncand_[e] = 0;
+    ws.label_[e] = -1;
+    ws.fate_[e] = kOutOfRange;
+    Workspace::Candidate* cand = ws.cands_.data() + e * kC;
     const StripeEdge& er = re[j];
     const double xr = er.x;
     const double sr = gainR / er.slope;
     const auto& planes = planes_[er.type == EdgeType::Rising ? 1 : 0];
     const int K = static_cast<int>(planes.size());
-    int confirmed = 0, best_left = -1;
-    double best_score = 1e30, best_res = 0, best_tol = 0;
-    double best_spacing = std::numeric_limits<double>::infinity();
-    const PlaneCoeffs* best_plane = nullptr;
+    if (K == 0 || nl == 0) continue;
     // The ray of this edge meets the same-type planes at inverse depths w_k, monotonic in k (it
     // crosses the projector's fan in order), and a plane predicts the left edge at
     // x_L = x_R - dcx + f B w_k. So instead of testing every plane, each left edge of the same
     // type inside the working range's window is put among the planes by binary search on its
-    // stereo inverse depth; only its two neighbouring planes can confirm it.
+    // stereo inverse depth; only its two neighbouring planes can be its evidence.
     auto wk = [&](int k) {
       const PlaneCoeffs& c = planes[k];
       return (xr - (c.a + c.b * v)) * c.inv_qR;
     };
-    if (K == 0) {
-      ++counts.out_of_range;
-      continue;
-    }
     const bool inc = wk(K - 1) >= wk(0);
-    auto plane = [&](int s) { return inc ? s : K - 1 - s; };  // s: position in increasing-w order
+    auto plane = [&](int t) { return inc ? t : K - 1 - t; };  // t: position in increasing-w order
     auto firstAtLeast = [&](double w) {
       int lo = 0, hi = K;
       while (lo < hi) {
@@ -265,17 +266,13 @@ void StereoMoireReconstructor::matchRow(int v, Workspace& ws) const {
       }
       return lo;
     };
-    const int s_lo = firstAtLeast(w_min_), s_hi = firstAtLeast(w_max_above_) - 1;
-    if (s_lo > s_hi) {
-      ++counts.out_of_range;
-      continue;
-    }
-    const double xmin = xr - dcx_ + fb * wk(plane(s_lo)) - tmax, xmax = xr - dcx_ + fb * wk(plane(s_hi)) + tmax;
-    if (xmax < 0 || xmin > W1) {  // every prediction falls outside the left image
-      ++counts.out_of_range;
-      continue;
-    }
-    const StripeEdge* first = std::lower_bound(le, le + nl, xmin, [](const StripeEdge& e, double x) { return e.x < x; });
+    const int t_lo = firstAtLeast(w_min_), t_hi = firstAtLeast(w_max_above_) - 1;
+    if (t_lo > t_hi) continue;
+    const double xmin = xr - dcx_ + fb * wk(plane(t_lo)) - rmax, xmax = xr - dcx_ + fb * wk(plane(t_hi)) + rmax;
+    if (xmax < 0 || xmin > W1) continue;  // every prediction falls outside the left image
+    ws.fate_[e] = kUnconfirmed;
+    int n = 0;
+    const StripeEdge* first = std::lower_bound(le, le + nl, xmin, [](const StripeEdge& a, double x) { return a.x < x; });
     for (int i = static_cast<int>(first - le); i < nl && le[i].x <= xmax; ++i) {
       const StripeEdge& el = le[i];
       if (el.type != er.type) continue;
@@ -284,52 +281,239 @@ void StereoMoireReconstructor::matchRow(int v, Workspace& ws) const {
           er.bright > ratio * el.bright)
         continue;
       const double sl = gainL / el.slope;
-      const int s = firstAtLeast((el.x - xr + dcx_) / fb);
-      for (int t = std::max(s_lo, s - 1); t <= std::min(s_hi, s); ++t) {
+      const int t0 = firstAtLeast((el.x - xr + dcx_) / fb);
+      for (int t = std::max(t_lo, t0 - 1); t <= std::min(t_hi, t0); ++t) {
         const int k = plane(t);
         const PlaneCoeffs& c = planes[k];
-        const double xlp = xr - dcx_ + fb * wk(k);
-        const double res = el.x - xlp;
-        if (std::abs(res) > tmax) continue;
+        const double res = el.x - (xr - dcx_ + fb * wk(k));
+        // Distance to the next fringe order's prediction (the curve-bias test weighs offsets
+        // against it). Evidence for neighbouring orders is kept even when they are closer than
+        // the edges' uncertainty: the likelihood then finds no margin, and the curve is left out.
+        double spacing = std::numeric_limits<double>::infinity();
+        for (int nb : {k - 1, k + 1})
+          if (nb >= 0 && nb < K) spacing = std::min(spacing, fb * std::abs(wk(nb) - wk(k)));
+        if (std::abs(res) > rmax) continue;
         const double g = c.qL * c.inv_qR;  // d x_L,pred / d x_R
-        const double tol = std::max(tmin, gate * std::sqrt(sl * sl + g * g * sr * sr));
-        if (tol > tmax || std::abs(res) > tol) continue;  // edges this uncertain are not trusted
-        ++confirmed;
-        const double score = std::abs(res) / tol;
-        if (score < best_score) {
-          best_score = score;
-          best_left = i;
-          best_res = res;
-          best_tol = tol;
-          best_plane = &c;
-          // Distance to the next fringe order's prediction (the neighbouring same-type planes):
-          // the gate must stay well inside half of it or it cannot tell orders apart.
-          best_spacing = std::numeric_limits<double>::infinity();
-          for (int nb : {k - 1, k + 1})
-            if (nb >= 0 && nb < K) best_spacing = std::min(best_spacing, fb * std::abs(wk(nb) - wk(k)));
+        Workspace::Candidate cd{static_cast<float>(res), static_cast<float>(sl * sl + g * g * sr * sr),
+                                static_cast<float>(std::isfinite(spacing) ? spacing : 1e6), k, i};
+        // One candidate per plane (the nearer left edge), at most kC (the nearest ones).
+        int slot = -1;
+        for (int q = 0; q < n && slot < 0; ++q)
+          if (cand[q].plane == k) slot = q;
+        if (slot >= 0) {
+          if (std::abs(cand[slot].residual) <= std::abs(cd.residual)) slot = -1;
+        } else if (n < kC) {
+          slot = n++;
+        } else {
+          int worst = 0;
+          for (int q = 1; q < n; ++q)
+            if (std::abs(cand[q].residual) > std::abs(cand[worst].residual)) worst = q;
+          if (std::abs(cand[worst].residual) > std::abs(cd.residual)) slot = worst;
         }
+        if (slot >= 0) cand[slot] = cd;
       }
     }
-    const bool in_range = true;  // some plane predicts inside the working range and the image
-    if (confirmed == 0) {
-      (in_range ? counts.unconfirmed : counts.out_of_range)++;
-      continue;
+    ws.ncand_[e] = static_cast<unsigned char>(n);
+  }
+}
+
+void StereoMoireReconstructor::linkRow(int v, Workspace& ws) const {
+  // Mutual nearest neighbours of one type between rows v-1 and v, closer than a fraction of the
+  // distance to the next same-type edge (so that a link never jumps to the neighbouring stripe).
+  const StripeEdges& RE = ws.right_edges_;
+  const int cap = RE.capacity();
+  const StripeEdge* a = RE.row(v - 1);
+  const StripeEdge* b = RE.row(v);
+  const int na = RE.count(v - 1), nb = RE.count(v);
+  if (na == 0 || nb == 0) return;
+  // Nearest same-type edge of `row` (n edges) to x, and the distance to the same-type edge
+  // beyond it (the local stripe period).
+  auto nearest = [](const StripeEdge* row, int n, float x, EdgeType type, float& dist, float& period) {
+    const int p = static_cast<int>(std::lower_bound(row, row + n, x, [](const StripeEdge& e, float xx) { return e.x < xx; }) - row);
+    int best = -1;
+    dist = 1e9f;
+    for (int i = std::max(0, p - 3); i < std::min(n, p + 3); ++i)
+      if (row[i].type == type && std::abs(row[i].x - x) < dist) {
+        dist = std::abs(row[i].x - x);
+        best = i;
+      }
+    period = 1e9f;
+    if (best >= 0)
+      for (int i = std::max(0, best - 3); i < std::min(n, best + 4); ++i)
+        if (i != best && row[i].type == type) period = std::min(period, std::abs(row[i].x - row[best].x));
+    return best;
+  };
+  const float frac = static_cast<float>(params_.link_fraction), lmax = static_cast<float>(params_.max_link_px);
+  for (int j = 0; j < nb; ++j) {
+    float d, period;
+    const int i = nearest(a, na, b[j].x, b[j].type, d, period);
+    if (i < 0 || d > std::min(lmax, frac * period)) continue;
+    float d2, period2;
+    if (nearest(b, nb, a[i].x, a[i].type, d2, period2) != j || d > frac * period2) continue;
+    ws.up_[static_cast<size_t>(v) * cap + j] = i;
+    ws.down_[static_cast<size_t>(v - 1) * cap + i] = j;
+  }
+}
+
+size_t StereoMoireReconstructor::assignOrders(Workspace& ws, const Noise& noise, bool estimate) const {
+  const StripeEdges& RE = ws.right_edges_;
+  const int H = RE.rows(), cap = RE.capacity();
+  std::fill(ws.label_.begin(), ws.label_.end(), static_cast<signed char>(-1));
+  size_t decided = 0;
+  for (int v = 0; v < H; ++v) {
+    const int nr = RE.count(v);
+    for (int j = 0; j < nr; ++j) {
+      const size_t head = static_cast<size_t>(v) * cap + j;
+      if (ws.up_[head] >= 0) continue;
+      // The curve starting here, row by row.
+      ws.chain_.clear();
+      for (int r = v, k = j; k >= 0; ++r) {
+        const size_t e = static_cast<size_t>(r) * cap + k;
+        ws.chain_.push_back(static_cast<int>(e));
+        k = r + 1 < H ? ws.down_[e] : -1;
+      }
+      const int n = static_cast<int>(ws.chain_.size());
+      for (int e : ws.chain_)
+        if (ws.fate_[e] != kOutOfRange) ws.fate_[e] = ws.ncand_[e] ? kUnconfirmed : ws.fate_[e];
+      const size_t before = decided;
+      decideRun(ws, ws.chain_.data(), n, noise, estimate, decided);
+      if (decided == before) continue;
+      // Split: the edges the curve's plane does not explain, in runs along the curve, are
+      // decided again on their own (the curve crossed a depth or shadow boundary).
+      for (int a = 0; a < n;) {
+        if (ws.label_[ws.chain_[a]] >= 0 || ws.ncand_[ws.chain_[a]] == 0) {
+          ++a;
+          continue;
+        }
+        int b = a;
+        while (b < n && ws.label_[ws.chain_[b]] < 0 && ws.ncand_[ws.chain_[b]] > 0) ++b;
+        decideRun(ws, ws.chain_.data() + a, b - a, noise, estimate, decided);
+        a = b;
+      }
     }
-    if (confirmed > 1 || best_tol > params_.max_gate_fraction * best_spacing) {
-      ++counts.ambiguous;
-      continue;
+  }
+  return decided;
+}
+
+void StereoMoireReconstructor::decideRun(Workspace& ws, const int* edges, int n, const Noise& noise, bool estimate,
+                                         size_t& decided) const {
+  constexpr int kC = Workspace::kMaxCandidates;
+  const double g = params_.gate_sigmas, cout = 0.5 * g * g;
+  auto& sc = ws.scores_;
+  sc.clear();
+  for (int q = 0; q < n; ++q) {
+    const int e = edges[q];
+    const Workspace::Candidate* cand = ws.cands_.data() + static_cast<size_t>(e) * kC;
+    for (int c = 0; c < ws.ncand_[e]; ++c) {
+      const double s2 = cand[c].sigma2 + noise.model2;
+      const double r = cand[c].residual, cost = 0.5 * r * r / s2;
+      if (cost >= cout) continue;
+      auto it = std::find_if(sc.begin(), sc.end(), [&](const Workspace::LabelScore& l) { return l.plane == cand[c].plane; });
+      if (it == sc.end()) {
+        sc.push_back({cand[c].plane, 0, 0.0, 0.0, 0.0, 0.0});
+        it = sc.end() - 1;
+      }
+      it->n += 1;
+      it->gain += cout - cost;
+      it->sw += 1.0 / s2;
+      it->swr += r / s2;
+      it->spacing += cand[c].spacing;
     }
-    if (n >= max_keep) break;
-    const StripeEdge& el = le[best_left];
-    const PlaneCoeffs& c = *best_plane;
+  }
+  if (sc.empty()) return;  // no plane explains any edge: they stay unconfirmed
+  // Edges of one curve share its bias (slant, blur, calibration), so their evidence is not
+  // independent: with a bias spread sigma_b, n edges weigh as n / (1 + sigma_b^2 sum 1/s_i^2)
+  // independent ones, at most s^2 / sigma_b^2 however long the curve. A curve can then never be
+  // surer of its order than the frame's bias spread allows.
+  for (auto& l : sc) l.gain /= 1.0 + noise.bias2 * l.sw;
+  int best = 0;
+  for (int l = 1; l < static_cast<int>(sc.size()); ++l)
+    if (sc[l].gain > sc[best].gain) best = l;
+  double second = 0.0;  // "no plane" is always a runner-up
+  for (int l = 0; l < static_cast<int>(sc.size()); ++l)
+    if (l != best) second = std::max(second, sc[l].gain);
+  const auto& B = sc[best];
+  auto mark = [&](unsigned char fate) {
+    for (int q = 0; q < n; ++q)
+      if (ws.ncand_[edges[q]]) ws.fate_[edges[q]] = fate;
+  };
+  if (B.n < params_.min_curve_edges) return;
+  const double margin = (B.gain - second) / cout;
+  if (margin < std::max(params_.min_margin_edges, params_.margin_fraction * B.n / (1.0 + noise.bias2 * B.sw))) {
+    mark(kAmbiguous);
+    return;
+  }
+  // Resolvability: an edge that is not a light-plane edge (a shadow boundary) lies at a random
+  // offset within the order spacing s of the nearest plane, and passes the bias test below when
+  // that offset is within z sigma_c (sigma_c: the curve's bias uncertainty), which happens with
+  // probability 2 z sigma_c / s. Where that chance exceeds max_false_plane_rate, the rig cannot
+  // tell such an edge from a light-plane edge here, and no order is trusted.
+  const double sigma_c = std::sqrt(1.0 / B.sw + noise.bias2);
+  if (noise.bias_test && 2.0 * params_.curve_bias_sigmas * sigma_c > params_.max_false_plane_rate * B.spacing / B.n) {
+    mark(kAmbiguous);
+    return;
+  }
+  // Curve bias: a light-plane edge is seen where its plane predicts it, so its curve's mean
+  // residual stays within the frame's spread of curve biases; a shadow or silhouette edge near a
+  // plane keeps a fixed offset along its whole length.
+  const double bias = B.swr / B.sw - noise.bias_center, se2 = 1.0 / B.sw, spacing = B.spacing / B.n;
+  if (noise.bias_test && std::abs(bias) > params_.curve_bias_sigmas * std::sqrt(se2 + noise.bias2) &&
+      std::abs(bias) > params_.max_curve_bias_fraction * spacing) {
+    mark(kBiased);
+    return;
+  }
+  if (estimate && B.n >= 5) {
+    ws.est_bias_.push_back(static_cast<float>(B.swr / B.sw));
+    ws.est_se2_.push_back(static_cast<float>(se2));
+  }
+  for (int q = 0; q < n; ++q) {
+    const int e = edges[q];
+    const Workspace::Candidate* cand = ws.cands_.data() + static_cast<size_t>(e) * kC;
+    for (int c = 0; c < ws.ncand_[e]; ++c) {
+      if (cand[c].plane != B.plane) continue;
+      const double s2 = cand[c].sigma2 + noise.model2, r = cand[c].residual;
+      if (0.5 * r * r / s2 >= cout) break;
+      ws.label_[e] = static_cast<signed char>(c);
+      ws.fate_[e] = kMatched;
+      if (estimate && B.n >= 5) {
+        ws.est_r2_.push_back(static_cast<float>(r * r));
+        ws.est_s2_.push_back(cand[c].sigma2);
+      }
+      break;
+    }
+  }
+  ++decided;
+}
+
+void StereoMoireReconstructor::pointsOfRow(int v, Workspace& ws) const {
+  const StripeEdges& LE = ws.left_edges_;
+  const StripeEdges& RE = ws.right_edges_;
+  const StripeEdge* le = LE.row(v);
+  const StripeEdge* re = RE.row(v);
+  const int nr = RE.count(v), cap = RE.capacity();
+  constexpr int kC = Workspace::kMaxCandidates;
+  const size_t base = static_cast<size_t>(v) * cap;
+  EdgeMatch* out = ws.row_matches_.data() + base;
+  const float gainL = StripeEdges::kPositionGain * LE.noiseSigma();
+  const float gainR = StripeEdges::kPositionGain * RE.noiseSigma();
+  const double g = params_.gate_sigmas;
+  int n = 0;
+  for (int j = 0; j < nr; ++j) {
+    const size_t e = base + j;
+    if (ws.label_[e] < 0) continue;
+    const Workspace::Candidate& cd = ws.cands_[e * kC + ws.label_[e]];
+    const StripeEdge& er = re[j];
+    const StripeEdge& el = le[cd.left];
+    const PlaneCoeffs& c = planes_[er.type == EdgeType::Rising ? 1 : 0][cd.plane];
+    const double xr = er.x;
     EdgeMatch& m = out[n];
     m.x_left = el.x;
     m.x_right = er.x;
     m.row = v;
     m.plane = c.index;
-    m.residual_px = static_cast<float>(best_res);
-    m.tolerance_px = static_cast<float>(best_tol);
-    m.order_spacing_px = static_cast<float>(std::isfinite(best_spacing) ? best_spacing : 0.0);
+    m.residual_px = cd.residual;
+    m.tolerance_px = static_cast<float>(g * std::sqrt(cd.sigma2 + ws.model2_));
+    m.order_spacing_px = cd.spacing < 1e6f ? cd.spacing : 0.0f;
     m.intensity = el.bright;
     // Depth.
     const double pR = c.a + c.b * v, pL = pR - dcx_;
@@ -343,7 +527,7 @@ void StereoMoireReconstructor::matchRow(int v, Workspace& ws) const {
         break;
       case DepthMode::Fused:
       default: {
-        const double sl = gainL / el.slope;
+        const double sl = gainL / el.slope, sr = gainR / er.slope;
         const double il = 1.0 / (sl * sl), ir = 1.0 / (sr * sr);
         w = (c.qL * (el.x - pL) * il + c.qR * (xr - pR) * ir) / (c.qL * c.qL * il + c.qR * c.qR * ir);
         break;
@@ -352,17 +536,15 @@ void StereoMoireReconstructor::matchRow(int v, Workspace& ws) const {
     // Eq. (4) alone can leave the working range (or go behind the cameras) on a noisy edge pair
     // that the plane confirmed; such a point is not reported.
     if (!(w > 0) || !std::isfinite(w) || (params_.depth == DepthMode::Stereo && (w < w_min_ || w > w_max_))) {
-      ++counts.out_of_range;
+      ws.fate_[e] = kOutOfRange;
       continue;
     }
     const double Z = 1.0 / w, Y = (v - rect_.cy()) / rect_.fy() * Z;
     const double X = params_.depth == DepthMode::Stereo ? (el.x - rect_.cxLeft()) / rect_.fx() * Z
                                                         : -(c.ny * Y + c.nz * Z + c.d) / c.nx;
-    const Eigen::Vector3d P = rect_.pointToLeft(Eigen::Vector3d(X, Y, Z));
-    m.point_mm = P.cast<float>();
+    m.point_mm = rect_.pointToLeft(Eigen::Vector3d(X, Y, Z)).cast<float>();
     ++n;
   }
-
   ws.row_count_[v] = n;
 }
 

@@ -1,16 +1,23 @@
 #pragma once
-/// \file The seed paper's stereo-moire reconstruction (Section III.C), made exact and fast.
+/// \file The seed paper's stereo-moire reconstruction (Section III.C), deciding the fringe order
+/// per stripe edge curve rather than per edge.
 ///
-/// For every stripe edge in the right image (row v, sub-pixel x_R, type rising/falling) the
-/// camera ray is intersected with every projector light plane of the same edge type (the
-/// candidates A, B, C, ... of the paper). Each candidate is projected into the left image with
-/// the left projection matrix M_L; candidates outside the working range (C1: positive disparity)
-/// or outside the left image are dropped; a candidate is *confirmed* when the left image has an
-/// edge of the same type at the projected position, within a tolerance derived from the two
-/// edges' measured position uncertainty. One confirmed candidate gives a match; more than one
-/// makes the edge ambiguous (left out and counted, never guessed). Matches of a row must keep
-/// their order in both images (C2); an edge seen by one camera only simply finds no
-/// confirmation (C3, occlusion).
+/// 1. Candidates (per right edge, row v, sub-pixel x_R, rising/falling): the camera ray meets
+///    every projector light plane of the same edge type (the paper's A, B, C, ...); each
+///    candidate inside the working range (C1) is projected into the left image, and the nearest
+///    left edge of the same type and brightness is its evidence (residual = observed minus
+///    predicted left position, with the pair's measured position uncertainty).
+/// 2. Curves: right edges are linked into curves across rows (the same stripe edge in
+///    consecutive rows, mutual nearest neighbours).
+/// 3. Order assignment: every light plane any edge of a curve proposes is scored over the whole
+///    curve with a truncated Gaussian likelihood whose variance is the edges' noise plus a
+///    model-error term measured on the frame itself (calibration, blur, slant). The curve takes
+///    the plane that beats the runner-up (another plane, or "no plane") by a clear margin;
+///    curves no plane explains, or whose mean residual is off the plane beyond the frame's
+///    measured spread of curve biases (shadow and silhouette edges), are left out, never guessed.
+///    Edges of a decided curve that its plane does not explain are split off and decided again.
+/// 4. Rejectors per row: uniqueness, one plane not twice in a row, ordering (C2); an edge seen by
+///    one camera only finds no evidence (C3, occlusion).
 ///
 /// On a row-aligned rig both the predicted left position and the inverse depth are affine in
 /// (x_R, v) for each plane, so a candidate costs two multiply-adds; nothing per frame is
@@ -46,13 +53,17 @@ DepthMode depthModeFromString(const std::string& s);
 struct ReconstructionStats {
   size_t left_edges = 0, right_edges = 0;
   size_t matched = 0;          ///< points produced
-  size_t ambiguous = 0;        ///< more than one candidate confirmed, or the gate too wide to tell orders apart
-  size_t unconfirmed = 0;      ///< candidates in range, none confirmed by the left image
+  size_t ambiguous = 0;        ///< on a curve whose best plane does not win by the margin
+  size_t unconfirmed = 0;      ///< candidates in range, but no plane explains the edge or its curve
   size_t out_of_range = 0;     ///< no candidate inside the working range and the left image
   size_t order_conflicts = 0;  ///< matches dropped by the ordering constraint (C2)
   size_t shared_conflicts = 0; ///< dropped: two right edges claimed one left edge or one plane
-  size_t biased_curves = 0;    ///< matches dropped because their edge curve is off its plane
+  size_t biased_curves = 0;    ///< edges left out because their curve's mean residual is off its plane
+  size_t curves = 0;           ///< right-image edge curves of two or more edges
+  size_t decided_curves = 0;   ///< of those (and of their split-off parts), given a plane
   float noise_left_gl = 0, noise_right_gl = 0;  ///< measured image noise
+  float model_sigma_px = 0;    ///< measured model error of a left-edge prediction (beyond noise)
+  float curve_bias_sigma_px = 0;  ///< measured spread of curve mean residuals on decided curves
 };
 
 class StereoMoireReconstructor {
@@ -61,23 +72,41 @@ class StereoMoireReconstructor {
     DepthMode depth = DepthMode::Fused;
     double min_depth_mm = 150.0;    ///< working range (z in the left frame)
     double max_depth_mm = 3000.0;
-    double gate_sigmas = 4.0;       ///< confirm when |residual| <= gate_sigmas * sigma(residual)
-    double min_tolerance_px = 0.05; ///< floor of the gate (calibration and model error)
-    double max_tolerance_px = 1.0;  ///< edges needing a wider gate are too uncertain to use
-    /// A match is ambiguous when its gate exceeds this fraction of the distance to the
-    /// neighbouring same-type candidate (the next fringe order) in the left image.
-    double max_gate_fraction = 0.3;
+    /// An edge supports a plane when its residual is within gate_sigmas of its uncertainty
+    /// (noise and model error); beyond, it counts as much as no evidence (truncated Gaussian).
+    double gate_sigmas = 4.0;
+    /// Model error of a prediction, px: the frame's value is measured on its decided curves
+    /// (residual spread beyond the edges' noise), at least `min_model_sigma_px` and at most
+    /// `max_model_sigma_px` (a frame that seems to need more is not trusted with more).
+    double min_model_sigma_px = 0.02;
+    double max_model_sigma_px = 0.35;
+    /// Candidate evidence: the nearest left edge within this many px of the prediction.
+    double max_residual_px = 1.5;
+    /// A curve takes its best plane only when it beats the runner-up by at least this many
+    /// edges' worth of evidence, and by `margin_fraction` of the edges supporting it.
+    double min_margin_edges = 2.0;
+    double margin_fraction = 0.15;
+    int min_curve_edges = 2;        ///< fewer supporting edges: left out
+    /// Right edges link into a curve across consecutive rows when they are mutual nearest
+    /// neighbours of one type and closer than this fraction of the distance to the next
+    /// same-type edge of the row (and `max_link_px`).
+    double link_fraction = 0.35;
+    double max_link_px = 4.0;
     /// Corresponding edges must agree in bright level and contrast within this ratio (the
     /// paper's intensity comparison; loosen it for cameras with unequal gains).
     double max_level_ratio = 1.5;
     bool enforce_ordering = true;   ///< constraint C2
-    /// Edge curves (a plane's matches linked across rows) whose mean residual exceeds this
-    /// fraction of the distance to the next fringe order (and `min_curve_bias_px`), and is
-    /// `curve_bias_sigmas` standard errors from zero, are not light-plane edges (shadow and
-    /// occlusion boundaries near a plane) and are dropped; 0 disables the test.
-    double max_curve_bias_fraction = 0.035;
-    double min_curve_bias_px = 0.03;
-    double curve_bias_sigmas = 5.0;
+    /// A curve is not a light-plane edge (a shadow or silhouette edge near a plane) when its
+    /// mean residual is `curve_bias_sigmas` beyond the frame's measured spread of curve biases
+    /// (and its own standard error) and exceeds `max_curve_bias_fraction` of the distance to the
+    /// next fringe order (a smaller offset changes the depth by less than that fraction of an
+    /// order); 0 disables the test.
+    double curve_bias_sigmas = 4.0;
+    double max_curve_bias_fraction = 0.02;
+    /// Highest accepted chance that an edge which is not a light-plane edge passes the bias test
+    /// (2 curve_bias_sigmas sigma_c / order spacing); where fringe orders lie closer than that
+    /// in the left image (short baselines), curves are ambiguous.
+    double max_false_plane_rate = 0.25;
     bool organized = true;          ///< organized W x H cloud (NaN holes) or only valid points
     std::string frame_id = "moire_left";
     StripeEdgeDetector::Params edges;
@@ -98,31 +127,37 @@ class StereoMoireReconstructor {
 
    private:
     friend class StereoMoireReconstructor;
-    struct RowCounts {
-      int ambiguous, unconfirmed, out_of_range;
+    /// One light plane's evidence for one right edge.
+    struct Candidate {
+      float residual;  // observed minus predicted left x, px
+      float sigma2;    // variance of the residual from the two edges' noise, px^2
+      float spacing;   // distance to the next fringe order's prediction, px
+      int plane;       // index into the reconstructor's planes of this edge type
+      int left;        // left edge index in the row
     };
+    static constexpr int kMaxCandidates = 6;
     cv::Mat left_, right_;
     StripeEdges left_edges_, right_edges_;
+    // Per right edge (row * capacity + index):
+    std::vector<Candidate> cands_;  // x kMaxCandidates
+    std::vector<unsigned char> ncand_;
+    std::vector<int> up_, down_;    // linked edge in the previous / next row (index in that row)
+    std::vector<signed char> label_;  // chosen candidate slot, -1 none
+    std::vector<unsigned char> fate_; // why an edge has no label (statistics)
+    std::vector<int> chain_;        // scratch: one curve's edges
+    struct LabelScore {
+      int plane, n;
+      double gain, sw, swr, spacing;
+    };
+    std::vector<LabelScore> scores_;
+    std::vector<float> est_r2_, est_s2_, est_bias_, est_se2_;  // model-error estimation
     std::vector<EdgeMatch> row_matches_;  // rows x capacity
     std::vector<int> row_count_;
-    std::vector<RowCounts> row_stats_;
     std::vector<EdgeMatch> matches_;
     ReconstructionStats stats_;
     std::vector<char> drop_;  // row constraints
     std::vector<int> kept_;
-    struct Curve {
-      int n;
-      double sum_r, sum_s2, sum_spacing;
-    };
-    struct OpenCurve {
-      int row;
-      float x;
-      int curve;
-    };
-    static constexpr int kOpenCurves = 4;
-    std::vector<OpenCurve> open_;  // planes x kOpenCurves
-    std::vector<int> curve_of_;
-    std::vector<Curve> curves_;
+    double model2_ = 0;  // the frame's measured model-error variance
   };
 
   /// Precomputes everything the rig fixes (rectification, per-plane coefficients).
@@ -178,8 +213,18 @@ class StereoMoireReconstructor {
     double nx, ny, nz, d;  // rectified plane
     int index;
   };
-  void matchRow(int v, Workspace& ws) const;
-  size_t rejectBiasedCurves(Workspace& ws) const;
+  struct Noise {
+    double model2, bias2;  // model-error variance of a residual, spread of curve biases (px^2)
+    double bias_center;    // median curve bias (a common calibration offset), px
+    bool bias_test;
+  };
+  void candidatesOfRow(int v, Workspace& ws) const;
+  void linkRow(int v, Workspace& ws) const;
+  /// Decides every curve (and split-off part) with the given noise model; returns the number
+  /// of decided parts. With `estimate`, collects residuals and curve biases for the next pass.
+  size_t assignOrders(Workspace& ws, const Noise& noise, bool estimate) const;
+  void decideRun(Workspace& ws, const int* edges, int n, const Noise& noise, bool estimate, size_t& decided) const;
+  void pointsOfRow(int v, Workspace& ws) const;
 
   StereoMoireRig rig_;
   Params params_;
