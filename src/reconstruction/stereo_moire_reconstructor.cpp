@@ -414,18 +414,20 @@ void StereoMoireReconstructor::decideRun(Workspace& ws, const int* edges, int n,
         it = sc.end() - 1;
       }
       it->n += 1;
-      it->gain += cout - cost;
+      it->gain += cost;  // summed costs for now; the gain is formed below
       it->sw += 1.0 / s2;
       it->swr += r / s2;
       it->spacing += cand[c].spacing;
     }
   }
   if (sc.empty()) return;  // no plane explains any edge: they stay unconfirmed
-  // Edges of one curve share its bias (slant, blur, calibration), so their evidence is not
-  // independent: with a bias spread sigma_b, n edges weigh as n / (1 + sigma_b^2 sum 1/s_i^2)
-  // independent ones, at most s^2 / sigma_b^2 however long the curve. A curve can then never be
-  // surer of its order than the frame's bias spread allows.
-  for (auto& l : sc) l.gain /= 1.0 + noise.bias2 * l.sw;
+  // Gain of a plane over "no plane": cout for each edge it has evidence at (whether a left edge
+  // is there at all is independent from edge to edge), less the residual costs. Residuals of one
+  // curve share its bias (slant, blur, calibration), so they are not independent: with a bias
+  // spread sigma_b, n residuals weigh as n / (1 + sigma_b^2 sum 1/s_i^2) independent ones, at
+  // most s^2 / sigma_b^2 however long the curve, and two planes that both have evidence all
+  // along a curve are told apart no better than the frame's bias spread allows.
+  for (auto& l : sc) l.gain = l.n * cout - l.gain / (1.0 + noise.bias2 * l.sw);
   int best = 0;
   for (int l = 1; l < static_cast<int>(sc.size()); ++l)
     if (sc[l].gain > sc[best].gain) best = l;
