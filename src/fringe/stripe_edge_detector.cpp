@@ -205,7 +205,12 @@ int detectRowT(const T* I, int W, const StripeEdgeDetector::Params& p, double sc
     int r0 = std::max(fr0, r.peak + D);
     int r1 = std::min(next.a >= 0 ? std::min(fr1, next.peak - D) : fr1, r0 + w - 1);
     const bool left_ok = l0 <= l1, right_ok = r0 <= r1;
-    if (!left_ok && !right_ok) return;
+    // Fine stripes (periods of 8-12 px) leave no clean sample on either side; the edge is then
+    // located by its gradient peak, as beside a silhouette, as long as the neighbouring edges'
+    // peaks are resolved (3 px: two blurred steps closer than that merge into one gradient).
+    if (!left_ok && !right_ok &&
+        (prev.a < 0 || next.a < 0 || r.peak - prev.peak < 3 || next.peak - r.peak < 3))
+      return;
     double left, right;
     if (left_ok) left = plateau(I, l0, l1);
     else left = I[std::max(fl0, std::min(fl1, r.peak - D))];  // squeezed: the sample farthest out
