@@ -5,7 +5,12 @@ set(MOIRE_TEST_TIMEOUT 600)
 set(MOIRE_REAL_DATA_DIR "${CMAKE_SOURCE_DIR}/../shared/data/real" CACHE PATH
     "Folder of the real stereo data sets (../shared/data/real)")
 
+# moire_test(name [TIMEOUT seconds]): one gtest binary, each case its own CTest test.
 function(moire_test name)
+  cmake_parse_arguments(PARSE_ARGV 1 arg "" "TIMEOUT" "")
+  if(NOT arg_TIMEOUT)
+    set(arg_TIMEOUT ${MOIRE_TEST_TIMEOUT})
+  endif()
   add_executable(${name} ${name}.cpp)
   target_link_libraries(${name} PRIVATE moire_pcl GTest::gtest GTest::gtest_main)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
@@ -13,7 +18,7 @@ function(moire_test name)
     MOIRE_SHARED_DATA_DIR="${MOIRE_REAL_DATA_DIR}"
     MOIRE_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
     MOIRE_BIN_DIR="$<TARGET_FILE_DIR:moire_scan>")
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT ${MOIRE_TEST_TIMEOUT})
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT ${arg_TIMEOUT})
 endfunction()
 
 moire_test(test_geometry)
@@ -49,7 +54,8 @@ moire_test(test_moire_experiments)
 add_dependencies(test_moire_experiments moire_experiments)
 moire_test(test_real_data)
 add_dependencies(test_real_data moire_dataset)
-moire_test(test_io_robustness)
+# File checks only, no rendering: a few seconds bound every case, the hostile inputs included.
+moire_test(test_io_robustness TIMEOUT 10)
 
 # Bad numbers on the command line: a clear message (checked by the regex) and no hang (TIMEOUT).
 # The exit code itself is checked by the gtest cases (MoireGrab.NegativeOrNonsensicalNumbersFailCleanly).

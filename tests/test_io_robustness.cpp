@@ -1,17 +1,23 @@
-// Robustness of the file I/O: atomic whole-file writes, unreadable clouds, layout patterns.
+// Robustness of the file I/O: atomic whole-file writes, unreadable and hostile clouds, layout
+// patterns.
 #include "moire_pcl/common/exceptions.h"
 #include "moire_pcl/io/atomic_file.h"
 #include "moire_pcl/io/cloud_io.h"
 #include "moire_pcl/io/dataset_layout.h"
+#include "hostile_inputs.h"
 #include "test_util.h"
 
 #include <gtest/gtest.h>
 
 #include <opencv2/core/persistence.hpp>
+#include <pcl/io/pcd_io.h>
 
+#include <cctype>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <sstream>
 
 using namespace moire_pcl;
@@ -144,6 +150,73 @@ TEST(LoadPCD, AValidCloudStillLoads) {
   const auto a = loadPCD<pcl::PointXYZI>(d.file("ascii.pcd"));
   ASSERT_EQ(a->size(), 2u);
   EXPECT_FLOAT_EQ((*a)[1].z, 6.0f);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Hostile clouds (issue 13): each crashed PCL's reader, made it allocate for a size the file does
+// not hold, or was read as points of zeros, before loadPCD checked every header field. The
+// binary's CTest TIMEOUT bounds each case's time.
+
+class HostilePCD : public ::testing::TestWithParam<test::HostileInput> {};
+
+TEST_P(HostilePCD, IsRefusedWithAnIoErrorNamingTheProblem) {
+  const test::HostileInput& in = GetParam();
+  TempDir d;
+  const std::string path = d.file(in.name + ".pcd");
+  writeFile(path, in.content);
+  try {
+    const std::size_t n = in.xyzi ? loadPCD<pcl::PointXYZI>(path)->size() : loadPCD<pcl::PointXYZ>(path)->size();
+    FAIL() << in.name << ": expected IoError, got a cloud of " << n << " points";
+  } catch (const IoError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find(path), std::string::npos) << m;
+    EXPECT_NE(m.find(in.why), std::string::npos) << "expected '" << in.why << "' in: " << m;
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Battery, HostilePCD, ::testing::ValuesIn(test::hostilePCDs()),
+                         [](const auto& info) {
+                           std::string n = info.param.name;
+                           for (char& c : n)
+                             if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
+                           return n;
+                         });
+
+TEST(LoadPCD, EveryEncodingPCLWritesStillLoads) {
+  // The strict header check must accept what PCL itself writes: organized, with NaN holes, in
+  // all three encodings, and the XYZI layout read as either point type.
+  TempDir d;
+  pcl::PointCloud<pcl::PointXYZI> c(7, 3);
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    const float f = static_cast<float>(i);
+    c[i] = pcl::PointXYZI(0.01f * f, -0.02f * f, 0.5f + 0.001f * f, f);
+  }
+  c[4].x = c[4].y = c[4].z = std::numeric_limits<float>::quiet_NaN();
+  c.is_dense = false;
+  pcl::PCDWriter w;
+  ASSERT_EQ(w.writeASCII(d.file("a.pcd"), c), 0);
+  ASSERT_EQ(w.writeBinary(d.file("b.pcd"), c), 0);
+  ASSERT_EQ(w.writeBinaryCompressed(d.file("c.pcd"), c), 0);
+  for (const char* name : {"a.pcd", "b.pcd", "c.pcd"}) {
+    SCOPED_TRACE(name);
+    const auto i = loadPCD<pcl::PointXYZI>(d.file(name));
+    ASSERT_EQ(i->width, 7u);
+    ASSERT_EQ(i->height, 3u);
+    EXPECT_FLOAT_EQ((*i)[20].z, c[20].z);
+    EXPECT_FLOAT_EQ((*i)[20].intensity, 20.0f);
+    EXPECT_TRUE(std::isnan((*i)[4].z));
+    const auto x = loadPCD<pcl::PointXYZ>(d.file(name));
+    EXPECT_FLOAT_EQ((*x)[13].y, c[13].y);
+  }
+  // Hand-written ASCII: comments, CRLF line ends, "nan", signs, no COUNT or VIEWPOINT line.
+  writeFile(d.file("hand.pcd"), "# a comment\r\nVERSION 0.7\r\nFIELDS x y z\r\nSIZE 4 4 4\r\nTYPE F F F\r\nWIDTH 2\r\n"
+                                "HEIGHT 1\r\nPOINTS 2\r\nDATA ascii\r\n+1.5 -2e-3 3\r\nnan NaN 6\r\n\r\n");
+  const auto h = loadPCD<pcl::PointXYZ>(d.file("hand.pcd"));
+  ASSERT_EQ(h->size(), 2u);
+  EXPECT_FLOAT_EQ((*h)[0].x, 1.5f);
+  EXPECT_FLOAT_EQ((*h)[0].y, -2e-3f);
+  EXPECT_TRUE(std::isnan((*h)[1].x));
+  EXPECT_FLOAT_EQ((*h)[1].z, 6.0f);
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -1,6 +1,6 @@
 #pragma once
 /// \file Point cloud files: PCD written through a temporary file and a rename, so that a failed
-/// write never leaves a partial cloud behind.
+/// write never leaves a partial cloud behind; PCD read with every header field checked.
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
 
@@ -17,6 +17,10 @@ void savePCDAtomic(const std::string& path, const pcl::PointCloud<PointT>& cloud
 
 /// Reads a PCD file. Throws IoError naming the file when it is missing, empty, not a PCD file,
 /// has no x/y/z fields or no points, or its data are truncated (never a silently empty cloud).
+/// Every header field is checked before PCL allocates anything: VERSION, FIELDS/SIZE/TYPE/COUNT
+/// (consistent, COUNT >= 1, the point type's own fields with its types), WIDTH x HEIGHT == POINTS
+/// without wrap-around, at most 2^31 - 1 bytes of points, the sizes against the file's size
+/// (binary), plausible compressed sizes (binary_compressed), and every ASCII value a number.
 template <typename PointT>
 typename pcl::PointCloud<PointT>::Ptr loadPCD(const std::string& path);
 
