@@ -22,7 +22,8 @@ function(moire_test name)
 endfunction()
 
 moire_test(test_geometry)
-moire_test(test_rig_file)
+# File checks only, no rendering: a few seconds bound every case, the hostile inputs included.
+moire_test(test_rig_file TIMEOUT 10)
 moire_test(test_stripe_edge_detector)
 moire_test(test_virtual_rig)
 moire_test(test_reconstruction)
@@ -54,7 +55,6 @@ moire_test(test_moire_experiments)
 add_dependencies(test_moire_experiments moire_experiments)
 moire_test(test_real_data)
 add_dependencies(test_real_data moire_dataset)
-# File checks only, no rendering: a few seconds bound every case, the hostile inputs included.
 moire_test(test_io_robustness TIMEOUT 10)
 
 # Bad numbers on the command line: a clear message (checked by the regex) and no hang (TIMEOUT).

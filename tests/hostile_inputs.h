@@ -1,8 +1,10 @@
 #pragma once
-// The hostile-input battery (issue 13): PCD files that crashed PCL's reader, made it allocate
-// without bound, or were read as something they are not.
+// The hostile-input battery (issue 13): PCD files and rig files that crashed PCL's reader, made
+// it or the rig allocate without bound, or were read as something they are not. One list for the
+// gtest cases of test_io_robustness and test_rig_file.
 #include <cstdint>
 #include <ostream>
+#include <regex>
 #include <string>
 #include <vector>
 
@@ -107,6 +109,121 @@ inline std::vector<HostileInput> hostilePCDs() {
       {"data_unknown", xyz + dims("1", "1", "1") + "DATA binary_lzma\n" + std::string(12, '\0'), "DATA is 'binary_lzma'"},
       {"viewpoint_not_finite", xyz + "WIDTH 1\nHEIGHT 1\nVIEWPOINT 0 0 inf 1 0 0 0\nPOINTS 1\nDATA ascii\n1 2 3\n",
        "VIEWPOINT"},
+  };
+}
+
+/// A complete rig file, as a user would write it by hand (valid).
+inline const char* kHandWrittenRig = R"(%YAML:1.0
+---
+units: mm
+image_width: 640
+image_height: 480
+M1: !!opencv-matrix
+   rows: 3
+   cols: 3
+   dt: d
+   data: [ 800., 0., 319.5, 0., 800., 239.5, 0., 0., 1. ]
+D1: !!opencv-matrix
+   rows: 1
+   cols: 5
+   dt: d
+   data: [ 0., 0., 0., 0., 0. ]
+M2: !!opencv-matrix
+   rows: 3
+   cols: 3
+   dt: d
+   data: [ 800., 0., 319.5, 0., 800., 239.5, 0., 0., 1. ]
+D2: !!opencv-matrix
+   rows: 1
+   cols: 5
+   dt: d
+   data: [ 0., 0., 0., 0., 0. ]
+R: !!opencv-matrix
+   rows: 3
+   cols: 3
+   dt: d
+   data: [ 1., 0., 0., 0., 1., 0., 0., 0., 1. ]
+T: !!opencv-matrix
+   rows: 3
+   cols: 1
+   dt: d
+   data: [ -13., 0., 0. ]
+projector_matrix: !!opencv-matrix
+   rows: 3
+   cols: 3
+   dt: d
+   data: [ 700., 0., 840., 0., 700., 383.5, 0., 0., 1. ]
+projector_R: !!opencv-matrix
+   rows: 3
+   cols: 3
+   dt: d
+   data: [ 1., 0., 0., 0., 1., 0., 0., 0., 1. ]
+projector_T: !!opencv-matrix
+   rows: 3
+   cols: 1
+   dt: d
+   data: [ -262., 0., 0. ]
+projector_width: 1024
+projector_height: 768
+pattern_type: stripes
+pattern_period: 89.1
+pattern_duty: 0.5
+pattern_offset: 12.
+pattern_steps: 4
+reference_plane: [ 0., 0., -1., 550. ]
+)";
+
+/// `text` with the whole entry of `key` (its line and any indented continuation lines) replaced.
+inline std::string withRigLine(const std::string& text, const std::string& key, const std::string& replacement) {
+  const std::regex re("(^|\\n)" + key + ":[^\\n]*(\\n   [^\\n]*)*");
+  return std::regex_replace(text, re, replacement.empty() ? std::string("$1") : "$1" + replacement,
+                            std::regex_constants::format_first_only);
+}
+
+struct HostileRig {
+  std::string name;                                         ///< file stem and gtest case name
+  std::vector<std::pair<std::string, std::string>> lines;  ///< key -> its replacement line
+  std::string key;                                          ///< the key the RigError must name
+  std::string why;                                          ///< a fragment of its message
+  std::string text() const {
+    std::string t = kHandWrittenRig;
+    for (const auto& [k, line] : lines) t = withRigLine(t, k, line);
+    return t;
+  }
+};
+
+inline void PrintTo(const HostileRig& r, std::ostream* os) { *os << r.name; }
+
+/// Rig numbers outside the physical bounds (rig_limits): each made load() build light planes or
+/// accept a geometry without bound, or accepted nonsense.
+inline std::vector<HostileRig> hostileRigs() {
+  return {
+      {"period_1e-9", {{"pattern_period", "pattern_period: 1e-9"}}, "pattern_period", "at least 1 projector pixel"},
+      {"period_1e-3", {{"pattern_period", "pattern_period: 1e-3"}}, "pattern_period", "at least 1 projector pixel"},
+      {"period_half_pixel", {{"pattern_period", "pattern_period: 0.5"}}, "pattern_period", "at least 1 projector pixel"},
+      {"too_many_fringes",
+       {{"projector_width", "projector_width: 65536"}, {"pattern_period", "pattern_period: 1.25"}},
+       "pattern_period",
+       "fringes"},
+      {"projector_width_huge", {{"projector_width", "projector_width: 2147483647"}}, "projector_width", "at most 65536"},
+      {"projector_height_huge", {{"projector_height", "projector_height: 2147483647"}}, "projector_height", "at most 65536"},
+      {"image_width_huge", {{"image_width", "image_width: 2147483647"}}, "image_width", "at most 65536"},
+      {"image_height_huge", {{"image_height", "image_height: 100000"}}, "image_height", "at most 65536"},
+      {"image_pixels_huge",
+       {{"image_width", "image_width: 65536"}, {"image_height", "image_height: 65536"}},
+       "image_width",
+       "pixels"},
+      {"offset_huge", {{"pattern_offset", "pattern_offset: 1e300"}}, "pattern_offset", "within"},
+      {"steps_huge",
+       {{"pattern_type", "pattern_type: sinusoid"}, {"pattern_steps", "pattern_steps: 1000000"}},
+       "pattern_steps",
+       "3 to 64 steps"},
+      {"reference_plane_far", {{"reference_plane", "reference_plane: [ 0., 0., -1., 1e30 ]"}}, "reference_plane",
+       "from the camera"},
+      {"reference_plane_behind", {{"reference_plane", "reference_plane: [ 0., 0., 1., 550. ]"}}, "reference_plane",
+       "behind the cameras"},
+      {"reference_plane_through_camera", {{"reference_plane", "reference_plane: [ 0., 0., -1., 0. ]"}},
+       "reference_plane", "not in front of the cameras"},
   };
 }
 

@@ -2,6 +2,7 @@
 #include "moire_pcl/common/exceptions.h"
 #include "moire_pcl/geometry/stereo_moire_rig.h"
 #include "moire_pcl/simulation/paper_scenes.h"
+#include "hostile_inputs.h"
 #include "test_util.h"
 
 #include <gtest/gtest.h>
@@ -13,72 +14,11 @@ using namespace moire_pcl;
 
 namespace {
 
-// A complete rig file, as a user would write it by hand.
-const char* kRig = R"(%YAML:1.0
----
-units: mm
-image_width: 640
-image_height: 480
-M1: !!opencv-matrix
-   rows: 3
-   cols: 3
-   dt: d
-   data: [ 800., 0., 319.5, 0., 800., 239.5, 0., 0., 1. ]
-D1: !!opencv-matrix
-   rows: 1
-   cols: 5
-   dt: d
-   data: [ 0., 0., 0., 0., 0. ]
-M2: !!opencv-matrix
-   rows: 3
-   cols: 3
-   dt: d
-   data: [ 800., 0., 319.5, 0., 800., 239.5, 0., 0., 1. ]
-D2: !!opencv-matrix
-   rows: 1
-   cols: 5
-   dt: d
-   data: [ 0., 0., 0., 0., 0. ]
-R: !!opencv-matrix
-   rows: 3
-   cols: 3
-   dt: d
-   data: [ 1., 0., 0., 0., 1., 0., 0., 0., 1. ]
-T: !!opencv-matrix
-   rows: 3
-   cols: 1
-   dt: d
-   data: [ -13., 0., 0. ]
-projector_matrix: !!opencv-matrix
-   rows: 3
-   cols: 3
-   dt: d
-   data: [ 700., 0., 840., 0., 700., 383.5, 0., 0., 1. ]
-projector_R: !!opencv-matrix
-   rows: 3
-   cols: 3
-   dt: d
-   data: [ 1., 0., 0., 0., 1., 0., 0., 0., 1. ]
-projector_T: !!opencv-matrix
-   rows: 3
-   cols: 1
-   dt: d
-   data: [ -262., 0., 0. ]
-projector_width: 1024
-projector_height: 768
-pattern_type: stripes
-pattern_period: 89.1
-pattern_duty: 0.5
-pattern_offset: 12.
-pattern_steps: 4
-reference_plane: [ 0., 0., -1., 550. ]
-)";
+// A complete rig file, as a user would write it by hand (shared with the hostile-input battery).
+const std::string kRig = test::kHandWrittenRig;
 
 std::string withLine(const std::string& text, const std::string& key, const std::string& replacement) {
-  // Replaces the whole entry of `key` (its line and any indented continuation lines).
-  const std::regex re("(^|\\n)" + key + ":[^\\n]*(\\n   [^\\n]*)*");
-  return std::regex_replace(text, re, replacement.empty() ? std::string("$1") : "$1" + replacement,
-                            std::regex_constants::format_first_only);
+  return test::withRigLine(text, key, replacement);
 }
 
 void expectRigError(const std::string& text, const std::string& key, const std::string& fragment) {
@@ -231,4 +171,87 @@ TEST(RigFile, UnreadableFiles) {
   std::ofstream(dir.file("bad.yml")) << "%YAML:1.0\n---\n[[[ not yaml";
   EXPECT_THROW(StereoMoireRig::load(dir.file("bad.yml")), Error);
   EXPECT_THROW(makeSeedRig().save("/nonexistent/dir/rig.yml"), IoError);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Rig numbers against physical bounds (issue 13), checked before anything is built from them:
+// `pattern_period: 1e-9` or `projector_width: 2147483647` made load() build light planes until
+// bad_alloc. The binary's CTest TIMEOUT bounds each case's time.
+
+class HostileRig : public ::testing::TestWithParam<test::HostileRig> {};
+
+TEST_P(HostileRig, IsRefusedNamingTheKey) {
+  const test::HostileRig& r = GetParam();
+  expectRigError(r.text(), r.key, r.why);
+}
+
+INSTANTIATE_TEST_SUITE_P(Battery, HostileRig, ::testing::ValuesIn(test::hostileRigs()), [](const auto& info) {
+  std::string n = info.param.name;
+  for (char& c : n)
+    if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
+  return n;
+});
+
+TEST(RigBounds, TheLimitsThemselvesAreAccepted) {
+  TempDir dir;
+  auto loads = [&](const std::string& text) {
+    std::ofstream(dir.file("rig.yml")) << text;
+    return StereoMoireRig::load(dir.file("rig.yml"));
+  };
+  // One-pixel stripes over a 50000-pixel-wide projector: 100000 planes, the most allowed.
+  std::string t = withLine(withLine(kRig, "pattern_period", "pattern_period: 1."), "projector_width", "projector_width: 50000");
+  t = withLine(t, "pattern_offset", "pattern_offset: 0.25");
+  EXPECT_LE(loads(t).lightPlanes().size(), static_cast<size_t>(rig_limits::kMaxLightPlanes));
+  // Sinusoid with 64 steps; the far end of the reference plane range.
+  t = withLine(withLine(kRig, "pattern_type", "pattern_type: sinusoid"), "pattern_steps", "pattern_steps: 64");
+  t = withLine(t, "reference_plane", "reference_plane: [ 0., 0., -1., 1e6 ]");
+  EXPECT_EQ(loads(t).projector().pattern().steps, 64);
+  // A tilted reference plane in front of the cameras, given with its normal pointing away.
+  t = withLine(kRig, "reference_plane", "reference_plane: [ 0., 0.6, 0.8, -400. ]");
+  EXPECT_NEAR((*loads(t).referencePlane())[3], 400.0, 1e-9);
+}
+
+TEST(RigBounds, TooManyLightPlanesInAFile) {
+  std::string data;
+  for (int k = 0; k <= rig_limits::kMaxLightPlanes; ++k) data += (k ? ", " : "") + std::string("1, 0, 0.1, ") + std::to_string(k);
+  std::string edges;
+  for (int k = 0; k <= rig_limits::kMaxLightPlanes; ++k) edges += k ? ", 1" : "1";
+  std::string t = kRig;
+  for (const char* k : {"projector_matrix", "projector_R", "projector_T", "projector_width", "projector_height",
+                        "pattern_type", "pattern_period", "pattern_duty", "pattern_offset", "pattern_steps"})
+    t = withLine(t, k, "");
+  t += "light_planes: !!opencv-matrix\n   rows: " + std::to_string(rig_limits::kMaxLightPlanes + 1) +
+       "\n   cols: 4\n   dt: d\n   data: [ " + data + " ]\nlight_plane_edges: [ " + edges + " ]\n";
+  expectRigError(t, "light_planes", "more than 100000");
+}
+
+TEST(RigBounds, ProgrammaticRigsAreBoundedToo) {
+  // setProjector checks before it builds the planes; the projector model bounds its own loop.
+  StereoMoireRig rig = makeSeedRig();
+  ProjectorModel p = rig.projector();
+  FringePattern f = p.pattern();
+  f.period_px = 1e-9;
+  p.setPattern(f);
+  try {
+    rig.setProjector(p);
+    FAIL() << "expected a RigError";
+  } catch (const RigError& e) {
+    EXPECT_EQ(e.key(), "pattern_period");
+  }
+  EXPECT_GT(rig.lightPlanes().size(), 10u);  // the rig kept its old projector
+  EXPECT_THROW(p.edgeColumns(), ParameterError);
+  EXPECT_THROW(p.lightPlanes(), ParameterError);
+  f.period_px = 20;
+  f.offset_px = 1e300;
+  p.setPattern(f);
+  EXPECT_THROW(p.edgeColumns(), ParameterError);
+  // Reference planes through the setter.
+  EXPECT_THROW(rig.setReferencePlane(Eigen::Vector4d(0, 0, 1, 550)), RigError);
+  EXPECT_THROW(rig.setReferencePlane(Eigen::Vector4d(0, 0, -1, 1e30)), RigError);
+  EXPECT_THROW(rig.setReferencePlane(Eigen::Vector4d(0, 0, -1, std::nan(""))), RigError);
+  EXPECT_TRUE(rig.referencePlane().has_value());  // unchanged by the refused ones
+  rig.setReferencePlane(Eigen::Vector4d(0, 0, 2, -1100));
+  EXPECT_NEAR((*rig.referencePlane())[3], 550.0, 1e-12);
+  EXPECT_EQ(referencePlaneProblem(Eigen::Vector4d(0, 0, -1, 550)), "");
+  EXPECT_NE(referencePlaneProblem(Eigen::Vector4d(1, 0, 0, 550)), "");  // seen edge-on
 }

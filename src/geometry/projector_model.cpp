@@ -1,6 +1,7 @@
 #include "moire_pcl/geometry/projector_model.h"
 
 #include "moire_pcl/common/exceptions.h"
+#include "moire_pcl/geometry/rig_limits.h"
 
 #include <cmath>
 
@@ -65,6 +66,13 @@ std::vector<std::pair<double, EdgeType>> ProjectorModel::edgeColumns() const {
   if (pattern_.type != PatternType::Stripes || !(pattern_.period_px > 0)) return out;
   const double lo = -0.5, hi = width_ - 0.5;
   const double P = pattern_.period_px;
+  // A model built in code is not checked by the rig; bound the loop (and the casts to long) here.
+  const double offset = pattern_.offset_px;
+  if (!std::isfinite(P) || !std::isfinite(offset) || std::abs(offset) > rig_limits::kMaxOffsetPx ||
+      width_ > rig_limits::kMaxImageSize || 2.0 * width_ / P > rig_limits::kMaxLightPlanes)
+    throw ParameterError("projector pattern: period " + std::to_string(P) + " px over " + std::to_string(width_) +
+                         " columns (offset " + std::to_string(offset) + ") gives more than " +
+                         std::to_string(rig_limits::kMaxLightPlanes) + " stripe edges");
   const long k0 = static_cast<long>(std::floor((lo - pattern_.offset_px) / P)) - 1;
   const long k1 = static_cast<long>(std::ceil((hi - pattern_.offset_px) / P)) + 1;
   for (long k = k0; k <= k1; ++k) {

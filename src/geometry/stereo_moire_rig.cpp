@@ -125,9 +125,54 @@ void checkRotation(const Eigen::Matrix3d& R, const std::string& key) {
   }
 }
 
-void checkCamera(const CameraModel& cam, const std::string& K_key, const std::string& D_key,
-                 const std::string& size_key) {
-  if (cam.width() <= 0 || cam.height() <= 0) throw RigError(size_key, "image size must be positive");
+std::string num(double v) {
+  std::ostringstream s;
+  s << v;
+  return s.str();
+}
+
+// A width or height: positive, and small enough that the buffers sized by it can exist.
+void checkSize(int v, const std::string& key) {
+  if (v <= 0) throw RigError(key, "must be positive, got " + std::to_string(v));
+  if (v > rig_limits::kMaxImageSize)
+    throw RigError(key, "must be at most " + std::to_string(rig_limits::kMaxImageSize) + ", got " + std::to_string(v));
+}
+
+void checkImageSize(int w, int h) {
+  checkSize(w, "image_width");
+  checkSize(h, "image_height");
+  if (static_cast<long long>(w) * h > rig_limits::kMaxImagePixels)
+    throw RigError("image_width", "image_width x image_height = " + std::to_string(static_cast<long long>(w) * h) +
+                                      " pixels, more than " + std::to_string(rig_limits::kMaxImagePixels));
+}
+
+// The projector's size and pattern against rig_limits, before its light planes are built: the
+// number of planes follows from projector_width / pattern_period, so a tiny period is runaway work.
+void checkProjectorBounds(int width, int height, const FringePattern& f) {
+  using namespace rig_limits;
+  checkSize(width, "projector_width");
+  checkSize(height, "projector_height");
+  if (!std::isfinite(f.period_px) || !(f.period_px > 0))
+    throw RigError("pattern_period", "must be positive, got " + num(f.period_px));
+  if (f.period_px < kMinPeriodPx)
+    throw RigError("pattern_period",
+                   "must be at least " + num(kMinPeriodPx) + " projector pixel, got " + num(f.period_px));
+  const double edges = 2.0 * width / f.period_px;  // two per period, both pattern types alike
+  if (edges > kMaxLightPlanes)
+    throw RigError("pattern_period", "projector_width / pattern_period = " + num(width / f.period_px) +
+                                         " fringes, more than the " + std::to_string(kMaxLightPlanes / 2) + " allowed");
+  if (!std::isfinite(f.offset_px) || std::abs(f.offset_px) > kMaxOffsetPx)
+    throw RigError("pattern_offset",
+                   "must be finite and within +-" + num(kMaxOffsetPx) + " px, got " + num(f.offset_px));
+  if (f.type == PatternType::Stripes && !(f.duty > 0 && f.duty < 1))
+    throw RigError("pattern_duty", "must lie in (0, 1), got " + num(f.duty));
+  if (f.type == PatternType::Sinusoid && (f.steps < kMinSteps || f.steps > kMaxSteps))
+    throw RigError("pattern_steps", "phase shifting needs " + std::to_string(kMinSteps) + " to " +
+                                        std::to_string(kMaxSteps) + " steps, got " + std::to_string(f.steps));
+}
+
+void checkCamera(const CameraModel& cam, const std::string& K_key, const std::string& D_key) {
+  checkImageSize(cam.width(), cam.height());
   checkCameraMatrix(cam.K(), K_key);
   for (double d : cam.distortion())
     if (!std::isfinite(d)) throw RigError(D_key, "contains a non-finite value");
@@ -184,6 +229,21 @@ void orientPlanes(std::vector<LightPlane>& planes) {
 
 }  // namespace
 
+std::string referencePlaneProblem(const Eigen::Vector4d& plane) {
+  if (!plane.allFinite()) return "contains a non-finite value";
+  const double n = plane.head<3>().norm();
+  if (!(n > 0) || !std::isfinite(n)) return "the normal (a, b, c) must be non-zero";
+  const Eigen::Vector4d p = plane / n;
+  if (std::abs(p[3]) > rig_limits::kMaxDistanceMm)
+    return "lies " + num(std::abs(p[3])) + " mm from the camera, more than " + num(rig_limits::kMaxDistanceMm) + " mm";
+  // The plane's point nearest to the camera centre is -d n; the scene lies at z > 0.
+  const double z = -p[3] * p[2];
+  if (!(z > 0))
+    return z == 0 ? "is not in front of the cameras (it contains the camera or is parallel to its optical axis)"
+                  : "lies behind the cameras (its point nearest to the camera has z = " + num(z) + " mm)";
+  return "";
+}
+
 StereoMoireRig::StereoMoireRig(const CameraModel& left, const CameraModel& right,
                                const Eigen::Matrix3d& R, const Eigen::Vector3d& T) {
   setCameras(left, right, R, T);
@@ -203,12 +263,16 @@ const ProjectorModel& StereoMoireRig::projector() const {
 }
 
 void StereoMoireRig::setProjector(const ProjectorModel& projector) {
+  checkProjectorBounds(projector.width(), projector.height(), projector.pattern());
   projector_ = projector;
   planes_only_ = false;
   planes_ = projector.lightPlanes();
 }
 
 void StereoMoireRig::setLightPlanes(const std::vector<LightPlane>& planes) {
+  if (planes.size() > static_cast<size_t>(rig_limits::kMaxLightPlanes))
+    throw RigError("light_planes", std::to_string(planes.size()) + " planes, more than " +
+                                       std::to_string(rig_limits::kMaxLightPlanes));
   projector_.reset();
   planes_only_ = true;
   planes_ = planes;
@@ -230,12 +294,13 @@ void StereoMoireRig::clearProjector() {
 }
 
 void StereoMoireRig::setReferencePlane(const std::optional<Eigen::Vector4d>& plane) {
-  reference_plane_ = plane;
-  if (!plane) return;
-  Eigen::Vector4d p = *plane;
-  const double n = p.head<3>().norm();
-  if (!(n > 0) || !p.allFinite()) throw RigError("reference_plane", "normal must be non-zero and finite");
-  p /= n;
+  if (!plane) {
+    reference_plane_.reset();
+    return;
+  }
+  const std::string problem = referencePlaneProblem(*plane);
+  if (!problem.empty()) throw RigError("reference_plane", problem);
+  Eigen::Vector4d p = *plane / plane->head<3>().norm();
   if (p[3] < 0) p = -p;  // normal towards the cameras: the origin has positive distance
   reference_plane_ = p;
 }
@@ -266,8 +331,8 @@ bool StereoMoireRig::isRowAligned(double tol) const {
 }
 
 void StereoMoireRig::validate() const {
-  checkCamera(left_, "M1", "D1", "image_width");
-  checkCamera(right_, "M2", "D2", "image_width");
+  checkCamera(left_, "M1", "D1");
+  checkCamera(right_, "M2", "D2");
   if (left_.imageSize() != right_.imageSize())
     throw RigError("image_width", "left and right cameras must have the same image size");
   checkRotation(R_, "R");
@@ -279,16 +344,8 @@ void StereoMoireRig::validate() const {
     checkCameraMatrix(p.K(), "projector_matrix");
     checkRotation(p.R(), "projector_R");
     if (!p.T().allFinite()) throw RigError("projector_T", "contains a non-finite value");
-    if (p.width() <= 0 || p.height() <= 0)
-      throw RigError("projector_width", "projector resolution must be positive");
+    checkProjectorBounds(p.width(), p.height(), p.pattern());
     const FringePattern& f = p.pattern();
-    if (!std::isfinite(f.period_px) || !(f.period_px > 0))
-      throw RigError("pattern_period", "must be positive, got " + std::to_string(f.period_px));
-    if (!std::isfinite(f.offset_px)) throw RigError("pattern_offset", "is not finite");
-    if (f.type == PatternType::Stripes && !(f.duty > 0 && f.duty < 1))
-      throw RigError("pattern_duty", "must lie in (0, 1), got " + std::to_string(f.duty));
-    if (f.type == PatternType::Sinusoid && f.steps < 3)
-      throw RigError("pattern_steps", "phase shifting needs at least 3 steps, got " + std::to_string(f.steps));
     // The projector must face the scene in front of the cameras.
     const double axis_z = p.axis().z();
     // Probe the middle of the working volume: where the left optical axis meets the reference
@@ -309,12 +366,16 @@ void StereoMoireRig::validate() const {
     if (f.type == PatternType::Stripes && planes_.empty())
       throw RigError("pattern_period", "no stripe edge falls inside the projector image");
   }
+  if (planes_.size() > static_cast<size_t>(rig_limits::kMaxLightPlanes))
+    throw RigError("light_planes", "more than " + std::to_string(rig_limits::kMaxLightPlanes) + " planes");
   for (const auto& pl : planes_) {
     if (!pl.coefficients.allFinite() || !(pl.coefficients.head<3>().norm() > 0))
       throw RigError("light_planes", "plane " + std::to_string(pl.index) + " is not a finite plane");
   }
-  if (reference_plane_ && !reference_plane_->allFinite())
-    throw RigError("reference_plane", "contains a non-finite value");
+  if (reference_plane_) {
+    const std::string problem = referencePlaneProblem(*reference_plane_);
+    if (!problem.empty()) throw RigError("reference_plane", problem);
+  }
 }
 
 StereoMoireRig StereoMoireRig::load(const std::string& path) {
@@ -332,8 +393,7 @@ StereoMoireRig StereoMoireRig::load(const std::string& path) {
   }
   const int w = requiredInt(fs, "image_width");
   const int h = requiredInt(fs, "image_height");
-  if (w <= 0) throw RigError("image_width", "must be positive");
-  if (h <= 0) throw RigError("image_height", "must be positive");
+  checkImageSize(w, h);
   const cv::Size size(w, h);
   const Eigen::Matrix3d K1 = toEigen3(required(fs, "M1", 3, 3));
   checkCameraMatrix(K1, "M1");
@@ -364,15 +424,18 @@ StereoMoireRig StereoMoireRig::load(const std::string& path) {
       throw RigError("pattern_type", "expected 'stripes' or 'sinusoid', got '" + static_cast<std::string>(tnode) + "'");
     }
     pat.period_px = requiredReal(fs, "pattern_period");
-    if (!(pat.period_px > 0)) throw RigError("pattern_period", "must be positive, got " + std::to_string(pat.period_px));
     pat.offset_px = fs["pattern_offset"].empty() ? 0.0 : requiredReal(fs, "pattern_offset");
     if (pat.type == PatternType::Stripes) pat.duty = requiredReal(fs, "pattern_duty");
     else pat.steps = requiredInt(fs, "pattern_steps");
+    checkProjectorBounds(pw, ph, pat);  // before setProjector builds one light plane per edge
     checkRotation(Rp, "projector_R");
     rig.setProjector(ProjectorModel(Kp, Rp, Tp, pw, ph, pat));
   } else if (has_planes) {
     const cv::Mat P = readMatrix(fs["light_planes"], "light_planes");
     if (P.cols != 4 || P.rows < 1) throw RigError("light_planes", "expected a Kx4 matrix, got " + shape(P));
+    if (P.rows > rig_limits::kMaxLightPlanes)
+      throw RigError("light_planes",
+                     std::to_string(P.rows) + " planes, more than " + std::to_string(rig_limits::kMaxLightPlanes));
     const cv::FileNode en = fs["light_plane_edges"];
     if (en.empty()) throw RigError("light_plane_edges", "missing (required with light_planes)");
     cv::Mat E = readMatrix(en, "light_plane_edges");

@@ -61,7 +61,8 @@ class ProjectorModel {
   Eigen::Vector4d columnPlane(double u) const;
 
   /// Stripe edge columns inside the projector image, in increasing order, with their types.
-  /// Empty for sinusoid patterns.
+  /// Empty for sinusoid patterns. Throws ParameterError when the pattern would have more than
+  /// rig_limits::kMaxLightPlanes edges (a period far below one pixel).
   std::vector<std::pair<double, EdgeType>> edgeColumns() const;
   /// Light planes of all stripe edges, ordered by column.
   std::vector<LightPlane> lightPlanes() const;

@@ -4,6 +4,7 @@
 #include "moire_pcl/geometry/camera_model.h"
 #include "moire_pcl/geometry/light_plane.h"
 #include "moire_pcl/geometry/projector_model.h"
+#include "moire_pcl/geometry/rig_limits.h"
 
 #include <Eigen/Core>
 
@@ -12,6 +13,12 @@
 #include <vector>
 
 namespace moire_pcl {
+
+/// Why `plane` (a, b, c, d with a x + b y + c z + d = 0, mm, left-camera frame, any scale) cannot
+/// be a reference plane, or "" when it can: a finite non-zero normal, at most
+/// rig_limits::kMaxDistanceMm from the left camera, and in front of it (the point of the plane
+/// nearest to the camera has z > 0).
+std::string referencePlaneProblem(const Eigen::Vector4d& plane);
 
 /// Two cameras with X_right = R * X_left + T, a projector given as a pinhole model or by its light
 /// planes (or not yet calibrated), and an optional reference plane.
@@ -22,7 +29,8 @@ class StereoMoireRig {
                  const Eigen::Vector3d& T);
 
   /// Reads a rig file; throws RigError naming the key on any problem (missing key, wrong matrix
-  /// size, non-finite value, singular camera matrix, projector behind the cameras, zero period...).
+  /// size, non-finite value, singular camera matrix, projector behind the cameras, zero period,
+  /// a number outside rig_limits...). Every number is checked before anything is built from it.
   static StereoMoireRig load(const std::string& path);
   /// Writes a rig file (YAML). Throws IoError when the file cannot be written.
   void save(const std::string& path) const;
@@ -51,7 +59,8 @@ class StereoMoireRig {
 
   bool hasProjector() const { return projector_.has_value(); }
   const ProjectorModel& projector() const;  ///< throws RigError("projector_matrix") when absent
-  /// Sets a pinhole projector; the light planes are derived from its pattern.
+  /// Sets a pinhole projector; the light planes are derived from its pattern. Throws RigError when
+  /// its size or pattern is outside rig_limits (checked before the planes are built).
   void setProjector(const ProjectorModel& projector);
   /// Describes the projector by its light planes only (drops any pinhole model), given in any
   /// order. They are sorted by where they cross the working volume along the left camera's x
@@ -66,6 +75,7 @@ class StereoMoireRig {
 
   const std::optional<Eigen::Vector4d>& referencePlane() const { return reference_plane_; }
   /// (a, b, c, d), a x + b y + c z + d = 0; normalised to a unit normal pointing at the cameras.
+  /// Throws RigError("reference_plane") for a plane referencePlaneProblem() refuses.
   void setReferencePlane(const std::optional<Eigen::Vector4d>& plane);
 
   /// True when the images are already row-aligned (R = I, T along x, equal fy and cy, no
