@@ -89,19 +89,22 @@ int run(const Options& o) {
     p.cylinder_params.axis = Eigen::Vector3f(a[0], a[1], a[2]);
   }
   // Reference plane in mm (as in rig files), converted to the cloud's metres.
-  auto toMetres = [](const Eigen::Vector4d& mm) {
+  auto toMetres = [](const Eigen::Vector4d& mm, const std::string& what) {
     const double n = mm.head<3>().norm();
     if (!(n > 0)) throw ParameterError("the reference plane's normal (a, b, c) must not be zero");
+    // Nothing to measure against a plane 1e30 mm away or behind the cameras.
+    const std::string problem = referencePlaneProblem(mm);
+    if (!problem.empty()) throw ParameterError(what + ": the plane " + problem);
     const Eigen::Vector4d u = mm / n;
     return Eigen::Vector4f(static_cast<float>(u[0]), static_cast<float>(u[1]), static_cast<float>(u[2]), static_cast<float>(u[3] * 1e-3));
   };
   if (!o.reference.empty()) {
     const auto v = parseNumbers(o.reference, 4, "--reference-plane");
-    p.reference_plane = toMetres(Eigen::Vector4d(v[0], v[1], v[2], v[3]));
+    p.reference_plane = toMetres(Eigen::Vector4d(v[0], v[1], v[2], v[3]), "--reference-plane " + o.reference);
   } else if (!o.rig.empty()) {
     const StereoMoireRig rig = StereoMoireRig::load(o.rig);
     if (!rig.referencePlane()) throw ParameterError("rig file '" + o.rig + "' has no reference_plane");
-    p.reference_plane = toMetres(*rig.referencePlane());
+    p.reference_plane = toMetres(*rig.referencePlane(), "the reference_plane of '" + o.rig + "'");
   }
 
   const auto cloud = loadPCD<pcl::PointXYZ>(o.cloud);

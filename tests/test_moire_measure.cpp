@@ -132,6 +132,29 @@ TEST(MoireMeasure, NothingToMeasureIsReportedWithExitCode3) {
   }
 }
 
+TEST(MoireMeasure, NonsensicalReferencePlanesAreBadOptions) {
+  // 0,0,-1,1e30 once exited 0 with a 1e30 mm thickness and a "found" cylinder; a plane behind
+  // the cameras was measured against as well.
+  TempDir dir;
+  savePCDAtomic(dir.file("box.pcd"), planeAndFace(50, 1000, 500));
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"0,0,-1,1e30", "lies 1e+30 mm from the camera, more than 1e+06 mm"},
+      {"0,0,-1,-1e7", "lies 1e+07 mm from the camera"},
+      {"0,0,1,550", "lies behind the cameras"},
+      {"0,0,-2,-1100", "lies behind the cameras"},
+      {"0,0,-1,0", "is not in front of the cameras"},
+      {"1,0,0,550", "is not in front of the cameras"},
+  };
+  for (const auto& [plane, message] : cases) {
+    const CmdResult r = measure(dir.file("box.pcd") + " --reference-plane " + plane + " --out " + dir.file("r.txt"));
+    EXPECT_EQ(r.code, 2) << plane << "\n" << r.err;
+    EXPECT_NE(r.err.find("--reference-plane " + plane + ": the plane " + message), std::string::npos) << r.err;
+    EXPECT_FALSE(fs::exists(dir.file("r.txt"))) << plane;
+  }
+  // The same plane given in front of the cameras, either sign, is measured.
+  EXPECT_EQ(measure(dir.file("box.pcd") + " --thickness --reference-plane 0,0,1,-550").code, 0);
+}
+
 TEST(MoireMeasure, ErrorsAreClearAndLeaveNoFile) {
   TempDir dir;
   savePCDAtomic(dir.file("box.pcd"), planeAndFace(50, 1000, 500));
