@@ -51,6 +51,7 @@ void reportPlane(const char* what, const pcl::PointCloud<pcl::PointXYZ>::Ptr& cl
 
 int run(const Options& o) {
   if (o.layout.empty()) throw ParameterError("--layout FILE is required");
+  if (!o.out.empty()) cloudFormatFor(o.out);  // .pcd or .ply, refused before any work is done
   const DatasetLayout layout = DatasetLayout::load(o.layout);
   if (o.list) {
     std::cout << "layout " << layout.name() << ": " << (layout.rig().hasProjector() ? "projector calibrated" : "cameras only")
@@ -66,7 +67,7 @@ int run(const Options& o) {
   OutputFiles outputs;  // all or none: a failed write removes the files written before it
   auto cloudFile = [&](const std::string& path, const pcl::PointCloud<pcl::PointXYZ>& c) {
     if (path.empty()) return;
-    savePCDAtomic(path, c);
+    saveCloudAtomic(path, c);
     outputs.add(path);
   };
   auto imageFile = [&](const std::string& path, const cv::Mat& img) {
@@ -166,7 +167,7 @@ int main(int argc, char** argv) {
       ("compare", po::bool_switch(&o.compare), "compare with the Gray-code decode and fit planes")
       ("min-depth", po::value(&o.min_depth)->default_value(o.min_depth), "working range, mm")
       ("max-depth", po::value(&o.max_depth)->default_value(o.max_depth), "working range, mm")
-      ("out,o", po::value(&o.out), "output cloud (.pcd)")
+      ("out,o", po::value(&o.out), "output cloud: .pcd (PCD) or .ply (PLY)")
       ("preview", po::value(&o.preview), "panel left | right | depth (PNG)")
       ("depth-png", po::value(&o.depth_png), "colour-mapped depth of the result (PNG)")
       ("residual-png", po::value(&o.residual_png), "with --compare: residuals to the fitted plane (PNG)");

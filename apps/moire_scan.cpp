@@ -43,6 +43,7 @@ void printSummary(const std::string& what, const std::vector<EdgeMatch>& matches
 int run(const Options& o) {
   const bool sim = !o.simulate.empty();
   if (o.out.empty()) throw ParameterError("--out CLOUD.pcd is required");
+  cloudFormatFor(o.out);  // .pcd or .ply, refused before any work is done
   if (o.method != "stereo-moire" && o.method != "moire")
     throw ParameterError("--method must be 'stereo-moire' or 'moire', got '" + o.method + "'");
   if (o.point_type != "xyz" && o.point_type != "xyzi")
@@ -163,8 +164,8 @@ int run(const Options& o) {
                 100.0 * r.wrongOrderRatio(), r.off_plane, 100.0 * r.coverage(), r.truth_found, r.truth_edges);
   }
 
-  if (o.point_type == "xyzi") savePCDAtomic(o.out, cloud_i, !o.ascii);
-  else savePCDAtomic(o.out, cloud, !o.ascii);
+  if (o.point_type == "xyzi") saveCloudAtomic(o.out, cloud_i, !o.ascii);
+  else saveCloudAtomic(o.out, cloud, !o.ascii);
   outputs.add(o.out);
   if (!o.depth_png.empty() || !o.preview.empty()) {
     const cv::Mat depth = colorizeDepth(o.point_type == "xyzi" ? depthImage(cloud_i) : depthImage(cloud), 0, 0, 2);
@@ -194,7 +195,7 @@ int main(int argc, char** argv) {
       ("rig", po::value(&o.rig), "rig file (YAML, CONVENTIONS.md)")
       ("left", po::value(&o.left), "left image(s), comma-separated for phase shifting")
       ("right", po::value(&o.right), "right image(s)")
-      ("out,o", po::value(&o.out), "output cloud (.pcd, binary unless --ascii)")
+      ("out,o", po::value(&o.out), "output cloud: .pcd (PCD) or .ply (PLY), binary unless --ascii")
       ("simulate", po::value(&o.simulate), "run on the built-in virtual rig and scene SCENE")
       ("method", po::value(&o.method)->default_value(o.method), "stereo-moire | moire (plain projection moire)")
       ("depth", po::value(&o.depth)->default_value(o.depth), "fused | projector | stereo (eq. 4)")
@@ -205,7 +206,7 @@ int main(int argc, char** argv) {
       ("depth-png", po::value(&o.depth_png), "also write a colour-mapped depth image (PNG)")
       ("preview", po::value(&o.preview), "also write a panel: left | right | depth (PNG)")
       ("point-type", po::value(&o.point_type)->default_value(o.point_type), "xyz | xyzi")
-      ("ascii", po::bool_switch(&o.ascii), "write ASCII PCD")
+      ("ascii", po::bool_switch(&o.ascii), "write ASCII PCD or PLY")
       ("unorganized", po::bool_switch(&o.unorganized), "only valid points (default: organized, NaN holes)")
       ("min-depth", po::value(&o.min_depth)->default_value(o.min_depth), "working range, mm")
       ("max-depth", po::value(&o.max_depth)->default_value(o.max_depth), "working range, mm")

@@ -1,5 +1,5 @@
-// Robustness of the file I/O: atomic whole-file writes, unreadable and hostile clouds, layout
-// patterns.
+// Robustness of the file I/O: atomic whole-file writes, unreadable and hostile clouds, cloud
+// formats by extension, layout patterns.
 #include "moire_pcl/common/exceptions.h"
 #include "moire_pcl/io/atomic_file.h"
 #include "moire_pcl/io/cloud_io.h"
@@ -11,6 +11,7 @@
 
 #include <opencv2/core/persistence.hpp>
 #include <pcl/io/pcd_io.h>
+#include <pcl/io/ply_io.h>
 
 #include <cctype>
 #include <cmath>
@@ -217,6 +218,49 @@ TEST(LoadPCD, EveryEncodingPCLWritesStillLoads) {
   EXPECT_FLOAT_EQ((*h)[0].y, -2e-3f);
   EXPECT_TRUE(std::isnan((*h)[1].x));
   EXPECT_FLOAT_EQ((*h)[1].z, 6.0f);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Cloud formats by extension: PLY for .ply, PCD for .pcd, nothing for anything else
+
+TEST(SaveCloud, PlyExtensionWritesRealPly) {
+  TempDir d;
+  pcl::PointCloud<pcl::PointXYZI> c;
+  for (int i = 0; i < 6; ++i) c.push_back(pcl::PointXYZI(0.1f * i, 0.2f, 0.5f, static_cast<float>(i)));
+  for (const bool binary : {true, false}) {
+    const std::string path = d.file(binary ? "b.ply" : "a.PLY");
+    saveCloudAtomic(path, c, binary);
+    EXPECT_EQ(slurp(path).rfind("ply\n", 0), 0u) << "not a PLY file: " << slurp(path).substr(0, 20);
+    pcl::PointCloud<pcl::PointXYZI> back;
+    ASSERT_EQ(pcl::io::loadPLYFile(path, back), 0);
+    ASSERT_EQ(back.size(), c.size());
+    EXPECT_FLOAT_EQ(back[3].x, c[3].x);
+    EXPECT_FLOAT_EQ(back[5].intensity, 5.0f);
+    EXPECT_FALSE(fs::exists(temporaryPathFor(path, ".ply")));
+  }
+  // .pcd (any case) is PCD.
+  saveCloudAtomic(d.file("c.Pcd"), c);
+  EXPECT_EQ(slurp(d.file("c.Pcd")).rfind("# .PCD", 0), 0u);
+  EXPECT_EQ(loadPCD<pcl::PointXYZI>(d.file("c.Pcd"))->size(), c.size());
+}
+
+TEST(SaveCloud, UnknownExtensionIsAParameterErrorAndWritesNothing) {
+  TempDir d;
+  pcl::PointCloud<pcl::PointXYZ> c;
+  c.push_back(pcl::PointXYZ(0, 0, 1));
+  for (const std::string name : {"x.xyz", "x", "x.ply.txt", "x.pcd.bak", "x.las"}) {
+    try {
+      saveCloudAtomic(d.file(name), c);
+      ADD_FAILURE() << name << " was written";
+    } catch (const ParameterError& e) {
+      EXPECT_NE(std::string(e.what()).find(d.file(name)), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find(".pcd"), std::string::npos) << e.what();
+    }
+    EXPECT_THROW(cloudFormatFor(name), ParameterError);
+  }
+  EXPECT_TRUE(fs::is_empty(d.path()));
+  EXPECT_EQ(cloudFormatFor("dir.v2/cloud.PLY"), CloudFormat::PLY);
+  EXPECT_EQ(cloudFormatFor("cloud.pcd"), CloudFormat::PCD);
 }
 
 // ---------------------------------------------------------------------------------------------

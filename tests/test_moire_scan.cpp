@@ -8,6 +8,7 @@
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <pcl/io/ply_io.h>
 
 #include <sys/wait.h>
 
@@ -121,6 +122,33 @@ TEST(MoireScan, SameFrameFromFilesAsAUserWould) {
   for (size_t i = 0; i < from_sim->size(); ++i) {
     if (std::isfinite((*from_sim)[i].z)) EXPECT_FLOAT_EQ((*from_files)[i].z, (*from_sim)[i].z);
     else EXPECT_FALSE(std::isfinite((*from_files)[i].z));
+  }
+}
+
+TEST(MoireScan, PlyOutputIsRealPlyOfTheSameCloud) {
+  // --out x.ply once wrote PCD bytes into x.ply; now it is PLY (pcl::io::savePLYFile), and any
+  // extension other than .pcd or .ply is refused before any work (the cli.* cases).
+  TempDir d;
+  for (const bool ascii : {false, true}) {
+    const std::string out = d.file(ascii ? "a.ply" : "b.ply");
+    const CmdResult r = scan("--rig " + in("rig.yml") + " --left " + in("left.png") + " --right " + in("right.png") +
+                             " -q --out " + out + (ascii ? " --ascii" : ""));
+    ASSERT_EQ(r.code, 0) << r.output;
+    std::ifstream f(out, std::ios::binary);
+    std::string magic(4, '\0'), format;
+    f.read(&magic[0], 4);
+    std::getline(f >> std::ws, format);
+    EXPECT_EQ(magic, "ply\n");
+    EXPECT_EQ(format, ascii ? "format ascii 1.0" : "format binary_little_endian 1.0");
+    pcl::PointCloud<pcl::PointXYZI> ply;
+    ASSERT_EQ(pcl::io::loadPLYFile(out, ply), 0);
+    const auto pcd = loadPCD<pcl::PointXYZI>(in("sim.pcd"));
+    ASSERT_EQ(ply.size(), pcd->size());
+    EXPECT_EQ(ply.width, pcd->width);  // organized, as the PCD
+    for (size_t i = 0; i < pcd->size(); ++i) {
+      if (std::isfinite((*pcd)[i].z)) EXPECT_NEAR(ply[i].z, (*pcd)[i].z, ascii ? 1e-6 : 0.0) << i;
+      else EXPECT_FALSE(std::isfinite(ply[i].z)) << i;
+    }
   }
 }
 

@@ -6,6 +6,7 @@
 #include <pcl/common/io.h>
 #include <pcl/conversions.h>
 #include <pcl/io/pcd_io.h>
+#include <pcl/io/ply_io.h>
 
 #include <algorithm>
 #include <cctype>
@@ -23,14 +24,25 @@ namespace fs = std::filesystem;
 
 namespace moire_pcl {
 
-template <typename PointT>
-void savePCDAtomic(const std::string& path, const pcl::PointCloud<PointT>& cloud, bool binary) {
-  if (cloud.empty()) throw IoError("refusing to write an empty cloud to '" + path + "'");
-  const std::string tmp = temporaryPathFor(path, ".pcd");  // same directory: the rename stays atomic
+CloudFormat cloudFormatFor(const std::string& path) {
+  std::string ext = fs::path(path).extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  if (ext == ".pcd") return CloudFormat::PCD;
+  if (ext == ".ply") return CloudFormat::PLY;
+  throw ParameterError("cannot write cloud '" + path + "': unknown extension '" + ext +
+                       "' (use .pcd for PCD or .ply for PLY)");
+}
+
+namespace {
+// Runs `write(tmp)` on a temporary file next to `path` (same directory: the rename stays atomic;
+// `suffix` keeps the extension PCL's writers look at) and renames it over `path`. No partial file.
+template <typename Write>
+void writeCloudAtomic(const std::string& path, bool empty, const std::string& suffix, Write write) {
+  if (empty) throw IoError("refusing to write an empty cloud to '" + path + "'");
+  const std::string tmp = temporaryPathFor(path, suffix);
   int rc = -1;
   try {
-    pcl::PCDWriter w;
-    rc = binary ? w.writeBinary(tmp, cloud) : w.writeASCII(tmp, cloud);
+    rc = write(tmp);
   } catch (const std::exception& e) {
     std::remove(tmp.c_str());
     throw IoError("cannot write cloud '" + path + "': " + e.what());
@@ -40,6 +52,22 @@ void savePCDAtomic(const std::string& path, const pcl::PointCloud<PointT>& cloud
     throw IoError("cannot write cloud '" + path + "'");
   }
   commitTemporaryFile(tmp, path);
+}
+}  // namespace
+
+template <typename PointT>
+void savePCDAtomic(const std::string& path, const pcl::PointCloud<PointT>& cloud, bool binary) {
+  writeCloudAtomic(path, cloud.empty(), ".pcd", [&](const std::string& tmp) {
+    pcl::PCDWriter w;
+    return binary ? w.writeBinary(tmp, cloud) : w.writeASCII(tmp, cloud);
+  });
+}
+
+template <typename PointT>
+void saveCloudAtomic(const std::string& path, const pcl::PointCloud<PointT>& cloud, bool binary) {
+  if (cloudFormatFor(path) == CloudFormat::PCD) return savePCDAtomic(path, cloud, binary);
+  writeCloudAtomic(path, cloud.empty(), ".ply",
+                   [&](const std::string& tmp) { return pcl::io::savePLYFile(tmp, cloud, binary); });
 }
 
 namespace {
@@ -349,6 +377,7 @@ cv::Mat depthImage(const pcl::PointCloud<PointT>& cloud) {
 }
 
 #define MOIRE_INSTANTIATE_CLOUD_IO(T)                                                        \
+  template void saveCloudAtomic<T>(const std::string&, const pcl::PointCloud<T>&, bool);     \
   template void savePCDAtomic<T>(const std::string&, const pcl::PointCloud<T>&, bool);       \
   template pcl::PointCloud<T>::Ptr loadPCD<T>(const std::string&);                           \
   template cv::Mat depthImage<T>(const pcl::PointCloud<T>&);

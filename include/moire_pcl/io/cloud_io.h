@@ -1,6 +1,6 @@
 #pragma once
-/// \file Point cloud files: PCD written through a temporary file and a rename, so that a failed
-/// write never leaves a partial cloud behind; PCD read with every header field checked.
+/// \file Point cloud files: PCD or PLY written through a temporary file and a rename, so that a
+/// failed write never leaves a partial cloud behind; PCD read with every header field checked.
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
 
@@ -10,8 +10,20 @@
 
 namespace moire_pcl {
 
-/// Writes a PCD file (binary by default, readable by pcl_viewer and every PCD reader).
-/// Throws IoError. Instantiated for pcl::PointXYZ and pcl::PointXYZI.
+enum class CloudFormat { PCD, PLY };
+
+/// The format a cloud file name asks for: `.pcd` or `.ply` (any case). Throws ParameterError
+/// naming the path for any other extension, so that apps refuse it before doing any work.
+CloudFormat cloudFormatFor(const std::string& path);
+
+/// Writes a cloud in the format its extension names (cloudFormatFor): PCD as savePCDAtomic does,
+/// PLY through pcl::io::savePLYFile. Binary by default. Throws ParameterError for an unknown
+/// extension (nothing is written), IoError when writing fails.
+template <typename PointT>
+void saveCloudAtomic(const std::string& path, const pcl::PointCloud<PointT>& cloud, bool binary = true);
+
+/// Writes a PCD file whatever the extension (binary by default, readable by pcl_viewer and every
+/// PCD reader). Throws IoError. Instantiated for pcl::PointXYZ and pcl::PointXYZI.
 template <typename PointT>
 void savePCDAtomic(const std::string& path, const pcl::PointCloud<PointT>& cloud, bool binary = true);
 
