@@ -57,22 +57,107 @@ moire_test(test_real_data)
 add_dependencies(test_real_data moire_dataset)
 moire_test(test_io_robustness TIMEOUT 10)
 
-# Bad numbers on the command line: a clear message (checked by the regex) and no hang (TIMEOUT).
-# The exit code itself is checked by the gtest cases (MoireGrab.NegativeOrNonsensicalNumbersFailCleanly).
+# Command lines that must be refused: a clean non-zero exit (EXIT: the exact code; a crash has
+# none), a clear message (the regex), no run over a few seconds (the TIMEOUT) and, with LEAVES_NO,
+# no output file left behind. cli_rejects.cmake runs the command and checks all of it.
+set(MOIRE_CLI_TIMEOUT 5)
 function(moire_cli_rejects name app message)
-  add_test(NAME ${name} COMMAND ${app} ${ARGN})
-  set_tests_properties(${name} PROPERTIES PASS_REGULAR_EXPRESSION "${message}" TIMEOUT 60)
+  cmake_parse_arguments(PARSE_ARGV 3 arg "" "EXIT;LEAVES_NO;FIXTURE" "")
+  string(REPLACE ";" "|" args "${arg_UNPARSED_ARGUMENTS}")
+  math(EXPR run_timeout "${MOIRE_CLI_TIMEOUT} - 1")  # the script kills the app before CTest kills the script
+  add_test(NAME ${name} COMMAND ${CMAKE_COMMAND} "-DAPP=$<TARGET_FILE:${app}>" "-DARGS=${args}" "-DMESSAGE=${message}"
+                                "-DEXIT=${arg_EXIT}" "-DLEAVES_NO=${arg_LEAVES_NO}" "-DTIMEOUT=${run_timeout}"
+                                -P ${CMAKE_CURRENT_SOURCE_DIR}/cli_rejects.cmake)
+  set_tests_properties(${name} PROPERTIES TIMEOUT ${MOIRE_CLI_TIMEOUT})
+  if(arg_FIXTURE)
+    set_tests_properties(${name} PROPERTIES FIXTURES_REQUIRED ${arg_FIXTURE})
+  endif()
 endfunction()
 set(_cli_out ${CMAKE_CURRENT_BINARY_DIR}/cli_rejects)
-moire_cli_rejects(cli.moire_grab.negative_frames moire_grab "--frames must be >= 0, got -1"
+
+# Bad numbers on the command line.
+moire_cli_rejects(cli.moire_grab.negative_frames moire_grab "--frames must be >= 0, got -1" EXIT 2
   --simulate paper-env1 --frames -1 --out-dir ${_cli_out}/grab)
-moire_cli_rejects(cli.moire_grab.negative_fps moire_grab "--fps must be >= 0"
+moire_cli_rejects(cli.moire_grab.negative_fps moire_grab "--fps must be >= 0" EXIT 2
   --simulate paper-env1 --fps -3 --out-dir ${_cli_out}/grab)
-moire_cli_rejects(cli.moire_scan.negative_seed moire_scan "--seed must be >= 0"
+moire_cli_rejects(cli.moire_scan.negative_seed moire_scan "--seed must be >= 0" EXIT 2
   --simulate paper-plane --seed -1 --out ${_cli_out}/scan.pcd)
-moire_cli_rejects(cli.moire_measure.negative_max_faces moire_measure "--max-faces must be >= 1"
+moire_cli_rejects(cli.moire_measure.negative_max_faces moire_measure "--max-faces must be >= 1" EXIT 2
   ${_cli_out}/none.pcd --max-faces -1)
-moire_cli_rejects(cli.moire_experiments.zero_width_phases moire_experiments "--width-phases must be >= 1"
+moire_cli_rejects(cli.moire_experiments.zero_width_phases moire_experiments "--width-phases must be >= 1" EXIT 2
   --width-phases 0 --out ${_cli_out}/exp.md)
-moire_cli_rejects(cli.moire_calibrate.negative_square moire_calibrate "--square must be > 0"
+moire_cli_rejects(cli.moire_calibrate.negative_square moire_calibrate "--square must be > 0" EXIT 2
   projector --square -25)
+
+# The hostile-input battery (hostile_inputs.h, issue 13) through the apps: files written by
+# make_hostile_inputs into ${_hostile} before the cases run.
+add_executable(make_hostile_inputs make_hostile_inputs.cpp)
+target_link_libraries(make_hostile_inputs PRIVATE moire_pcl)
+set(_hostile ${_cli_out}/hostile)
+add_test(NAME cli.hostile_inputs COMMAND make_hostile_inputs ${_hostile})
+set_tests_properties(cli.hostile_inputs PROPERTIES FIXTURES_SETUP hostile_inputs TIMEOUT 30)
+
+# Clouds that crashed PCL's reader, made it allocate for 18-28 s, or read as points of zeros.
+foreach(case_message
+    "count_negative|COUNT of field 'x' is '-1'"
+    "width_height_wrap_to_zero_binary|WIDTH x HEIGHT = 65536 x 65536 = 4294967296, but POINTS is 0"
+    "width_height_wrap_to_zero_ascii|WIDTH x HEIGHT = 65536 x 65536 = 4294967296, but POINTS is 0"
+    "width_height_wrap_to_points|WIDTH x HEIGHT = 65537 x 65536"
+    "compressed_sizes_zero|corrupt compressed data"
+    "oversize_binary|the file holds 1024"
+    "oversize_ascii|cannot fit in 1020 bytes"
+    "ascii_junk|'xx' is not a number")
+  string(REPLACE "|" ";" cm "${case_message}")
+  list(GET cm 0 case)
+  list(GET cm 1 message)
+  moire_cli_rejects(cli.moire_measure.pcd.${case} moire_measure "cannot read cloud .*${message}" EXIT 1
+    ${_hostile}/${case}.pcd --out ${_cli_out}/${case}.txt LEAVES_NO ${_cli_out}/${case}.txt FIXTURE hostile_inputs)
+endforeach()
+
+# Rig numbers beyond physical bounds: runaway light-plane construction (bad_alloc after 60 s) or
+# nonsense accepted.
+foreach(case_message
+    "period_1e-9|'pattern_period': must be at least 1 projector pixel"
+    "period_1e-3|'pattern_period': must be at least 1 projector pixel"
+    "too_many_fringes|'pattern_period': projector_width / pattern_period = 52428.8 fringes"
+    "projector_width_huge|'projector_width': must be at most 65536, got 2147483647"
+    "image_pixels_huge|'image_width': image_width x image_height = 4294967296 pixels"
+    "steps_huge|'pattern_steps': phase shifting needs 3 to 64 steps"
+    "reference_plane_far|'reference_plane': lies 1e\\+30 mm from the camera"
+    "reference_plane_behind|'reference_plane': lies behind the cameras")
+  string(REPLACE "|" ";" cm "${case_message}")
+  list(GET cm 0 case)
+  list(GET cm 1 message)
+  moire_cli_rejects(cli.moire_measure.rig.${case} moire_measure "rig: ${message}" EXIT 1
+    ${_hostile}/box.pcd --rig ${_hostile}/${case}.yml --out ${_cli_out}/rig_${case}.txt
+    LEAVES_NO ${_cli_out}/rig_${case}.txt FIXTURE hostile_inputs)
+endforeach()
+moire_cli_rejects(cli.moire_scan.rig.period_1e-9 moire_scan "rig: 'pattern_period': must be at least 1" EXIT 1
+  --rig ${_hostile}/period_1e-9.yml --left ${_hostile}/none.png --right ${_hostile}/none.png --out ${_cli_out}/p.pcd
+  LEAVES_NO ${_cli_out}/p.pcd FIXTURE hostile_inputs)
+moire_cli_rejects(cli.moire_scan.simulated_period_too_fine moire_scan "rig: 'pattern_period': must be at least 1" EXIT 1
+  --simulate paper-plane --fringe-width 1e-6 --out ${_cli_out}/fine.pcd LEAVES_NO ${_cli_out}/fine.pcd)
+
+# Reference planes that mean nothing: 1e30 mm away (a 1e30 mm "thickness"), behind the cameras,
+# through the camera. Bad options: exit code 2.
+foreach(case_message
+    "0,0,-1,1e30|lies 1e\\+30 mm from the camera, more than 1e\\+06 mm"
+    "0,0,1,550|lies behind the cameras"
+    "0,0,-2,-1100|lies behind the cameras"
+    "0,0,-1,0|is not in front of the cameras")
+  string(REPLACE "|" ";" cm "${case_message}")
+  list(GET cm 0 plane)
+  list(GET cm 1 message)
+  string(REPLACE "," "_" case "${plane}")
+  moire_cli_rejects(cli.moire_measure.reference_plane.${case} moire_measure "--reference-plane ${plane}: the plane ${message}"
+    EXIT 2 ${_hostile}/box.pcd --reference-plane ${plane} --out ${_cli_out}/ref_${case}.txt
+    LEAVES_NO ${_cli_out}/ref_${case}.txt FIXTURE hostile_inputs)
+endforeach()
+
+# Output extensions: PCD for .pcd, PLY for .ply, anything else refused before any work is done.
+moire_cli_rejects(cli.moire_scan.out_extension_xyz moire_scan "unknown extension '.xyz' \\(use .pcd for PCD or .ply for PLY\\)"
+  EXIT 2 --simulate paper-plane --out ${_cli_out}/scan.xyz LEAVES_NO ${_cli_out}/scan.xyz)
+moire_cli_rejects(cli.moire_scan.out_extension_none moire_scan "unknown extension ''" EXIT 2
+  --simulate paper-plane --out ${_cli_out}/scan LEAVES_NO ${_cli_out}/scan)
+moire_cli_rejects(cli.moire_dataset.out_extension_txt moire_dataset "unknown extension '.txt'" EXIT 2
+  --layout ${_cli_out}/none.yml --root ${_cli_out} --shot 1 --out ${_cli_out}/shot.txt LEAVES_NO ${_cli_out}/shot.txt)

@@ -1,7 +1,8 @@
 #pragma once
 // The hostile-input battery (issue 13): PCD files and rig files that crashed PCL's reader, made
 // it or the rig allocate without bound, or were read as something they are not. One list for the
-// gtest cases of test_io_robustness and test_rig_file.
+// gtest cases (test_io_robustness, test_rig_file) and for make_hostile_inputs, which writes the
+// files for the command-line cases in CMakeLists.txt.
 #include <cstdint>
 #include <ostream>
 #include <regex>
