@@ -124,8 +124,6 @@ void StereoMoireReconstructor::match(const cv::Mat& left_in, const cv::Mat& righ
   ws.ncand_.resize(N);
   ws.label_.resize(N);
   ws.fate_.resize(N);
-  ws.up_.assign(N, -1);
-  ws.down_.assign(N, -1);
   if (ws.row_matches_.size() != N) ws.row_matches_.resize(N);
   ws.row_count_.assign(H, 0);
 
@@ -133,9 +131,7 @@ void StereoMoireReconstructor::match(const cv::Mat& left_in, const cv::Mat& righ
   cv::parallel_for_(cv::Range(0, H), [&](const cv::Range& r) {
     for (int v = r.start; v < r.end; ++v) candidatesOfRow(v, ws);
   });
-  cv::parallel_for_(cv::Range(1, std::max(1, H)), [&](const cv::Range& r) {
-    for (int v = r.start; v < r.end; ++v) linkRow(v, ws);
-  });
+  ws.curves_.link(ws.right_edges_, EdgeCurveParams{params_.link_fraction, params_.max_link_px});
 
   // 3. Order assignment, twice: a first pass with a provisional model error measures the
   // frame's residual spread and curve biases on the curves it decides; the second decides with
@@ -168,7 +164,7 @@ void StereoMoireReconstructor::match(const cv::Mat& left_in, const cv::Mat& righ
     noise.bias2 = noise.model2;
   }
   s.decided_curves = assignOrders(ws, noise, false);
-  for (size_t e = 0; e < N; ++e) s.curves += ws.up_[e] < 0 && ws.down_[e] >= 0;
+  s.curves = ws.curves_.linkedCurveCount();
   s.model_sigma_px = static_cast<float>(std::sqrt(noise.model2));
   s.curve_bias_sigma_px = static_cast<float>(std::sqrt(noise.bias2));
   ws.model2_ = noise.model2;
@@ -317,44 +313,6 @@ void StereoMoireReconstructor::candidatesOfRow(int v, Workspace& ws) const {
   }
 }
 
-void StereoMoireReconstructor::linkRow(int v, Workspace& ws) const {
-  // Mutual nearest neighbours of one type between rows v-1 and v, closer than a fraction of the
-  // distance to the next same-type edge (so that a link never jumps to the neighbouring stripe).
-  const StripeEdges& RE = ws.right_edges_;
-  const int cap = RE.capacity();
-  const StripeEdge* a = RE.row(v - 1);
-  const StripeEdge* b = RE.row(v);
-  const int na = RE.count(v - 1), nb = RE.count(v);
-  if (na == 0 || nb == 0) return;
-  // Nearest same-type edge of `row` (n edges) to x, and the distance to the same-type edge
-  // beyond it (the local stripe period).
-  auto nearest = [](const StripeEdge* row, int n, float x, EdgeType type, float& dist, float& period) {
-    const int p = static_cast<int>(std::lower_bound(row, row + n, x, [](const StripeEdge& e, float xx) { return e.x < xx; }) - row);
-    int best = -1;
-    dist = 1e9f;
-    for (int i = std::max(0, p - 3); i < std::min(n, p + 3); ++i)
-      if (row[i].type == type && std::abs(row[i].x - x) < dist) {
-        dist = std::abs(row[i].x - x);
-        best = i;
-      }
-    period = 1e9f;
-    if (best >= 0)
-      for (int i = std::max(0, best - 3); i < std::min(n, best + 4); ++i)
-        if (i != best && row[i].type == type) period = std::min(period, std::abs(row[i].x - row[best].x));
-    return best;
-  };
-  const float frac = static_cast<float>(params_.link_fraction), lmax = static_cast<float>(params_.max_link_px);
-  for (int j = 0; j < nb; ++j) {
-    float d, period;
-    const int i = nearest(a, na, b[j].x, b[j].type, d, period);
-    if (i < 0 || d > std::min(lmax, frac * period)) continue;
-    float d2, period2;
-    if (nearest(b, nb, a[i].x, a[i].type, d2, period2) != j || d > frac * period2) continue;
-    ws.up_[static_cast<size_t>(v) * cap + j] = i;
-    ws.down_[static_cast<size_t>(v - 1) * cap + i] = j;
-  }
-}
-
 size_t StereoMoireReconstructor::assignOrders(Workspace& ws, const Noise& noise, bool estimate) const {
   const StripeEdges& RE = ws.right_edges_;
   const int H = RE.rows(), cap = RE.capacity();
@@ -364,13 +322,13 @@ size_t StereoMoireReconstructor::assignOrders(Workspace& ws, const Noise& noise,
     const int nr = RE.count(v);
     for (int j = 0; j < nr; ++j) {
       const size_t head = static_cast<size_t>(v) * cap + j;
-      if (ws.up_[head] >= 0) continue;
+      if (ws.curves_.up(head) >= 0) continue;
       // The curve starting here, row by row.
       ws.chain_.clear();
       for (int r = v, k = j; k >= 0; ++r) {
         const size_t e = static_cast<size_t>(r) * cap + k;
         ws.chain_.push_back(static_cast<int>(e));
-        k = r + 1 < H ? ws.down_[e] : -1;
+        k = r + 1 < H ? ws.curves_.down(e) : -1;
       }
       const int n = static_cast<int>(ws.chain_.size());
       for (int e : ws.chain_)

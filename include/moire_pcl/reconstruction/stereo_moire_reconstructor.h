@@ -32,6 +32,7 @@
 #include "moire_pcl/fringe/stripe_edge_detector.h"
 #include "moire_pcl/geometry/rectification.h"
 #include "moire_pcl/geometry/stereo_moire_rig.h"
+#include "moire_pcl/reconstruction/edge_curves.h"
 #include "moire_pcl/reconstruction/edge_match.h"
 
 #include <pcl/point_cloud.h>
@@ -141,7 +142,7 @@ class StereoMoireReconstructor {
     // Per right edge (row * capacity + index):
     std::vector<Candidate> cands_;  // x kMaxCandidates
     std::vector<unsigned char> ncand_;
-    std::vector<int> up_, down_;    // linked edge in the previous / next row (index in that row)
+    EdgeCurves curves_;             // right-image edge curves
     std::vector<signed char> label_;  // chosen candidate slot, -1 none
     std::vector<unsigned char> fate_; // why an edge has no label (statistics)
     std::vector<int> chain_;        // scratch: one curve's edges
@@ -219,7 +220,6 @@ class StereoMoireReconstructor {
     bool bias_test;
   };
   void candidatesOfRow(int v, Workspace& ws) const;
-  void linkRow(int v, Workspace& ws) const;
   /// Decides every curve (and split-off part) with the given noise model; returns the number
   /// of decided parts. With `estimate`, collects residuals and curve biases for the next pass.
   size_t assignOrders(Workspace& ws, const Noise& noise, bool estimate) const;

@@ -1,0 +1,74 @@
+#include "moire_pcl/reconstruction/edge_curves.h"
+
+#include "moire_pcl/common/exceptions.h"
+
+#include <opencv2/core/utility.hpp>
+
+#include <algorithm>
+#include <cmath>
+
+namespace moire_pcl {
+
+namespace {
+// Nearest same-type edge of `row` (n edges, sorted by x) to x, and the distance from it to the
+// next same-type edge of the row (the local stripe period).
+int nearest(const StripeEdge* row, int n, float x, EdgeType type, float& dist, float& period) {
+  const int p = static_cast<int>(
+      std::lower_bound(row, row + n, x, [](const StripeEdge& e, float xx) { return e.x < xx; }) - row);
+  int best = -1;
+  dist = 1e9f;
+  for (int i = std::max(0, p - 3); i < std::min(n, p + 3); ++i)
+    if (row[i].type == type && std::abs(row[i].x - x) < dist) {
+      dist = std::abs(row[i].x - x);
+      best = i;
+    }
+  period = 1e9f;
+  if (best >= 0)
+    for (int i = std::max(0, best - 3); i < std::min(n, best + 4); ++i)
+      if (i != best && row[i].type == type) period = std::min(period, std::abs(row[i].x - row[best].x));
+  return best;
+}
+}  // namespace
+
+void EdgeCurves::link(const StripeEdges& edges, const EdgeCurveParams& p) {
+  if (!(p.link_fraction > 0 && p.link_fraction <= 0.5) || !(p.max_link_px > 0))
+    throw ParameterError("curve linking: link_fraction in (0, 0.5], max_link_px > 0");
+  const int H = edges.rows(), cap = edges.capacity();
+  const std::size_t N = static_cast<std::size_t>(H) * cap;
+  up_.assign(N, -1);
+  down_.assign(N, -1);
+  id_.assign(N, -1);
+  const float frac = static_cast<float>(p.link_fraction), lmax = static_cast<float>(p.max_link_px);
+  // Row v writes up_ of row v and down_ of row v-1 only: rows run in parallel.
+  cv::parallel_for_(cv::Range(1, std::max(1, H)), [&](const cv::Range& r) {
+    for (int v = r.start; v < r.end; ++v) {
+      const StripeEdge* a = edges.row(v - 1);
+      const StripeEdge* b = edges.row(v);
+      const int na = edges.count(v - 1), nb = edges.count(v);
+      for (int j = 0; j < nb; ++j) {
+        float d, period;
+        const int i = nearest(a, na, b[j].x, b[j].type, d, period);
+        if (i < 0 || d > std::min(lmax, frac * period)) continue;
+        float d2, period2;
+        if (nearest(b, nb, a[i].x, a[i].type, d2, period2) != j || d > frac * period2) continue;
+        up_[static_cast<std::size_t>(v) * cap + j] = i;
+        down_[static_cast<std::size_t>(v - 1) * cap + i] = j;
+      }
+    }
+  });
+  count_ = linked_ = 0;
+  for (int v = 0; v < H; ++v)
+    for (int j = 0; j < edges.count(v); ++j) {
+      const std::size_t e = static_cast<std::size_t>(v) * cap + j;
+      if (up_[e] >= 0) continue;
+      const int id = count_++;
+      linked_ += down_[e] >= 0;
+      for (int r = v, k = j; k >= 0; ++r) {
+        const std::size_t f = static_cast<std::size_t>(r) * cap + k;
+        id_[f] = id;
+        k = r + 1 < H ? down_[f] : -1;
+      }
+    }
+}
+
+}  // namespace moire_pcl
