@@ -39,6 +39,7 @@ set(MOIRE_PCL_SOURCES
   src/simulation/virtual_rig.cpp
   src/simulation/paper_scenes.cpp
   src/simulation/calibration_targets.cpp
+  src/simulation/random_scenes.cpp
   src/calibration/stereo_calibrator.cpp
   src/calibration/projector_calibrator.cpp
   src/evaluation/ground_truth_evaluator.cpp
