@@ -120,3 +120,85 @@ AccuracyReport GroundTruthEvaluator::evaluate(const std::vector<EdgeMatch>& matc
 }
 
 }  // namespace moire_pcl
+
+namespace moire_pcl {
+
+namespace {
+constexpr double kInf = std::numeric_limits<double>::infinity();
+}
+
+CorrespondenceTruth GroundTruthEvaluator::correspondenceOf(const EdgeMatch& m) const {
+  CorrespondenceTruth t;
+  if (!std::isfinite(m.x_right) || !std::isfinite(m.x_left)) return t;
+  const Eigen::Matrix3d& R1 = rect_.rotation();
+  const Eigen::Vector3d origin = vr_.rig().rightCentre();  // left frame
+  const double y = (m.row - rect_.cy()) / rect_.fy();
+  // The right edge's surface point; an edge on a silhouette may sit just off it, so half a
+  // pixel to either side is tried before calling the match a point in empty space.
+  Hit hit;
+  bool found = false;
+  for (const double dx : {0.0, -0.5, 0.5}) {
+    const Eigen::Vector3d dr((m.x_right + dx - rect_.cxRight()) / rect_.fx(), y, 1.0);
+    if (vr_.scene().intersect(Ray{origin, R1.transpose() * dr}, 1e-6, kInf, hit)) {
+      found = true;
+      break;
+    }
+  }
+  if (!found || !vr_.isVisible(CameraId::Left, hit.point)) return t;
+  const Eigen::Vector3d Xr = R1 * hit.point;
+  if (!(Xr.z() > 0)) return t;
+  t.surface = true;
+  t.x_left = rect_.fx() * Xr.x() / Xr.z() + rect_.cxLeft();
+  // Local period: projector columns of the same surface half a pixel to either side in the row.
+  if (vr_.rig().hasProjector()) {
+    const ProjectorModel& p = vr_.rig().projector();
+    double col[2];
+    bool ok = true;
+    for (int k = 0; k < 2 && ok; ++k) {
+      const Eigen::Vector3d dl((t.x_left + (k ? 0.5 : -0.5) - rect_.cxLeft()) / rect_.fx(), y, 1.0);
+      Hit h;
+      Eigen::Vector2d uv;
+      ok = vr_.scene().intersect(Ray{Eigen::Vector3d::Zero(), R1.transpose() * dl}, 1e-6, kInf, h) &&
+           h.surface == hit.surface && p.project(h.point, uv);
+      if (ok) col[k] = uv.x();
+    }
+    const double du_dx = ok ? std::abs(col[1] - col[0]) : 0.0;
+    if (du_dx > 1e-9) t.period_px = p.pattern().period_px / du_dx;
+  }
+  t.tolerance_px = std::isfinite(t.period_px) ? std::min(0.25 * t.period_px, 3.0) : 1.0;
+  t.wrong = !(std::abs(m.x_left - t.x_left) <= t.tolerance_px);
+  return t;
+}
+
+CorrespondenceReport GroundTruthEvaluator::evaluateCorrespondence(const std::vector<EdgeMatch>& matches) const {
+  CorrespondenceReport r;
+  r.matches = matches.size();
+  std::vector<char> wrong(matches.size(), 0), no_surface(matches.size(), 0);
+  cv::parallel_for_(cv::Range(0, static_cast<int>(matches.size())), [&](const cv::Range& range) {
+    for (int i = range.start; i < range.end; ++i) {
+      const CorrespondenceTruth t = correspondenceOf(matches[i]);
+      wrong[i] = t.wrong;
+      no_surface[i] = !t.surface;
+    }
+  });
+  for (size_t i = 0; i < matches.size(); ++i) {
+    r.wrong += wrong[i];
+    r.no_surface += no_surface[i];
+  }
+  // Coverage without planes: a truth edge is found when any match of its row lies within 1 px.
+  const int H = rect_.imageSize().height;
+  std::vector<std::vector<float>> xs(std::max(H, 0));
+  for (const EdgeMatch& m : matches)
+    if (m.row >= 0 && m.row < H) xs[m.row].push_back(m.x_left);
+  for (auto& row : xs) std::sort(row.begin(), row.end());
+  for (const TruthEdge& e : truthEdges()) {
+    ++r.truth_edges;
+    if (e.row < 0 || e.row >= H) continue;
+    const auto& row = xs[e.row];
+    const auto it = std::lower_bound(row.begin(), row.end(), static_cast<float>(e.x - 1.0));
+    if (it != row.end() && std::abs(*it - e.x) < 1.0) ++r.truth_found;
+  }
+  return r;
+}
+
+}  // namespace moire_pcl

@@ -40,6 +40,29 @@ struct AccuracyReport {
   double coverage() const { return truth_edges ? double(truth_found) / truth_edges : 0.0; }
 };
 
+/// Method-independent truth of one correspondence: where the left image shows the surface point
+/// that the match's right edge sees. Needs no light plane, so it judges cameras-only matches
+/// (plane = -1) and stereo-moire matches alike.
+struct CorrespondenceTruth {
+  bool surface = false;     ///< the right pixel ray meets a surface that the left camera sees
+  double x_left = std::numeric_limits<double>::quiet_NaN();     ///< its rectified left column
+  double period_px = std::numeric_limits<double>::quiet_NaN();  ///< local left-image stripe
+                            ///< period there (NaN where it cannot be measured)
+  double tolerance_px = 1;  ///< min(period / 4, 3 px); 1 px where the period is unknown
+  bool wrong = true;        ///< no such surface, or |x_left - truth| > tolerance
+};
+
+/// The method-independent counts over a match set.
+struct CorrespondenceReport {
+  size_t matches = 0;
+  size_t wrong = 0;         ///< CorrespondenceTruth::wrong
+  size_t no_surface = 0;    ///< of those, the right ray met nothing the left camera sees
+  size_t truth_edges = 0;   ///< light-plane edges both cameras see lit
+  size_t truth_found = 0;   ///< of those, with any match within 1 px in the same row
+  double wrongRatio() const { return matches ? double(wrong) / matches : 0.0; }
+  double coverage() const { return truth_edges ? double(truth_found) / truth_edges : 0.0; }
+};
+
 /// A true light-plane edge crossing of a rectified left-image row.
 struct TruthEdge {
   int row = 0;
@@ -57,6 +80,18 @@ class GroundTruthEvaluator {
   /// Statistics over the matches whose true surface is in `surfaces` (all when empty). Coverage
   /// counts truth edges on those surfaces.
   AccuracyReport evaluate(const std::vector<EdgeMatch>& matches, const std::set<int>& surfaces = {}) const;
+  /// Casts the right pixel ray at (x_right, row) of the rectified right image, takes its first hit
+  /// and projects it into the rectified left image. The match is wrong when x_left is further
+  /// from that than a quarter of the local stripe period, or 3 px if that is less. Why: a
+  /// same-type edge of another fringe order lies a whole period away, so P/4 splits right from
+  /// wrong orders with margin for sub-pixel noise (~0.1 px) and for the period varying across a
+  /// surface; with wide stripes (P > 12 px) a match several pixels off is not a wrong order but
+  /// still a gross error (a shadow or silhouette edge taken for a stripe: eq. 4 moves ~z/d mm per
+  /// pixel), and 3 px is still many times the position noise. The local period is measured along
+  /// the row from the projector columns of the surface half a pixel to either side.
+  CorrespondenceTruth correspondenceOf(const EdgeMatch& m) const;
+  /// correspondenceOf() over the matches, and coverage by any match (no plane needed).
+  CorrespondenceReport evaluateCorrespondence(const std::vector<EdgeMatch>& matches) const;
   /// All true light-plane edges seen lit by both cameras (computed once, lazily).
   const std::vector<TruthEdge>& truthEdges() const;
 
