@@ -45,6 +45,7 @@ set(MOIRE_PCL_SOURCES
   src/evaluation/ground_truth_evaluator.cpp
   src/evaluation/disparity_comparison.cpp
   src/evaluation/paper_experiments.cpp
+  src/evaluation/family_evaluation.cpp
   src/evaluation/experiment_report.cpp
   src/measurement/plane_measurement.cpp
   src/measurement/cylinder_measurement.cpp
