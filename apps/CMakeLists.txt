@@ -1,6 +1,6 @@
 # Thin command-line front ends: parse options, call the library, report.
-foreach(app moire_scan moire_grab moire_calibrate moire_measure moire_experiments moire_dataset)
+foreach(app moire_scan moire_grab moire_calibrate moire_measure moire_experiments moire_dataset moire_eval)
   add_executable(${app} ${app}.cpp)
   target_link_libraries(${app} PRIVATE moire_pcl Boost::program_options)
 endforeach()
-install(TARGETS moire_scan moire_grab moire_calibrate moire_measure moire_experiments moire_dataset RUNTIME DESTINATION bin)
+install(TARGETS moire_scan moire_grab moire_calibrate moire_measure moire_experiments moire_dataset moire_eval RUNTIME DESTINATION bin)
