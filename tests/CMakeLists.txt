@@ -50,6 +50,8 @@ add_dependencies(test_moire_experiments moire_experiments)
 moire_test(test_real_data)
 add_dependencies(test_real_data moire_dataset)
 moire_test(test_io_robustness)
+moire_test(test_random_scenes)
+add_dependencies(test_random_scenes moire_eval moire_scan)
 
 # Bad numbers on the command line: a clear message (checked by the regex) and no hang (TIMEOUT).
 # The exit code itself is checked by the gtest cases (MoireGrab.NegativeOrNonsensicalNumbersFailCleanly).
