@@ -25,7 +25,7 @@ namespace {
 struct Options {
   long long family = 0, seed = 1, scene_seed = -1;  // signed: see option_checks.h
   std::string method = "both", report, csv, save_images;
-  bool quick = false, quiet = false;
+  bool quick = false, quiet = false, verbose = false;
   int supersampling = 0;  // 0 = the family's
   double min_period = 0, max_period = 0;  // 0 = the family's
   long long worst = 5;
@@ -43,7 +43,7 @@ std::string mm(double v, int decimals = 3) {
   return b;
 }
 
-void printScene(const std::vector<SceneScore>& scores) {
+void printScene(const std::vector<SceneScore>& scores, bool verbose) {
   if (scores.empty()) return;
   std::cout << "seed " << scores.front().seed << ": " << scores.front().description << "\n";
   for (const SceneScore& s : scores) {
@@ -52,6 +52,7 @@ void printScene(const std::vector<SceneScore>& scores) {
                 s.method.c_str(), percent(s.coverage).c_str(), s.truth_found, s.truth_edges,
                 percent(s.wrong_ratio, 2).c_str(), s.wrong, s.points, mm(s.rms_mm).c_str(),
                 mm(s.rms_correct_mm).c_str(), s.render_s, 1e3 * s.reconstruct_s, s.evaluate_s);
+    if (verbose) std::cout << "                " << s.summary << "\n";
   }
   std::cout.flush();
 }
@@ -60,7 +61,8 @@ void printDistribution(const FamilyReport& r) {
   const FamilyDistribution& d = r.distribution;
   std::cout << r.method << " over " << d.scenes << " scenes: coverage median " << percent(d.median_coverage)
             << ", 5th percentile " << percent(d.p5_coverage) << "; wrong median " << percent(d.median_wrong_ratio, 2)
-            << ", max " << percent(d.max_wrong_ratio, 2) << "; RMS median " << mm(d.median_rms_mm) << " (correct "
+            << ", max " << percent(d.max_wrong_ratio, 2) << ", all points " << percent(d.pooled_wrong_ratio, 2)
+            << "; RMS median " << mm(d.median_rms_mm) << " (correct "
             << mm(d.median_rms_correct_mm) << ")\n  worst coverage:";
   for (std::size_t i : d.worst_by_coverage)
     std::cout << " " << r.scenes[i].seed << " (" << percent(r.scenes[i].coverage) << ")";
@@ -135,7 +137,7 @@ int run(const Options& o, const std::string& family_flags) {
       }
     }
     std::vector<SceneScore> scores = scoreScene(scene, methods);
-    if (!o.quiet) printScene(scores);
+    if (!o.quiet) printScene(scores, o.verbose);
     for (std::size_t m = 0; m < methods.size(); ++m) {
       FamilyReport r;
       r.method = methods[m].name;
@@ -146,7 +148,7 @@ int run(const Options& o, const std::string& family_flags) {
       reports.push_back(std::move(r));
     }
   } else {
-    if (!o.quiet) params.progress = printScene;
+    if (!o.quiet) params.progress = [&o](const std::vector<SceneScore>& s) { printScene(s, o.verbose); };
     reports = evaluateFamily(first, static_cast<std::size_t>(o.family), methods, params);
   }
   if (!o.quiet) {
@@ -205,6 +207,7 @@ int main(int argc, char** argv) {
       ("csv", po::value(&o.csv), "write one CSV row per scene and method")
       ("save-images", po::value(&o.save_images),
        "with --scene-seed: write left.png, right.png, rig.yml and rig-cameras-only.yml to DIR")
+      ("verbose,v", po::bool_switch(&o.verbose), "also print each reconstruction's summary of its edges")
       ("quiet,q", po::bool_switch(&o.quiet), "print nothing but errors");
   std::ostringstream flags;
   try {

@@ -356,7 +356,11 @@ TEST(FamilyEvaluation, Distribution) {
     s[i].coverage = cov[i];
     s[i].wrong_ratio = wrong[i];
     s[i].rms_mm = i + 1.0;
+    s[i].points = 100;
+    s[i].wrong = static_cast<std::size_t>(100 * wrong[i]);
   }
+  s[3].points = 0;  // a scene without points weighs nothing in the pooled ratio
+  s[3].wrong = 0;
   s[2].rms_mm = SceneScore::kNaN;  // no points
   const FamilyDistribution d = summarize(s, 3);
   EXPECT_EQ(d.scenes, 5u);
@@ -364,6 +368,7 @@ TEST(FamilyEvaluation, Distribution) {
   EXPECT_NEAR(d.p5_coverage, 0.2 + 0.2 * (0.5 - 0.2), 1e-12);
   EXPECT_DOUBLE_EQ(d.median_wrong_ratio, 0.02);
   EXPECT_DOUBLE_EQ(d.max_wrong_ratio, 0.3);
+  EXPECT_DOUBLE_EQ(d.pooled_wrong_ratio, (0 + 10 + 2 + 30) / 400.0);
   EXPECT_DOUBLE_EQ(d.median_rms_mm, 3.0);  // of 1, 2, 4, 5
   const std::array<std::size_t, 10> hist{0, 0, 1, 0, 0, 1, 0, 0, 0, 3};
   EXPECT_EQ(d.coverage_histogram, hist);

@@ -146,10 +146,16 @@ FamilyDistribution summarize(const std::vector<SceneScore>& scores, std::size_t 
   FamilyDistribution d;
   d.scenes = scores.size();
   if (scores.empty()) return d;
-  std::vector<double> cov, wrong, rms, rms_ok;
+  std::vector<double> cov, wrong, rms, rms_ok, render, reconstruct, evaluate;
+  std::size_t points = 0, wrong_points = 0;
   for (const SceneScore& s : scores) {
     cov.push_back(s.coverage);
     wrong.push_back(s.wrong_ratio);
+    points += s.points;
+    wrong_points += s.wrong;
+    render.push_back(s.render_s);
+    reconstruct.push_back(s.reconstruct_s);
+    evaluate.push_back(s.evaluate_s);
     if (std::isfinite(s.rms_mm)) rms.push_back(s.rms_mm);
     if (std::isfinite(s.rms_correct_mm)) rms_ok.push_back(s.rms_correct_mm);
     d.coverage_histogram[std::clamp(static_cast<int>(std::floor(10 * s.coverage)), 0, 9)]++;
@@ -160,6 +166,10 @@ FamilyDistribution summarize(const std::vector<SceneScore>& scores, std::size_t 
   d.p5_coverage = percentile(cov, 0.05);
   d.median_wrong_ratio = percentile(wrong, 0.5);
   d.max_wrong_ratio = wrong.back();
+  d.pooled_wrong_ratio = points ? static_cast<double>(wrong_points) / points : 0.0;
+  d.median_render_s = percentile(sorted(render), 0.5);
+  d.median_reconstruct_s = percentile(sorted(reconstruct), 0.5);
+  d.median_evaluate_s = percentile(sorted(evaluate), 0.5);
   d.median_rms_mm = percentile(sorted(rms), 0.5);
   d.median_rms_correct_mm = percentile(sorted(rms_ok), 0.5);
   std::vector<std::size_t> idx(scores.size());
@@ -235,15 +245,22 @@ std::string familyMarkdown(const std::vector<FamilyReport>& reports, const std::
        "is the wrong fringe order (projector column off by more than a quarter period), as a share of the points;\n"
     << "- **RMS**: distance of the points to the true surface; *RMS correct*: over the points judged correct.\n\n"
     << "## Distribution\n\n"
-    << "| method | scenes | median coverage | 5th pct. coverage | median wrong | max wrong | median RMS (mm) | "
-       "median RMS correct (mm) |\n|---|---|---|---|---|---|---|---|\n";
+    << "| method | scenes | median coverage | 5th pct. coverage | median wrong | max wrong | all points wrong | "
+       "median RMS (mm) | median RMS correct (mm) |\n|---|---|---|---|---|---|---|---|---|\n";
   for (const FamilyReport& r : reports) {
     const FamilyDistribution& d = r.distribution;
     o << "| " << r.method << " | " << d.scenes << " | " << pct(d.median_coverage) << " | " << pct(d.p5_coverage)
-      << " | " << pct(d.median_wrong_ratio, 2) << " | " << pct(d.max_wrong_ratio, 2) << " | " << num(d.median_rms_mm, 3)
-      << " | " << num(d.median_rms_correct_mm, 3) << " |\n";
+      << " | " << pct(d.median_wrong_ratio, 2) << " | " << pct(d.max_wrong_ratio, 2) << " | "
+      << pct(d.pooled_wrong_ratio, 2) << " | " << num(d.median_rms_mm, 3) << " | " << num(d.median_rms_correct_mm, 3)
+      << " |\n";
   }
-  o << "\n";
+  o << "\n*All points wrong*: the family's wrong points over all its points (a scene with three points, one "
+       "wrong, makes the maximum 33 % but weighs three points here). Per scene (medians): rendering "
+    << num(first.distribution.median_render_s, 2) << " s";
+  for (const FamilyReport& r : reports)
+    o << "; " << r.method << " " << num(1e3 * r.distribution.median_reconstruct_s, 1) << " ms to reconstruct, "
+      << num(r.distribution.median_evaluate_s, 2) << " s to score";
+  o << ".\n\n";
   if (!histogram_png.empty()) o << "![scenes per coverage bin](" << histogram_png << ")\n\n";
   o << "| coverage |";
   for (const FamilyReport& r : reports) o << " " << r.method << " |";
@@ -256,12 +273,13 @@ std::string familyMarkdown(const std::vector<FamilyReport>& reports, const std::
     o << "\n";
   }
   auto table = [&](const FamilyReport& r, const std::vector<std::size_t>& which) {
-    o << "| seed | coverage | wrong | points | truth edges | RMS (mm) | rerun | scene |\n|---|---|---|---|---|---|---|---|\n";
+    o << "| seed | coverage | wrong | points | truth edges | RMS (mm) | rerun | scene | reconstruction |\n"
+         "|---|---|---|---|---|---|---|---|---|\n";
     for (std::size_t i : which) {
       const SceneScore& s = r.scenes[i];
       o << "| " << s.seed << " | " << pct(s.coverage) << " | " << pct(s.wrong_ratio, 2) << " (" << s.wrong << ") | "
         << s.points << " | " << s.truth_edges << " | " << num(s.rms_mm, 2) << " | `" << rerun_command << " --method "
-        << r.method << " --scene-seed " << s.seed << "` | " << s.description << " |\n";
+        << r.method << " --scene-seed " << s.seed << "` | " << s.description << " | " << s.summary << " |\n";
     }
     o << "\n";
   };
@@ -282,7 +300,7 @@ std::string familyCsv(const std::vector<FamilyReport>& reports) {
   o << "method,seed,coverage,coverage_any,wrong_ratio,wrong,wrong_correspondence,wrong_order,points,truth_edges,"
        "truth_found,rms_mm,"
        "median_mm,rms_correct_mm,period_image_px,min_depth_mm,max_depth_mm,render_s,reconstruct_s,evaluate_s,"
-       "description\n";
+       "description,reconstruction\n";
   auto v = [](double x, int decimals) { return std::isfinite(x) ? num(x, decimals) : std::string("nan"); };
   for (const FamilyReport& r : reports)
     for (const SceneScore& s : r.scenes) {
@@ -292,7 +310,7 @@ std::string familyCsv(const std::vector<FamilyReport>& reports) {
         << s.points << "," << s.truth_edges << "," << s.truth_found << "," << v(s.rms_mm, 4) << "," << v(s.median_mm, 4) << "," << v(s.rms_correct_mm, 4)
         << "," << v(s.info.period_image_px, 2) << "," << v(w.min_depth_mm, 1) << "," << v(w.max_depth_mm, 1) << ","
         << v(s.render_s, 3) << "," << v(s.reconstruct_s, 4) << "," << v(s.evaluate_s, 3) << ","
-        << csvText(s.description) << "\n";
+        << csvText(s.description) << "," << csvText(s.summary) << "\n";
     }
   return o.str();
 }
@@ -310,7 +328,7 @@ cv::Mat drawCoverageHistogram(const std::vector<FamilyReport>& reports, cv::Size
     for (std::size_t c : r.distribution.coverage_histogram) top = std::max(top, c);
   }
   const std::size_t step = std::max<std::size_t>(1, (top + 4) / 5);
-  const double ymax = static_cast<double>(((top + step - 1) / step) * step);
+  const double ymax = static_cast<double>((top / step + 1) * step);  // headroom above the highest bar
   auto py = [&](double c) { return box.y + box.height - c / ymax * box.height; };
   for (double c = 0; c <= ymax + 1e-9; c += step) {
     cv::line(img, cv::Point2d(box.x, py(c)), cv::Point2d(box.x + box.width, py(c)), grid, 1);

@@ -96,8 +96,11 @@ struct FamilyDistribution {
   /// Percentiles interpolate linearly between order statistics.
   double median_coverage = 0, p5_coverage = 0;
   double median_wrong_ratio = 0, max_wrong_ratio = 0;
+  /// All wrong points over all points of the family: not swayed by scenes with a handful of points.
+  double pooled_wrong_ratio = 0;
   double median_rms_mm = SceneScore::kNaN;          ///< over scenes with points
   double median_rms_correct_mm = SceneScore::kNaN;
+  double median_render_s = 0, median_reconstruct_s = 0, median_evaluate_s = 0;
   /// Scenes per coverage bin [k/10, (k+1)/10), the last bin including 1.
   std::array<std::size_t, 10> coverage_histogram{};
   /// Indices into the scores, worst first (lowest coverage; highest wrong ratio; ties by seed).
