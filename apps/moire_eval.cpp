@@ -142,6 +142,7 @@ int run(const Options& o, const std::string& family_flags) {
       FamilyReport r;
       r.method = methods[m].name;
       r.first_seed = first;
+      r.family = params.family;
       r.scenes.push_back(std::move(scores[m]));
       r.distribution = summarize(r.scenes, params.worst_count);
       r.seconds = r.scenes.front().render_s + r.scenes.front().reconstruct_s + r.scenes.front().evaluate_s;
@@ -217,7 +218,7 @@ int main(int argc, char** argv) {
       std::cout << "moire_eval: the single-shot reconstruction on the random scene family.\n\n"
                    "  moire_eval --family 30 --seed 1 --method both --quick --report docs/family.md\n"
                    "  moire_eval --scene-seed 17 --quick --save-images /tmp/scene17\n\n"
-                << opts;
+                << opts << "\nThe family (--quick: 640x480 only): " << describeFamily(RandomFamilyParams()) << ".\n";
       return 0;
     }
     po::notify(vm);

@@ -127,6 +127,33 @@ void RandomFamilyParams::validate() const {
     throw ParameterError("random family: window widths (periods) must be positive");
 }
 
+std::string describeFamily(const RandomFamilyParams& p) {
+  auto range = [](double lo, double hi, int decimals) {
+    return lo == hi ? fixed(lo, decimals) : fixed(lo, decimals) + "–" + fixed(hi, decimals);
+  };
+  std::ostringstream o;
+  o << "images ";
+  for (std::size_t i = 0; i < p.image_sizes.size(); ++i)
+    o << (i ? ", " : "") << p.image_sizes[i].width << "x" << p.image_sizes[i].height;
+  o << " (focal " << range(p.min_focal_px, p.max_focal_px, 0) << " px), two parallel cameras "
+    << range(p.min_baseline_mm, p.max_baseline_mm, 0) << " mm apart, a stripe projector "
+    << range(p.min_projector_offset_mm, p.max_projector_offset_mm, 0)
+    << " mm to one side aimed at the scene centre (+-" << fixed(p.max_aim_error_deg, 0) << " deg), stripes "
+    << range(p.min_period_image_px, p.max_period_image_px, 0) << " px apart in the image (duty "
+    << range(p.min_duty, p.max_duty, 2) << "); " << range(p.min_objects, p.max_objects, 0)
+    << " planes (tilted up to " << fixed(p.max_plane_tilt_deg, 0) << " deg), boxes, cylinders and spheres at "
+    << range(p.min_depth_mm, p.max_depth_mm, 0) << " mm, a background plane behind them in "
+    << fixed(100 * p.background_probability, 0) << " % of the scenes; albedo " << range(p.min_albedo, p.max_albedo, 1)
+    << ", ambient " << range(p.min_ambient_gl, p.max_ambient_gl, 0) << " gl, camera blur "
+    << range(p.min_camera_blur_px, p.max_camera_blur_px, 1) << " px, read noise "
+    << range(p.min_read_noise_gl, p.max_read_noise_gl, 1) << " gl, projector level "
+    << range(p.min_projector_level_gl, p.max_projector_level_gl, 0) << " gl, " << p.supersampling << "x"
+    << p.supersampling << " rays per pixel; working range: a disparity window of "
+    << fixed(p.cameras_only_window_periods, 1) << " (cameras only) / " << fixed(p.stereo_moire_window_periods, 1)
+    << " (stereo-moire) stripe periods holding every depth the camera sees";
+  return o.str();
+}
+
 StereoMoireRig camerasOnly(const StereoMoireRig& rig) {
   StereoMoireRig r = rig;
   r.clearProjector();

@@ -110,6 +110,7 @@ FamilyDistribution summarize(const std::vector<SceneScore>& scores, std::size_t 
 
 struct FamilyReport {
   std::string method;
+  RandomFamilyParams family;  ///< the family the scenes were drawn from
   std::uint64_t first_seed = 0;
   std::vector<SceneScore> scenes;
   FamilyDistribution distribution;

@@ -117,6 +117,9 @@ struct RandomSceneInfo {
 SimulatedSetup makeRandomScene(std::uint64_t seed, const RandomFamilyParams& params = {},
                                RandomSceneInfo* info = nullptr);
 
+/// One paragraph saying what the family holds, from its ranges (for reports and --help).
+std::string describeFamily(const RandomFamilyParams& params);
+
 /// The cameras-only variant: the same rig without its projector (the images are still rendered
 /// with the projector; the reconstruction must then match the cameras alone).
 StereoMoireRig camerasOnly(const StereoMoireRig& rig);
