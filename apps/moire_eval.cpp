@@ -25,7 +25,7 @@ namespace {
 struct Options {
   long long family = 0, seed = 1, scene_seed = -1;  // signed: see option_checks.h
   std::string method = "both", report, csv, save_images;
-  bool quick = false, quiet = false, verbose = false;
+  bool quick = false, quiet = false, verbose = false, seed_given = false;
   int supersampling = 0;  // 0 = the family's
   double min_period = 0, max_period = 0;  // 0 = the family's
   long long worst = 5;
@@ -84,6 +84,7 @@ void requireParentFolder(const std::string& path, const std::string& option) {
 int run(const Options& o, const std::string& family_flags) {
   const bool one = o.scene_seed >= 0;
   if (one == (o.family > 0)) throw ParameterError("give either --family N (with --seed S) or --scene-seed K");
+  if (one && o.seed_given) throw ParameterError("--seed is the first seed of --family; one scene is --scene-seed K alone");
   if (!o.save_images.empty() && !one) throw ParameterError("--save-images needs --scene-seed K (one scene)");
   if (o.method != "stereo-moire" && o.method != "stripe-stereo" && o.method != "both")
     throw ParameterError("--method must be 'stereo-moire', 'stripe-stereo' or 'both', got '" + o.method + "'");
@@ -222,6 +223,7 @@ int main(int argc, char** argv) {
       return 0;
     }
     po::notify(vm);
+    o.seed_given = !vm["seed"].defaulted();
     // The family options, repeated in every rerun command of the report.
     flags << "moire_eval" << (o.quick ? " --quick" : "");
     if (vm.count("supersampling")) flags << " --supersampling " << o.supersampling;

@@ -129,7 +129,8 @@ TEST(RandomScenes, RangesOverTwoHundredSeeds) {
     EXPECT_LE(std::abs(C.x()), 350.0);
     EXPECT_LE(std::abs(C.z()), 40.0 + 1e-9);
     left_side += C.x() < 0;
-    const double aim_deg = std::acos(std::clamp(rig.projector().axis().dot((info.aim_point - C).normalized()), -1.0, 1.0)) * 180 / M_PI;
+    const double cos_aim = rig.projector().axis().dot((info.aim_point - C).normalized());
+    const double aim_deg = std::acos(std::clamp(cos_aim, -1.0, 1.0)) * 180 / M_PI;
     EXPECT_LE(aim_deg, 4.0 + 1e-6);
     // Stripes: period in the image at the scene centre, duty.
     const double period = measuredPeriodPx(rig, info.aim_point);
@@ -453,6 +454,7 @@ TEST(MoireEval, BadOptionsFailCleanly) {
   const Case cases[] = {
       {"--family 0", "--family must be >= 1"},
       {"--family 2 --scene-seed 1", "either --family"},
+      {"--scene-seed 1 --seed 4", "--scene-seed K alone"},
       {"", "either --family"},
       {"--family 2 --save-images " + d.file("x"), "--save-images needs --scene-seed"},
       {"--family 2 --method foo", "--method must be"},

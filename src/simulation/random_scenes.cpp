@@ -190,7 +190,8 @@ SimulatedSetup makeRandomScene(std::uint64_t seed, const RandomFamilyParams& p, 
   sp.reference_distance_mm = z0;
   sp.fringe_width_mm = info.period_image_px * z0 / sp.focal_px;
   const Eigen::Vector3d A(0.5 * sp.baseline_mm, 0, z0);
-  sp.projector_yaw_deg = std::atan2(A.x() - sp.projector_offset_mm, A.z() - sp.projector_depth_mm) / kDeg + aim_error_deg;
+  sp.projector_yaw_deg =
+      std::atan2(A.x() - sp.projector_offset_mm, A.z() - sp.projector_depth_mm) / kDeg + aim_error_deg;
   sp.projector_focal_px = 1000;  // probe; the final focal covers the view (below)
   info.scene_depth_mm = z0;
   info.aim_point = A;
@@ -231,7 +232,8 @@ SimulatedSetup makeRandomScene(std::uint64_t seed, const RandomFamilyParams& p, 
       const Eigen::Vector3d e1 = Eigen::Vector3d::UnitY().cross(n0).normalized(), e2 = n0.cross(e1);
       const Eigen::AngleAxisd T(tilt, std::cos(azimuth) * e1 + std::sin(azimuth) * e2);
       const Eigen::Vector3d t1 = T * e1, t2 = T * e2;
-      const Eigen::Vector3d pu = std::cos(spin) * t1 + std::sin(spin) * t2, pv = -std::sin(spin) * t1 + std::cos(spin) * t2;
+      const Eigen::Vector3d pu = std::cos(spin) * t1 + std::sin(spin) * t2;
+      const Eigen::Vector3d pv = -std::sin(spin) * t1 + std::cos(spin) * t2;
       s.scene.add(name, std::make_shared<PlaneShape>(c, pu, pv, hu, hv), albedo);
       o.kind = "plane";
       o.radius_mm = std::hypot(hu, hv);
@@ -358,7 +360,8 @@ SimulatedSetup makeRandomScene(std::uint64_t seed, const RandomFamilyParams& p, 
     << (sp.projector_depth_mm > 0 ? "+" : "") << fixed(sp.projector_depth_mm, 0) << " mm yaw "
     << fixed(sp.projector_yaw_deg, 1) << " deg, period " << fixed(info.period_image_px, 1) << " px (duty "
     << fixed(sp.duty, 2) << "); " << n_objects << (n_objects == 1 ? " object" : " objects") << " at "
-    << (n_objects == 1 ? fixed(z_obj_lo, 0) : fixed(z_obj_lo, 0) + "-" + fixed(z_obj_hi, 0)) << " mm (" << objects_text.str() << ")"
+    << (n_objects == 1 ? fixed(z_obj_lo, 0) : fixed(z_obj_lo, 0) + "-" + fixed(z_obj_hi, 0)) << " mm ("
+    << objects_text.str() << ")"
     << (background ? ", background tilted " + fixed(info.objects.back().tilt_deg, 0) + " deg" : std::string())
     << "; ambient " << fixed(im.ambient_level_gl, 0) << " gl, level " << fixed(im.projector_level_gl, 0)
     << " gl, blur " << fixed(im.camera_blur_px, 2) << " px, noise " << fixed(im.read_noise_gl, 1) << " gl";

@@ -5,7 +5,9 @@
 ///
 /// Scene `seed` is a pure function of (seed, RandomFamilyParams): the draws come from
 /// std::mt19937_64 (its output sequence is fixed by the C++ standard) through our own
-/// uniform mapping, never through std::*_distribution (implementation-defined output). The rig,
+/// uniform mapping, never through std::*_distribution (implementation-defined output); what is
+/// left to the platform is the last bit of the C library's sin/cos/exp/log, which the printed
+/// and rig-file values do not show (test_random_scenes pins seed 1). The rig,
 /// the objects, the imaging and the working ranges each draw from their own stream, always in
 /// the same order, so narrowing one range (RandomFamilyParams::quick()'s image size, a smaller
 /// period range) changes the values drawn from it and what follows from them, not the rest.
