@@ -40,11 +40,13 @@ set(MOIRE_PCL_SOURCES
   src/simulation/virtual_rig.cpp
   src/simulation/paper_scenes.cpp
   src/simulation/calibration_targets.cpp
+  src/simulation/random_scenes.cpp
   src/calibration/stereo_calibrator.cpp
   src/calibration/projector_calibrator.cpp
   src/evaluation/ground_truth_evaluator.cpp
   src/evaluation/disparity_comparison.cpp
   src/evaluation/paper_experiments.cpp
+  src/evaluation/family_evaluation.cpp
   src/evaluation/experiment_report.cpp
   src/measurement/plane_measurement.cpp
   src/measurement/cylinder_measurement.cpp
