@@ -19,7 +19,12 @@ StripeStereoReconstructor::StripeStereoReconstructor(const StereoMoireRig& rig, 
     : rig_(rig), params_(params) {
   if (!(params.min_depth_mm > 0) || !(params.max_depth_mm > params.min_depth_mm))
     throw ParameterError("working range must satisfy 0 < min_depth_mm < max_depth_mm");
-  if (params.max_candidates < 1 || params.max_candidates > 16) throw ParameterError("max_candidates must be in 1..16");
+  if (params.max_candidates < 1 || params.max_candidates > Workspace::kMax)
+    throw ParameterError("max_candidates must be in 1..16");
+  if (!(params.min_margin_edges >= 0) || !(params.margin_fraction >= 0) || params.min_votes < 1 ||
+      !(params.min_vote_share > 0.5 && params.min_vote_share <= 1) || params.propagation_passes < 0)
+    throw ParameterError("curve decisions: min_margin_edges, margin_fraction >= 0, min_votes >= 1, "
+                         "min_vote_share in (0.5, 1], propagation_passes >= 0");
   if (!(params.max_level_ratio >= 1)) throw ParameterError("max_level_ratio must be >= 1");
   rig_.validate();
   rect_ = StereoRectification(rig_, params.rectification);
@@ -30,6 +35,29 @@ StripeStereoReconstructor::StripeStereoReconstructor(const StereoMoireRig& rig, 
   d_max_ = fb / params.min_depth_mm - dcx_;
 }
 
+namespace {
+constexpr unsigned char kNoCandidate = 0, kAmbiguous = 1, kMatched = 2, kConflict = 3;
+}  // namespace
+
+void StripeStereoReconstructor::Side::setup(const StripeEdges& f, const StripeEdges& t, const EdgeCurves& fc,
+                                            const EdgeCurves& tc, double lo_px, double hi_px) {
+  from = &f;
+  to = &t;
+  from_curves = &fc;
+  to_curves = &tc;
+  lo = lo_px;
+  hi = hi_px;
+  const size_t N = static_cast<size_t>(f.rows()) * f.capacity();
+  cands.resize(N * Workspace::kMax);
+  ncand.resize(N);
+  partner.resize(N);
+  proposal.assign(N, -1);
+  fate.resize(N);
+  to_len.assign(tc.curveCount(), 0);
+  for (int v = 0; v < t.rows(); ++v)
+    for (int i = 0; i < t.count(v); ++i) ++to_len[tc.curve(static_cast<size_t>(v) * t.capacity() + i)];
+}
+
 void StripeStereoReconstructor::match(const cv::Mat& left_in, const cv::Mat& right_in, Workspace& ws) const {
   const cv::Size size = rect_.imageSize();
   rect_.checkPair(left_in, right_in);
@@ -38,13 +66,50 @@ void StripeStereoReconstructor::match(const cv::Mat& left_in, const cv::Mat& rig
   const StripeEdgeDetector detector(params_.edges);
   detector.detect(ws.left_, ws.left_edges_);
   detector.detect(ws.right_, ws.right_edges_);
+  ws.left_curves_.link(ws.left_edges_, params_.curves);
+  ws.right_curves_.link(ws.right_edges_, params_.curves);
 
   const int H = size.height, cap = ws.right_edges_.capacity();
-  if (ws.row_matches_.size() != static_cast<size_t>(H) * cap) ws.row_matches_.resize(static_cast<size_t>(H) * cap);
+  const size_t N = static_cast<size_t>(H) * cap;
+  // Both ways: right edges look for left partners in [x + d_min, x + d_max], left edges for
+  // right ones in [x - d_max, x - d_min]; a pair stands only when each side chose the other.
+  Side* sides[2] = {&ws.side_[0], &ws.side_[1]};
+  ws.side_[0].setup(ws.right_edges_, ws.left_edges_, ws.right_curves_, ws.left_curves_, d_min_, d_max_);
+  ws.side_[1].setup(ws.left_edges_, ws.right_edges_, ws.left_curves_, ws.right_curves_, -d_max_, -d_min_);
+  if (ws.row_matches_.size() != N) ws.row_matches_.resize(N);
   ws.row_count_.assign(H, 0);
   ws.row_stats_.assign(H, Stats{});
+  for (Side* sd : sides) {
+    cv::parallel_for_(cv::Range(0, H), [&](const cv::Range& r) {
+      for (int v = r.start; v < r.end; ++v) candidatesOfRow(v, *sd);
+    });
+    decideCurves(*sd, ws);
+  }
+  // Mutual choices only: a right curve that took a left curve the left side would not give it
+  // (its true partner undetected or occluded, and a neighbouring stripe left alone in the
+  // window) stays open.
+  Side& R = ws.side_[0];
+  const Side& L = ws.side_[1];
+  const int capL = ws.left_edges_.capacity();
+  for (int v = 0; v < H; ++v)
+    for (int j = 0; j < ws.right_edges_.count(v); ++j) {
+      const size_t e = static_cast<size_t>(v) * cap + j;
+      if (R.partner[e] < 0) continue;
+      if (L.partner[static_cast<size_t>(v) * capL + R.partner[e]] != j) {
+        R.partner[e] = -1;
+        R.fate[e] = kAmbiguous;
+      }
+    }
+  // Rows then carry mutual pairs into their undecided neighbours, and every newly decided curve
+  // is an anchor for the next pass.
+  for (int pass = 0; pass < params_.propagation_passes; ++pass) {
+    cv::parallel_for_(cv::Range(0, H), [&](const cv::Range& r) {
+      for (int v = r.start; v < r.end; ++v) proposeRow(v, ws);
+    });
+    if (acceptProposals(ws) == 0) break;
+  }
   cv::parallel_for_(cv::Range(0, H), [&](const cv::Range& r) {
-    for (int v = r.start; v < r.end; ++v) matchRow(v, ws);
+    for (int v = r.start; v < r.end; ++v) finishRow(v, ws);
   });
   ws.matches_.clear();
   Stats s;
@@ -55,154 +120,236 @@ void StripeStereoReconstructor::match(const cv::Mat& left_in, const cv::Mat& rig
     s.no_candidate += ws.row_stats_[v].no_candidate;
     s.conflicts += ws.row_stats_[v].conflicts;
   }
-  if (params_.continuity_rows > 0) s.conflicts += enforceContinuity(ws);
   s.left_edges = ws.left_edges_.total();
   s.right_edges = ws.right_edges_.total();
   s.matched = ws.matches_.size();
   ws.stats_ = s;
 }
 
-void StripeStereoReconstructor::matchRow(int v, Workspace& ws) const {
-  const StripeEdge* le = ws.left_edges_.row(v);
-  const StripeEdge* re = ws.right_edges_.row(v);
-  const int nl = ws.left_edges_.count(v), nr = ws.right_edges_.count(v);
-  const int cap = ws.right_edges_.capacity();
-  Stats& st = ws.row_stats_[v];
-  ws.row_count_[v] = 0;
-  if (nl == 0 || nr == 0) return;
-  constexpr int kMax = 16;
-  const int maxc = params_.max_candidates;
+void StripeStereoReconstructor::candidatesOfRow(int v, Side& sd) const {
+  const StripeEdge* le = (*sd.to).row(v);
+  const StripeEdge* re = (*sd.from).row(v);
+  const int nl = (*sd.to).count(v), nr = (*sd.from).count(v);
+  const size_t base = static_cast<size_t>(v) * (*sd.from).capacity();
   const float ratio = static_cast<float>(params_.max_level_ratio);
-  // Candidates per right edge (left indices), and the resolved partner (-1: none yet); per-thread
-  // buffers that only grow, so rows allocate nothing once warm.
-  thread_local std::vector<std::array<int, kMax>> cands;
-  thread_local std::vector<int> ncand, partner;
-  if (cands.size() < static_cast<size_t>(nr)) {
-    cands.resize(nr);
-    ncand.resize(nr);
-    partner.resize(nr);
-  }
-  // Left-right check: how many right edges each left edge could pair with. A pair is an anchor
-  // only when it is the one candidate both ways, counted on geometry alone (type and window):
-  // the intensity check may veto a pair but must not make one unique by removing the true
-  // partner (a stripe clipped differently in the two images, at the border of the lit area).
-  thread_local std::vector<int> rcount;
-  thread_local std::vector<int> ngeom;
-  if (rcount.size() < static_cast<size_t>(nl)) rcount.resize(nl);
-  if (ngeom.size() < static_cast<size_t>(nr)) ngeom.resize(nr);
-  std::fill(rcount.begin(), rcount.begin() + nl, 0);
   for (int j = 0; j < nr; ++j) {
-    ncand[j] = 0;
-    ngeom[j] = 0;
-    partner[j] = -1;
+    const size_t e = base + j;
+    int* cand = sd.cands.data() + e * Workspace::kMax;
+    int n = 0, geometric = 0;
     const StripeEdge& er = re[j];
-    const double lo = er.x + d_min_, hi = er.x + d_max_;
-    const StripeEdge* it = std::lower_bound(le, le + nl, lo, [](const StripeEdge& e, double x) { return e.x < x; });
+    const double lo = er.x + sd.lo, hi = er.x + sd.hi;
+    const StripeEdge* it = std::lower_bound(le, le + nl, lo, [](const StripeEdge& a, double x) { return a.x < x; });
     for (int i = static_cast<int>(it - le); i < nl && le[i].x <= hi; ++i) {
       const StripeEdge& el = le[i];
       if (el.type != er.type) continue;
-      ++ngeom[j];
-      ++rcount[i];
+      ++geometric;
+      // The paper's intensity check: a Lambertian point looks alike from both cameras.
       if (el.contrast > ratio * er.contrast || er.contrast > ratio * el.contrast || el.bright > ratio * er.bright ||
           er.bright > ratio * el.bright)
         continue;
-      if (ncand[j] < kMax) cands[j][ncand[j]] = i;
-      ++ncand[j];
+      if (n < Workspace::kMax) cand[n++] = i;
     }
+    sd.ncand[e] = geometric > params_.max_candidates ? -1 : n;
+    sd.partner[e] = -1;
+    sd.fate[e] = n > 0 ? kAmbiguous : kNoCandidate;
   }
-  for (int j = 0; j < nr; ++j)
-    if (ngeom[j] == 1 && ncand[j] == 1 && rcount[cands[j][0]] == 1) partner[j] = cands[j][0];
-  // Neighbour evidence: an ambiguous edge takes the candidate whose disparity continues its
-  // nearest resolved neighbours' along the row (a surface is continuous between neighbouring
-  // stripes), when that candidate is within a quarter of the candidates' spacing (one stripe
-  // period) of them and the neighbours on both sides agree; otherwise it stays open.
-  auto disp = [&](int j, int i) { return le[i].x - re[j].x; };
-  for (bool changed = true; changed;) {
-    changed = false;
-    for (int j = 0; j < nr; ++j) {
-      if (partner[j] >= 0 || ncand[j] < 1 || ncand[j] > maxc) continue;
-      const int nc = std::min(ncand[j], kMax);
-      // One stripe period: the spacing of this edge's candidates, or with a single candidate the
-      // distance from it to the nearest same-type edge of the left row.
-      float spacing = 1e9f;
-      for (int c = 1; c < nc; ++c) spacing = std::min(spacing, disp(j, cands[j][c]) - disp(j, cands[j][c - 1]));
-      if (nc == 1) {
-        const int i = cands[j][0];
-        for (int k = std::max(0, i - 3); k < std::min(nl, i + 4); ++k)
-          if (k != i && le[k].type == le[i].type) spacing = std::min(spacing, std::abs(le[k].x - le[i].x));
+}
+
+size_t StripeStereoReconstructor::decideCurves(Side& sd, Workspace& ws) const {
+  const StripeEdges& RE = (*sd.from);
+  const int H = RE.rows(), cap = RE.capacity();
+  size_t decided = 0;
+  auto open = [&](int e) { return sd.ncand[e] > 0 && sd.partner[e] < 0; };
+  for (int v = 0; v < H; ++v)
+    for (int j = 0; j < RE.count(v); ++j) {
+      const size_t head = static_cast<size_t>(v) * cap + j;
+      if ((*sd.from_curves).up(head) >= 0) continue;
+      ws.chain_.clear();
+      for (int r = v, k = j; k >= 0; ++r) {
+        const size_t e = static_cast<size_t>(r) * cap + k;
+        ws.chain_.push_back(static_cast<int>(e));
+        k = r + 1 < H ? (*sd.from_curves).down(e) : -1;
       }
-      if (!(spacing < 1e8f)) continue;
-      // Resolved neighbours along the row, no farther than 1.5 periods: beyond that the surface
-      // between them is not known to be continuous.
-      int kl = -1, kr = -1;
-      for (int k = j - 1; k >= 0 && kl < 0; --k)
-        if (partner[k] >= 0) kl = k;
-      for (int k = j + 1; k < nr && kr < 0; ++k)
-        if (partner[k] >= 0) kr = k;
-      if (kl >= 0 && re[j].x - re[kl].x > 1.5f * spacing) kl = -1;
-      if (kr >= 0 && re[kr].x - re[j].x > 1.5f * spacing) kr = -1;
-      int pick = -2;  // -2: no evidence yet, -1: conflicting evidence
-      for (int k : {kl, kr}) {
-        if (k < 0) continue;
-        const float dk = disp(k, partner[k]);
-        int best = -1;
-        float bd = 1e9f;
-        for (int c = 0; c < nc; ++c) {
-          const float e = std::abs(disp(j, cands[j][c]) - dk);
-          if (e < bd) {
-            bd = e;
-            best = cands[j][c];
+      const int n = static_cast<int>(ws.chain_.size());
+      // Runs of open edges along the curve, decided one by one; a decided run's unexplained
+      // edges form new runs, decided in a second round.
+      for (int round = 0; round < 2; ++round) {
+        const size_t before = decided;
+        for (int a = 0; a < n;) {
+          if (!open(ws.chain_[a])) {
+            ++a;
+            continue;
           }
+          int b = a;
+          while (b < n && open(ws.chain_[b])) ++b;
+          decideRun(sd, ws, ws.chain_.data() + a, b - a, decided);
+          a = b;
         }
-        const int vote = bd <= 0.25f * spacing ? best : -1;
-        pick = pick == -2 ? vote : (pick == vote ? pick : -1);
+        if (decided == before) break;
       }
-      if (pick >= 0) {
-        partner[j] = pick;
-        changed = true;
-      }
+    }
+  return decided;
+}
+
+void StripeStereoReconstructor::decideRun(Side& sd, Workspace& ws, const int* edges, int n, size_t& decided) const {
+  const int capF = sd.from->capacity(), capT = sd.to->capacity();
+  auto& votes = ws.votes_;
+  votes.clear();
+  for (int q = 0; q < n; ++q) {
+    const int e = edges[q], v = e / capF;
+    const int* cand = sd.cands.data() + static_cast<size_t>(e) * Workspace::kMax;
+    for (int c = 0; c < sd.ncand[e]; ++c) {
+      const int C = sd.to_curves->curve(static_cast<size_t>(v) * capT + cand[c]);
+      auto it = std::find_if(votes.begin(), votes.end(), [&](const Workspace::Vote& x) { return x.curve == C; });
+      if (it == votes.end()) votes.push_back({C, 1});
+      else ++it->n;
     }
   }
-  // Uniqueness, then order (C2): partners of increasing right edges increase.
-  // (-1: unresolved, -2: dropped here; each dropped edge is counted once.)
-  for (int j = 0; j < nr; ++j) {
-    if (partner[j] == -1) {
-      (ncand[j] == 0 ? st.no_candidate : st.ambiguous)++;
-      continue;
+  if (votes.empty()) return;
+  // Rows a curve of the other image explains, less half the rows it has that this run does not
+  // explain: the true partner spans the same rows (it ends at the same object and shadow
+  // boundaries), a neighbouring stripe's curve generally does not.
+  auto gain = [&](const Workspace::Vote& x) { return x.n - 0.5 * std::max(0, sd.to_len[x.curve] - x.n); };
+  int best = 0;
+  for (int k = 1; k < static_cast<int>(votes.size()); ++k)
+    if (gain(votes[k]) > gain(votes[best])) best = k;
+  double second = 0.0;  // "no partner" is always a runner-up
+  for (int k = 0; k < static_cast<int>(votes.size()); ++k)
+    if (k != best) second = std::max(second, gain(votes[k]));
+  const auto B = votes[best];
+  if (B.n < 2 || gain(B) - second < std::max(params_.min_margin_edges, params_.margin_fraction * B.n)) return;
+  for (int q = 0; q < n; ++q) {
+    const int e = edges[q], v = e / capF;
+    const int* cand = sd.cands.data() + static_cast<size_t>(e) * Workspace::kMax;
+    for (int c = 0; c < sd.ncand[e]; ++c)
+      if (sd.to_curves->curve(static_cast<size_t>(v) * capT + cand[c]) == B.curve) {
+        sd.partner[e] = cand[c];
+        sd.fate[e] = kMatched;
+        break;
+      }
+  }
+  ++decided;
+}
+
+void StripeStereoReconstructor::proposeRow(int v, Workspace& ws) const {
+  Side& sd = ws.side_[0];
+  // Between two decided pairs (ja -> ia, jb -> ib) of the row, with the same number and type
+  // sequence of edges between them in both images, the undecided ones pair in order.
+  const StripeEdge* le = (*sd.to).row(v);
+  const StripeEdge* re = (*sd.from).row(v);
+  const int nr = (*sd.from).count(v);
+  const size_t base = static_cast<size_t>(v) * (*sd.from).capacity();
+  int ja = -1;
+  for (int jb = 0; jb < nr; ++jb) {
+    if (sd.partner[base + jb] < 0) continue;
+    if (ja >= 0 && jb - ja > 1) {
+      const int ia = sd.partner[base + ja], ib = sd.partner[base + jb];
+      const int gap = jb - ja - 1;
+      bool same = ib - ia - 1 == gap;
+      for (int t = 1; same && t <= gap; ++t) same = re[ja + t].type == le[ia + t].type;
+      for (int t = 1; same && t <= gap; ++t) {
+        const size_t e = base + ja + t;
+        const int* cand = sd.cands.data() + e * Workspace::kMax;
+        for (int c = 0; c < std::max(0, sd.ncand[e]); ++c)
+          if (cand[c] == ia + t) sd.proposal[e] = ia + t;
+      }
     }
+    ja = jb;
+  }
+}
+
+size_t StripeStereoReconstructor::acceptProposals(Workspace& ws) const {
+  Side& sd = ws.side_[0];
+  const StripeEdges& RE = (*sd.from);
+  const int H = RE.rows(), cap = RE.capacity(), capL = (*sd.to).capacity();
+  size_t decided = 0;
+  auto& votes = ws.votes_;
+  for (int v = 0; v < H; ++v)
+    for (int j = 0; j < RE.count(v); ++j) {
+      const size_t head = static_cast<size_t>(v) * cap + j;
+      if ((*sd.from_curves).up(head) >= 0) continue;
+      ws.chain_.clear();
+      for (int r = v, k = j; k >= 0; ++r) {
+        const size_t e = static_cast<size_t>(r) * cap + k;
+        ws.chain_.push_back(static_cast<int>(e));
+        k = r + 1 < H ? (*sd.from_curves).down(e) : -1;
+      }
+      votes.clear();
+      int total = 0;
+      for (int e : ws.chain_) {
+        if (sd.partner[e] >= 0 || sd.proposal[e] < 0) continue;
+        const int L = (*sd.to_curves).curve(static_cast<size_t>(e / cap) * capL + sd.proposal[e]);
+        auto it = std::find_if(votes.begin(), votes.end(), [&](const Workspace::Vote& x) { return x.curve == L; });
+        if (it == votes.end()) votes.push_back({L, 1});
+        else ++it->n;
+        ++total;
+      }
+      for (int e : ws.chain_) sd.proposal[e] = -1;
+      if (votes.empty()) continue;
+      const auto B = *std::max_element(votes.begin(), votes.end(),
+                                       [](const Workspace::Vote& a, const Workspace::Vote& b) { return a.n < b.n; });
+      if (B.n < params_.min_votes || B.n < params_.min_vote_share * total) continue;
+      for (int e : ws.chain_) {
+        if (sd.partner[e] >= 0) continue;
+        const int* cand = sd.cands.data() + static_cast<size_t>(e) * Workspace::kMax;
+        for (int c = 0; c < std::max(0, sd.ncand[e]); ++c)
+          if ((*sd.to_curves).curve(static_cast<size_t>(e / cap) * capL + cand[c]) == B.curve) {
+            sd.partner[e] = cand[c];
+            sd.fate[e] = kMatched;
+            break;
+          }
+      }
+      ++decided;
+    }
+  return decided;
+}
+
+void StripeStereoReconstructor::finishRow(int v, Workspace& ws) const {
+  Side& sd = ws.side_[0];
+  const StripeEdge* le = (*sd.to).row(v);
+  const StripeEdge* re = (*sd.from).row(v);
+  const int nr = (*sd.from).count(v), cap = (*sd.from).capacity();
+  const size_t base = static_cast<size_t>(v) * cap;
+  int* partner = sd.partner.data() + base;
+  unsigned char* fate = sd.fate.data() + base;
+  Stats& st = ws.row_stats_[v];
+  // Uniqueness: a left edge claimed by two right edges is trusted for neither.
+  for (int j = 0; j < nr; ++j) {
     if (partner[j] < 0) continue;
-    const int p = partner[j];
     bool shared = false;
     for (int k = j + 1; k < nr; ++k)
-      if (partner[k] == p) {
-        partner[k] = -2;
-        ++st.conflicts;
+      if (partner[k] == partner[j]) {
+        partner[k] = -1;
+        fate[k] = kConflict;
         shared = true;
       }
     if (shared) {
-      partner[j] = -2;
-      ++st.conflicts;
+      partner[j] = -1;
+      fate[j] = kConflict;
     }
   }
-  int last = -1, last_j = -1;
+  // Order (C2): partners of increasing right edges increase; both of a crossing pair go.
+  int last_j = -1;
   for (int j = 0; j < nr; ++j) {
     if (partner[j] < 0) continue;
-    if (partner[j] <= last) {
-      partner[j] = -2;
-      if (last_j >= 0 && partner[last_j] >= 0) {
-        partner[last_j] = -2;
-        ++st.conflicts;
-      }
-      ++st.conflicts;
+    if (last_j >= 0 && partner[j] <= partner[last_j]) {
+      partner[j] = partner[last_j] = -1;
+      fate[j] = fate[last_j] = kConflict;
+      last_j = -1;
       continue;
     }
-    last = partner[j];
     last_j = j;
   }
-  EdgeMatch* out = ws.row_matches_.data() + static_cast<size_t>(v) * cap;
+  EdgeMatch* out = ws.row_matches_.data() + base;
   int n = 0;
   const double fx = rect_.fx(), fy = rect_.fy(), B = rect_.baseline();
-  for (int j = 0; j < nr && n < cap; ++j) {
+  for (int j = 0; j < nr; ++j) {
+    switch (fate[j]) {
+      case kNoCandidate: ++st.no_candidate; break;
+      case kAmbiguous: ++st.ambiguous; break;
+      case kConflict: ++st.conflicts; break;
+      default: break;
+    }
     if (partner[j] < 0) continue;
     const StripeEdge& el = le[partner[j]];
     const double d = el.x - re[j].x + dcx_;
@@ -219,52 +366,6 @@ void StripeStereoReconstructor::matchRow(int v, Workspace& ws) const {
     m.point_mm = P.cast<float>();
   }
   ws.row_count_[v] = n;
-}
-
-size_t StripeStereoReconstructor::enforceContinuity(Workspace& ws) const {
-  std::vector<EdgeMatch>& m = ws.matches_;
-  // Along an edge curve (same right-image column within 2 px in nearby rows) disparity changes
-  // slowly; a match half a stripe period or more off its neighbours' median took a wrong stripe.
-  const int H = rect_.imageSize().height, R = params_.continuity_rows;
-  std::vector<size_t>& begin = ws.row_begin_;
-  begin.assign(H + 1, m.size());
-  for (size_t i = m.size(); i-- > 0;) begin[m[i].row] = i;
-  for (int v = H - 1; v >= 0; --v)
-    if (begin[v] == m.size() || begin[v] > begin[v + 1]) begin[v] = begin[v + 1];
-  std::vector<char>& drop = ws.drop_;
-  drop.assign(m.size(), 0);
-  std::vector<float>& d = ws.disparities_;
-  for (size_t i = 0; i < m.size(); ++i) {
-    const int v = m[i].row;
-    d.clear();
-    for (int r = std::max(0, v - R); r <= std::min(H - 1, v + R); ++r) {
-      if (r == v) continue;
-      for (size_t k = begin[r]; k < begin[r + 1]; ++k)
-        if (std::abs(m[k].x_right - m[i].x_right) <= 2.0f) d.push_back(m[k].x_left - m[k].x_right);
-    }
-    if (d.size() < 2) continue;
-    std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
-    // The stripe period here: the distance to the nearest other same-type edge in the left row.
-    const StripeEdge* le = ws.left_edges_.row(v);
-    const int nl = ws.left_edges_.count(v);
-    const int self = static_cast<int>(
-        std::lower_bound(le, le + nl, m[i].x_left, [](const StripeEdge& e, float x) { return e.x < x; }) - le);
-    float period = 1e9f;
-    for (int k = std::max(0, self - 3); k < std::min(nl, self + 4); ++k)
-      if (k != self && self < nl && le[k].type == le[self].type) period = std::min(period, std::abs(le[k].x - m[i].x_left));
-    const float di = m[i].x_left - m[i].x_right;
-    if (period < 1e8f && std::abs(di - d[d.size() / 2]) > 0.5f * period) drop[i] = 1;
-  }
-  size_t kept = 0, dropped = 0;
-  for (size_t i = 0; i < m.size(); ++i) {
-    if (drop[i]) {
-      ++dropped;
-      continue;
-    }
-    m[kept++] = m[i];
-  }
-  m.resize(kept);
-  return dropped;
 }
 
 template <typename PointT>
