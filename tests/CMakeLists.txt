@@ -58,6 +58,7 @@ add_dependencies(test_real_data moire_dataset)
 moire_test(test_io_robustness TIMEOUT 10)
 moire_test(test_random_scenes)
 add_dependencies(test_random_scenes moire_eval moire_scan)
+moire_test(test_family_quality)
 
 # Command lines that must be refused: a clean non-zero exit (EXIT: the exact code; a crash has
 # none), a clear message (the regex), no run over a few seconds (the TIMEOUT) and, with LEAVES_NO,

@@ -1,0 +1,37 @@
+// The correspondence on a quick subset of the random scene family (CI): ten 640x480 scenes drawn
+// from seeds 1-10, both methods on the same frames. The bounds guard what the per-curve order
+// assignment measured when it landed (stereo-moire: median coverage 90.3 %, 5th percentile
+// 73.8 %, worst scene 1.28 % wrong, 0.48 % of all points; stripe stereo: median 72.1 %, 13.9 %
+// of all points wrong), with a margin for other compilers' rounding. They are NOT the issue's
+// targets (median 97 %, <= 0.5 % wrong in every scene), which are not met yet: see
+// docs/architecture.md, "Known limits".
+#include "moire_pcl/evaluation/family_evaluation.h"
+
+#include <gtest/gtest.h>
+
+#include <cstdio>
+
+using namespace moire_pcl;
+
+TEST(FamilyQuality, QuickSubsetOfTheFamily) {
+  using Method = SingleShotReconstructor::Method;
+  FamilyEvaluationParams p;
+  p.family = RandomFamilyParams::quick();
+  const std::vector<FamilyReport> r =
+      evaluateFamily(1, 10, {singleShotMethod(Method::StereoMoire), singleShotMethod(Method::StripeStereo)}, p);
+  ASSERT_EQ(r.size(), 2u);
+  for (const FamilyReport& f : r) {
+    const FamilyDistribution& d = f.distribution;
+    std::printf("%-13s coverage median %.1f %%, p5 %.1f %%; wrong median %.2f %%, max %.2f %%, pooled %.2f %%\n",
+                f.method.c_str(), 100 * d.median_coverage, 100 * d.p5_coverage, 100 * d.median_wrong_ratio,
+                100 * d.max_wrong_ratio, 100 * d.pooled_wrong_ratio);
+  }
+  const FamilyDistribution& sm = r[0].distribution;
+  EXPECT_GE(sm.median_coverage, 0.87);
+  EXPECT_GE(sm.p5_coverage, 0.70);
+  EXPECT_LE(sm.max_wrong_ratio, 0.02);
+  EXPECT_LE(sm.pooled_wrong_ratio, 0.008);
+  const FamilyDistribution& ss = r[1].distribution;
+  EXPECT_GE(ss.median_coverage, 0.65);
+  EXPECT_LE(ss.pooled_wrong_ratio, 0.17);
+}
