@@ -34,6 +34,8 @@ void EdgeCurves::link(const StripeEdges& edges, const EdgeCurveParams& p) {
   if (!(p.link_fraction > 0 && p.link_fraction <= 0.5) || !(p.max_link_px > 0))
     throw ParameterError("curve linking: link_fraction in (0, 0.5], max_link_px > 0");
   const int H = edges.rows(), cap = edges.capacity();
+  rows_ = H;
+  cap_ = cap;
   const std::size_t N = static_cast<std::size_t>(H) * cap;
   up_.assign(N, -1);
   down_.assign(N, -1);
@@ -69,6 +71,15 @@ void EdgeCurves::link(const StripeEdges& edges, const EdgeCurveParams& p) {
         k = r + 1 < H ? down_[f] : -1;
       }
     }
+}
+
+void EdgeCurves::curveFrom(std::size_t head, std::vector<int>& out) const {
+  out.clear();
+  for (int r = static_cast<int>(head / cap_), k = static_cast<int>(head % cap_); k >= 0; ++r) {
+    const std::size_t e = static_cast<std::size_t>(r) * cap_ + k;
+    out.push_back(static_cast<int>(e));
+    k = r + 1 < rows_ ? down_[e] : -1;
+  }
 }
 
 }  // namespace moire_pcl

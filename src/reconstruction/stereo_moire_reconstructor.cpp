@@ -324,12 +324,7 @@ size_t StereoMoireReconstructor::assignOrders(Workspace& ws, const Noise& noise,
       const size_t head = static_cast<size_t>(v) * cap + j;
       if (ws.curves_.up(head) >= 0) continue;
       // The curve starting here, row by row.
-      ws.chain_.clear();
-      for (int r = v, k = j; k >= 0; ++r) {
-        const size_t e = static_cast<size_t>(r) * cap + k;
-        ws.chain_.push_back(static_cast<int>(e));
-        k = r + 1 < H ? ws.curves_.down(e) : -1;
-      }
+      ws.curves_.curveFrom(head, ws.chain_);
       const int n = static_cast<int>(ws.chain_.size());
       for (int e : ws.chain_)
         if (ws.fate_[e] != kOutOfRange) ws.fate_[e] = ws.ncand_[e] ? kUnconfirmed : ws.fate_[e];

@@ -164,12 +164,7 @@ size_t StripeStereoReconstructor::decideCurves(Side& sd, Workspace& ws) const {
     for (int j = 0; j < RE.count(v); ++j) {
       const size_t head = static_cast<size_t>(v) * cap + j;
       if ((*sd.from_curves).up(head) >= 0) continue;
-      ws.chain_.clear();
-      for (int r = v, k = j; k >= 0; ++r) {
-        const size_t e = static_cast<size_t>(r) * cap + k;
-        ws.chain_.push_back(static_cast<int>(e));
-        k = r + 1 < H ? (*sd.from_curves).down(e) : -1;
-      }
+      (*sd.from_curves).curveFrom(head, ws.chain_);
       const int n = static_cast<int>(ws.chain_.size());
       // Runs of open edges along the curve, decided one by one; a decided run's unexplained
       // edges form new runs, decided in a second round.
@@ -268,12 +263,7 @@ size_t StripeStereoReconstructor::acceptProposals(Workspace& ws) const {
     for (int j = 0; j < RE.count(v); ++j) {
       const size_t head = static_cast<size_t>(v) * cap + j;
       if ((*sd.from_curves).up(head) >= 0) continue;
-      ws.chain_.clear();
-      for (int r = v, k = j; k >= 0; ++r) {
-        const size_t e = static_cast<size_t>(r) * cap + k;
-        ws.chain_.push_back(static_cast<int>(e));
-        k = r + 1 < H ? (*sd.from_curves).down(e) : -1;
-      }
+      (*sd.from_curves).curveFrom(head, ws.chain_);
       votes.clear();
       int total = 0;
       for (int e : ws.chain_) {

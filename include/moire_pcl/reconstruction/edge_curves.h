@@ -33,9 +33,13 @@ class EdgeCurves {
   int curveCount() const { return count_; }
   /// Curves of two or more edges.
   int linkedCurveCount() const { return linked_; }
+  /// The edges of the curve that starts at `head` (an edge with up(head) < 0), row by row, as
+  /// flat indices, into `out` (cleared first).
+  void curveFrom(std::size_t head, std::vector<int>& out) const;
 
  private:
   std::vector<int> up_, down_, id_;
+  int rows_ = 0, cap_ = 0;
   int count_ = 0, linked_ = 0;
 };
 
