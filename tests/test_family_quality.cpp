@@ -1,8 +1,8 @@
 // The correspondence on a quick subset of the random scene family (CI): ten 640x480 scenes drawn
 // from seeds 1-10, both methods on the same frames. The bounds guard what the per-curve order
-// assignment measured when it landed (stereo-moire: median coverage 90.3 %, 5th percentile
-// 73.8 %, worst scene 1.28 % wrong, 0.48 % of all points; stripe stereo: median 72.1 %, 13.9 %
-// of all points wrong), with a margin for other compilers' rounding. They are NOT the issue's
+// assignment measured when it landed (stereo-moire: median coverage 92.0 %, 5th percentile
+// 74.3 %, worst scene 1.35 % wrong, 0.24 % of all points; stripe stereo: median 54.3 %, 3.3 %
+// of all points wrong, 10.6 % in the worst scene), with a margin. They are NOT the issue's
 // targets (median 97 %, <= 0.5 % wrong in every scene), which are not met yet: see
 // docs/architecture.md, "Known limits".
 #include "moire_pcl/evaluation/family_evaluation.h"
@@ -32,6 +32,7 @@ TEST(FamilyQuality, QuickSubsetOfTheFamily) {
   EXPECT_LE(sm.max_wrong_ratio, 0.02);
   EXPECT_LE(sm.pooled_wrong_ratio, 0.008);
   const FamilyDistribution& ss = r[1].distribution;
-  EXPECT_GE(ss.median_coverage, 0.65);
-  EXPECT_LE(ss.pooled_wrong_ratio, 0.17);
+  EXPECT_GE(ss.median_coverage, 0.50);
+  EXPECT_LE(ss.pooled_wrong_ratio, 0.05);
+  EXPECT_LE(ss.max_wrong_ratio, 0.13);
 }

@@ -142,7 +142,10 @@ TEST(RealData, SingleShotBit6AndBit7CamerasOnly) {
                 "normal %.3f deg off\n",
                 shot, ws.stats().matched, 100 * a.withinRatio(), a.order_errors, 1e3 * plane.rms_m,
                 angleDeg(plane.coefficients, f.gray_plane.coefficients));
-    EXPECT_GT(ws.stats().matched, 4000u);
+    // A third to three quarters of the ~12 000 visible edges per shot: the per-curve decision
+    // (margin_fraction 0.5) leaves near-ties out; when it landed bit6 gave 3584 points, the
+    // others 5235-8789, all of them within 1 px.
+    EXPECT_GT(ws.stats().matched, 3000u);
     EXPECT_GT(a.compared, ws.stats().matched * 8 / 10);
     EXPECT_GE(a.withinRatio(), 0.95);
     EXPECT_EQ(a.order_errors, 0u);
@@ -169,7 +172,7 @@ TEST(RealData, WideWindowLeavesAmbiguousEdgesOutNotWrong) {
   // Six stripe periods of window: almost nothing is unambiguous, and nothing is guessed.
   EXPECT_EQ(a.order_errors, 0u);
   EXPECT_GT(ws.stats().ambiguous, ws.stats().right_edges / 2);
-  EXPECT_GE(a.withinRatio(), 0.95);
+  if (ws.stats().matched > 0) EXPECT_GE(a.withinRatio(), 0.95);  // none at all is leaving them out
 }
 
 TEST(RealData, NormalisedShotWorksToo) {
@@ -183,7 +186,7 @@ TEST(RealData, NormalisedShotWorksToo) {
   const StereoFrame frame = f.layout.shot(kRoot, "bit6", /*normalize=*/true);
   rec.match(frame.left[0], frame.right[0], ws);
   const DisparityAgreement a = compareWithDisparity(ws.matches(), f.gray_disparity);
-  EXPECT_GT(ws.stats().matched, 4000u);
+  EXPECT_GT(ws.stats().matched, 3000u);
   EXPECT_GE(a.withinRatio(), 0.95);
   EXPECT_EQ(a.order_errors, 0u);
 }

@@ -52,18 +52,24 @@ inline double plateau(const T* I, int lo, int hi) {
   return s / (hi - lo + 1);
 }
 
-// Robust noise estimate from second differences (Gaussian noise: var(d2) = 6 sigma^2), on a
-// sample of rows; edges are a small fraction of the samples and the median ignores them. For
+// Robust noise estimate from second differences (Gaussian noise: var(d2) = 6 sigma^2), taken
+// *down the columns* on a sample of rows: the stripes run down the image, so vertical differences
+// see noise, not the pattern, even with stripes of a few pixels (where horizontal differences
+// would be mostly edge). Slanted edges and silhouettes are a small fraction of the samples and
+// the median ignores them. For
 // 8-bit images |d2| is an integer, so the median is interpolated within its histogram bin
 // (grouped median); otherwise quantisation would round the estimate by up to 25 %.
 double noiseMAD8(const cv::Mat& img) {
-  const int rows = std::min(img.rows, 16), W = img.cols;  // 16 rows: ~10^4 samples
+  const int rows = std::min(img.rows - 2, 16), W = img.cols;  // 16 rows: ~10^4 samples
   std::array<int, 1021> hist{};
   long total = 0;
   for (int i = 0; i < rows; ++i) {
-    const std::uint8_t* I = img.ptr<std::uint8_t>(static_cast<int>((i + 0.5) * img.rows / rows));
-    for (int x = 1; x + 1 < W; ++x) ++hist[std::abs(int(I[x + 1]) - 2 * int(I[x]) + int(I[x - 1]))];
-    total += W - 2;
+    const int v = 1 + static_cast<int>((i + 0.5) * (img.rows - 2) / rows);
+    const std::uint8_t* A = img.ptr<std::uint8_t>(v - 1);
+    const std::uint8_t* I = img.ptr<std::uint8_t>(v);
+    const std::uint8_t* B = img.ptr<std::uint8_t>(v + 1);
+    for (int x = 0; x < W; ++x) ++hist[std::abs(int(A[x]) - 2 * int(I[x]) + int(B[x]))];
+    total += W;
   }
   if (total == 0) return 0.0;
   const double half = 0.5 * total;
@@ -81,11 +87,14 @@ double noiseMAD8(const cv::Mat& img) {
 }
 
 double noiseMAD16(const cv::Mat& img, std::vector<float>& buf) {
-  const int rows = std::min(img.rows, 16), W = img.cols;
+  const int rows = std::min(img.rows - 2, 16), W = img.cols;
   buf.clear();
   for (int i = 0; i < rows; ++i) {
-    const std::uint16_t* I = img.ptr<std::uint16_t>(static_cast<int>((i + 0.5) * img.rows / rows));
-    for (int x = 1; x + 1 < W; ++x) buf.push_back(std::abs(float(I[x + 1]) - 2.0f * float(I[x]) + float(I[x - 1])));
+    const int v = 1 + static_cast<int>((i + 0.5) * (img.rows - 2) / rows);
+    const std::uint16_t* A = img.ptr<std::uint16_t>(v - 1);
+    const std::uint16_t* I = img.ptr<std::uint16_t>(v);
+    const std::uint16_t* B = img.ptr<std::uint16_t>(v + 1);
+    for (int x = 0; x < W; ++x) buf.push_back(std::abs(float(A[x]) - 2.0f * float(I[x]) + float(B[x])));
   }
   if (buf.empty()) return 0.0;
   std::nth_element(buf.begin(), buf.begin() + buf.size() / 2, buf.end());

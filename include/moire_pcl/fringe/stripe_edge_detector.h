@@ -90,8 +90,9 @@ class StripeEdgeDetector {
   /// Detects edges in one row only, for an image of the given noise; returns the count.
   int detectRow(const cv::Mat& image, int row, StripeEdge* out, int capacity, double noise_sigma_gl) const;
 
-  /// Robust image noise sigma in grey levels (8-bit scale): median absolute second difference
-  /// over 16 rows, which stripe edges, being few, do not move.
+  /// Robust image noise sigma in grey levels (8-bit scale): median absolute second difference down
+  /// the columns at 16 rows. The stripes run down the image, so even 8 px stripes do not move
+  /// it (differences along the rows would be mostly edge there).
   static double estimateNoise(const cv::Mat& image);
   /// Gradient threshold used for an image of this noise (grey levels, 8-bit scale).
   double gradientThreshold(double noise_sigma_gl) const;

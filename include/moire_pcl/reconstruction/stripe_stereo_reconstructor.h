@@ -38,9 +38,11 @@ class StripeStereoReconstructor {
     double max_level_ratio = 1.5;  ///< bright level and contrast of partners agree within this
     int max_candidates = 8;        ///< more same-type candidates than this: ambiguous at once
     /// A right curve takes a left curve when it beats the runner-up (another left curve, or
-    /// none) by this many rows and by `margin_fraction` of its supporting rows.
+    /// none) by this many rows and by `margin_fraction` of its supporting rows. Periodic stripes
+    /// make near-ties common; on the random family (seeds 1-30) 0.15 gave 51.6 % coverage with
+    /// 9.2 % of the points wrong, 0.5 gives 35.5 % with 3.5 % wrong.
     double min_margin_edges = 2.0;
-    double margin_fraction = 0.15;
+    double margin_fraction = 0.5;
     /// Propagation along rows: a curve takes the left curve its rows were paired with when at
     /// least this many rows and this share of its votes agree.
     int min_votes = 3;
