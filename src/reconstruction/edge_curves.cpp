@@ -30,9 +30,13 @@ int nearest(const StripeEdge* row, int n, float x, EdgeType type, float& dist, f
 }
 }  // namespace
 
-void EdgeCurves::link(const StripeEdges& edges, const EdgeCurveParams& p) {
-  if (!(p.link_fraction > 0 && p.link_fraction <= 0.5) || !(p.max_link_px > 0))
+void EdgeCurveParams::validate() const {
+  if (!(link_fraction > 0 && link_fraction <= 0.5) || !(max_link_px > 0))
     throw ParameterError("curve linking: link_fraction in (0, 0.5], max_link_px > 0");
+}
+
+void EdgeCurves::link(const StripeEdges& edges, const EdgeCurveParams& p) {
+  p.validate();
   const int H = edges.rows(), cap = edges.capacity();
   rows_ = H;
   cap_ = cap;

@@ -40,8 +40,7 @@ StereoMoireReconstructor::StereoMoireReconstructor(const StereoMoireRig& rig, co
     throw ParameterError("gate: gate_sigmas > 0, 0 < min_model_sigma_px <= max_model_sigma_px, max_residual_px > 0");
   if (!(params.min_margin_edges >= 0) || !(params.margin_fraction >= 0) || params.min_curve_edges < 1)
     throw ParameterError("order assignment: min_margin_edges >= 0, margin_fraction >= 0, min_curve_edges >= 1");
-  if (!(params.link_fraction > 0 && params.link_fraction <= 0.5) || !(params.max_link_px > 0))
-    throw ParameterError("curve linking: link_fraction in (0, 0.5], max_link_px > 0");
+  params.curves.validate();
   if (!(params.max_level_ratio >= 1)) throw ParameterError("max_level_ratio must be >= 1");
   if (!(params.curve_bias_sigmas >= 0) || !(params.max_curve_bias_fraction >= 0) ||
       !(params.max_false_plane_rate > 0 && params.max_false_plane_rate <= 1))
@@ -131,7 +130,7 @@ void StereoMoireReconstructor::match(const cv::Mat& left_in, const cv::Mat& righ
   cv::parallel_for_(cv::Range(0, H), [&](const cv::Range& r) {
     for (int v = r.start; v < r.end; ++v) candidatesOfRow(v, ws);
   });
-  ws.curves_.link(ws.right_edges_, EdgeCurveParams{params_.link_fraction, params_.max_link_px});
+  ws.curves_.link(ws.right_edges_, params_.curves);
 
   // 3. Order assignment, twice: a first pass with a provisional model error measures the
   // frame's residual spread and curve biases on the curves it decides; the second decides with

@@ -26,6 +26,7 @@ StripeStereoReconstructor::StripeStereoReconstructor(const StereoMoireRig& rig, 
     throw ParameterError("curve decisions: min_margin_edges, margin_fraction >= 0, min_votes >= 1, "
                          "min_vote_share in (0.5, 1], propagation_passes >= 0");
   if (!(params.max_level_ratio >= 1)) throw ParameterError("max_level_ratio must be >= 1");
+  params.curves.validate();
   rig_.validate();
   rect_ = StereoRectification(rig_, params.rectification);
   dcx_ = rect_.cxRight() - rect_.cxLeft();

@@ -15,6 +15,8 @@ struct EdgeCurveParams {
   /// link never jumps to the neighbouring stripe) and than `max_link_px`.
   double link_fraction = 0.35;
   double max_link_px = 4.0;
+  /// Throws ParameterError unless 0 < link_fraction <= 0.5 and max_link_px > 0.
+  void validate() const;
 };
 
 /// Links of one image's edges, by flat index `row * edges.capacity() + i`. Storage is reused

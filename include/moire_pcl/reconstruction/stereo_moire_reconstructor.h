@@ -88,11 +88,7 @@ class StereoMoireReconstructor {
     double min_margin_edges = 2.0;
     double margin_fraction = 0.15;
     int min_curve_edges = 2;        ///< fewer supporting edges: left out
-    /// Right edges link into a curve across consecutive rows when they are mutual nearest
-    /// neighbours of one type and closer than this fraction of the distance to the next
-    /// same-type edge of the row (and `max_link_px`).
-    double link_fraction = 0.35;
-    double max_link_px = 4.0;
+    EdgeCurveParams curves;         ///< linking of right edges into curves across rows
     /// Corresponding edges must agree in bright level and contrast within this ratio (the
     /// paper's intensity comparison; loosen it for cameras with unequal gains).
     double max_level_ratio = 1.5;
