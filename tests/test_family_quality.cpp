@@ -1,8 +1,9 @@
 // The correspondence on a quick subset of the random scene family (CI): ten 640x480 scenes drawn
-// from seeds 1-10, both methods on the same frames. The bounds guard what the per-curve order
-// assignment measured when it landed (stereo-moire: median coverage 92.0 %, 5th percentile
-// 74.3 %, worst scene 1.35 % wrong, 0.24 % of all points; stripe stereo: median 54.3 %, 3.3 %
-// of all points wrong, 10.6 % in the worst scene), with a margin. They are NOT the issue's
+// from seeds 1-10, both methods on the same frames. The bounds guard what was measured when the
+// order propagation along rows landed (stereo-moire: median coverage 93.7 %, 5th percentile
+// 81.1 %, worst scene 1.35 % wrong, 0.23 % of all points; without propagation 92.0 %, 74.3 %,
+// 0.24 %; stripe stereo: median 54.3 %, 3.3 % of all points wrong, 10.6 % in the worst scene),
+// with a margin. They are NOT the issue's
 // targets (median 97 %, <= 0.5 % wrong in every scene), which are not met yet: see
 // docs/architecture.md, "Known limits".
 #include "moire_pcl/evaluation/family_evaluation.h"
@@ -17,9 +18,15 @@ TEST(FamilyQuality, QuickSubsetOfTheFamily) {
   using Method = SingleShotReconstructor::Method;
   FamilyEvaluationParams p;
   p.family = RandomFamilyParams::quick();
+  // The third method is stereo-moire without order propagation along rows, on the same frames.
+  SingleShotReconstructor::Params no_propagation;
+  no_propagation.stereo_moire.propagation_passes = 0;
   const std::vector<FamilyReport> r =
-      evaluateFamily(1, 10, {singleShotMethod(Method::StereoMoire), singleShotMethod(Method::StripeStereo)}, p);
-  ASSERT_EQ(r.size(), 2u);
+      evaluateFamily(1, 10,
+                     {singleShotMethod(Method::StereoMoire), singleShotMethod(Method::StripeStereo),
+                      singleShotMethod(Method::StereoMoire, no_propagation)},
+                     p);
+  ASSERT_EQ(r.size(), 3u);
   for (const FamilyReport& f : r) {
     const FamilyDistribution& d = f.distribution;
     std::printf("%-13s coverage median %.1f %%, p5 %.1f %%; wrong median %.2f %%, max %.2f %%, pooled %.2f %%\n",
@@ -27,10 +34,15 @@ TEST(FamilyQuality, QuickSubsetOfTheFamily) {
                 100 * d.max_wrong_ratio, 100 * d.pooled_wrong_ratio);
   }
   const FamilyDistribution& sm = r[0].distribution;
-  EXPECT_GE(sm.median_coverage, 0.87);
-  EXPECT_GE(sm.p5_coverage, 0.70);
+  EXPECT_GE(sm.median_coverage, 0.90);
+  EXPECT_GE(sm.p5_coverage, 0.76);
   EXPECT_LE(sm.max_wrong_ratio, 0.02);
   EXPECT_LE(sm.pooled_wrong_ratio, 0.008);
+  // Propagation resolves curves the likelihood left ambiguous: more coverage, and no more wrong
+  // points than the margin between the two figures measured when it landed.
+  const FamilyDistribution& np = r[2].distribution;
+  EXPECT_GT(sm.median_coverage + sm.p5_coverage, np.median_coverage + np.p5_coverage);
+  EXPECT_LE(sm.pooled_wrong_ratio, np.pooled_wrong_ratio + 0.001);
   const FamilyDistribution& ss = r[1].distribution;
   EXPECT_GE(ss.median_coverage, 0.50);
   EXPECT_LE(ss.pooled_wrong_ratio, 0.05);

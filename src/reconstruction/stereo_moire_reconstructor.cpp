@@ -41,6 +41,8 @@ StereoMoireReconstructor::StereoMoireReconstructor(const StereoMoireRig& rig, co
   if (!(params.min_margin_edges >= 0) || !(params.margin_fraction >= 0) || params.min_curve_edges < 1)
     throw ParameterError("order assignment: min_margin_edges >= 0, margin_fraction >= 0, min_curve_edges >= 1");
   params.curves.validate();
+  if (params.min_votes < 1 || !(params.min_vote_share > 0.5 && params.min_vote_share <= 1) || params.propagation_passes < 0)
+    throw ParameterError("order propagation: min_votes >= 1, min_vote_share in (0.5, 1], propagation_passes >= 0");
   if (!(params.max_level_ratio >= 1)) throw ParameterError("max_level_ratio must be >= 1");
   if (!(params.curve_bias_sigmas >= 0) || !(params.max_curve_bias_fraction >= 0) ||
       !(params.max_false_plane_rate > 0 && params.max_false_plane_rate <= 1))
@@ -95,6 +97,20 @@ StereoMoireReconstructor::StereoMoireReconstructor(const StereoMoireRig& rig, co
     std::sort(list.begin(), list.end(), [&](const PlaneCoeffs& p, const PlaneCoeffs& q) {
       return p.a + p.b * v_mid + p.qR * w_mid < q.a + q.b * v_mid + q.qR * w_mid;
     });
+  // Both types merged in the same order: along a row across one continuous surface, stripe
+  // edges follow this sequence one by one.
+  by_rank_.clear();
+  if (planes_[0].size() >= 65536 || planes_[1].size() >= 65536)
+    throw RigError("light_planes", "more than 65535 light planes of one edge type");
+  for (int t = 0; t < 2; ++t)
+    for (int k = 0; k < static_cast<int>(planes_[t].size()); ++k) by_rank_.push_back(t * 65536 + k);
+  auto column = [&](int code) {
+    const PlaneCoeffs& p = planes_[code / 65536][code % 65536];
+    return p.a + p.b * v_mid + p.qR * w_mid;
+  };
+  std::sort(by_rank_.begin(), by_rank_.end(), [&](int a, int b) { return column(a) < column(b); });
+  for (int t = 0; t < 2; ++t) rank_[t].assign(planes_[t].size(), 0);
+  for (int r = 0; r < static_cast<int>(by_rank_.size()); ++r) rank_[by_rank_[r] / 65536][by_rank_[r] % 65536] = r;
 }
 
 
@@ -163,6 +179,17 @@ void StereoMoireReconstructor::match(const cv::Mat& left_in, const cv::Mat& righ
     noise.bias2 = noise.model2;
   }
   s.decided_curves = assignOrders(ws, noise, false);
+  // Rows carry decided orders into ambiguous neighbours; every newly decided curve is an anchor
+  // for the next pass.
+  ws.proposal_.assign(N, -1);
+  for (int pass = 0; pass < params_.propagation_passes; ++pass) {
+    cv::parallel_for_(cv::Range(0, H), [&](const cv::Range& r) {
+      for (int v = r.start; v < r.end; ++v) proposeRow(v, ws, noise);
+    });
+    const size_t added = acceptProposals(ws, noise);
+    if (added == 0) break;
+    s.decided_curves += added;
+  }
   s.curves = ws.curves_.linkedCurveCount();
   s.model_sigma_px = static_cast<float>(std::sqrt(noise.model2));
   s.curve_bias_sigma_px = static_cast<float>(std::sqrt(noise.bias2));
@@ -387,6 +414,7 @@ void StereoMoireReconstructor::decideRun(Workspace& ws, const int* edges, int n,
   for (int l = 0; l < static_cast<int>(sc.size()); ++l)
     if (l != best) second = std::max(second, sc[l].gain);
   const auto& B = sc[best];
+
   auto mark = [&](unsigned char fate) {
     for (int q = 0; q < n; ++q)
       if (ws.ncand_[edges[q]]) ws.fate_[edges[q]] = fate;
@@ -437,6 +465,84 @@ void StereoMoireReconstructor::decideRun(Workspace& ws, const int* edges, int n,
     }
   }
   ++decided;
+}
+
+void StereoMoireReconstructor::proposeRow(int v, Workspace& ws, const Noise& noise) const {
+  const StripeEdges& RE = ws.right_edges_;
+  const StripeEdge* re = RE.row(v);
+  const int nr = RE.count(v);
+  const size_t base = static_cast<size_t>(v) * RE.capacity();
+  constexpr int kC = Workspace::kMaxCandidates;
+  const double cout = 0.5 * params_.gate_sigmas * params_.gate_sigmas;
+  auto rankOf = [&](int j) {
+    const size_t e = base + j;
+    const int t = re[j].type == EdgeType::Rising ? 1 : 0;
+    return rank_[t][ws.cands_[e * kC + ws.label_[e]].plane];
+  };
+  int ja = -1;
+  for (int jb = 0; jb < nr; ++jb) {
+    if (ws.label_[base + jb] < 0) continue;
+    // Between two decided edges whose planes are exactly as many positions apart as there are
+    // edges between them, the row crosses one surface edge by edge (a depth step or a missed
+    // edge breaks the count, and nothing is proposed).
+    if (ja >= 0 && jb - ja > 1 && rankOf(jb) - rankOf(ja) == jb - ja) {
+      const int ra = rankOf(ja);
+      for (int j = ja + 1; j < jb; ++j) {
+        const size_t e = base + j;
+        if (ws.fate_[e] != kAmbiguous) continue;
+        const int code = by_rank_[ra + (j - ja)];
+        if (code / 65536 != (re[j].type == EdgeType::Rising ? 1 : 0)) break;  // types disagree: not one surface
+        const Workspace::Candidate* cand = ws.cands_.data() + e * kC;
+        for (int c = 0; c < ws.ncand_[e]; ++c)
+          if (cand[c].plane == code % 65536 &&
+              0.5 * cand[c].residual * cand[c].residual / (cand[c].sigma2 + noise.model2) < cout)
+            ws.proposal_[e] = static_cast<signed char>(c);
+      }
+    }
+    ja = jb;
+  }
+}
+
+size_t StereoMoireReconstructor::acceptProposals(Workspace& ws, const Noise& noise) const {
+  const StripeEdges& RE = ws.right_edges_;
+  const int H = RE.rows(), cap = RE.capacity();
+  constexpr int kC = Workspace::kMaxCandidates;
+  const double cout = 0.5 * params_.gate_sigmas * params_.gate_sigmas;
+  size_t decided = 0;
+  auto& votes = ws.votes_;
+  for (int v = 0; v < H; ++v)
+    for (int j = 0; j < RE.count(v); ++j) {
+      const size_t head = static_cast<size_t>(v) * cap + j;
+      if (ws.curves_.up(head) >= 0) continue;
+      ws.curves_.curveFrom(head, ws.chain_);
+      votes.clear();
+      int total = 0;
+      for (int e : ws.chain_) {
+        if (ws.proposal_[e] < 0) continue;
+        const int plane = ws.cands_[static_cast<size_t>(e) * kC + ws.proposal_[e]].plane;
+        ws.proposal_[e] = -1;
+        auto it = std::find_if(votes.begin(), votes.end(), [&](const Workspace::Vote& x) { return x.plane == plane; });
+        if (it == votes.end()) votes.push_back({plane, 1});
+        else ++it->n;
+        ++total;
+      }
+      if (votes.empty()) continue;
+      const auto B = *std::max_element(votes.begin(), votes.end(),
+                                       [](const Workspace::Vote& a, const Workspace::Vote& b) { return a.n < b.n; });
+      if (B.n < params_.min_votes || B.n < params_.min_vote_share * total) continue;
+      for (int e : ws.chain_) {
+        if (ws.fate_[e] != kAmbiguous) continue;
+        const Workspace::Candidate* cand = ws.cands_.data() + static_cast<size_t>(e) * kC;
+        for (int c = 0; c < ws.ncand_[e]; ++c)
+          if (cand[c].plane == B.plane && 0.5 * cand[c].residual * cand[c].residual / (cand[c].sigma2 + noise.model2) < cout) {
+            ws.label_[e] = static_cast<signed char>(c);
+            ws.fate_[e] = kMatched;
+            break;
+          }
+      }
+      ++decided;
+    }
+  return decided;
 }
 
 void StereoMoireReconstructor::pointsOfRow(int v, Workspace& ws) const {

@@ -104,6 +104,15 @@ class StereoMoireReconstructor {
     /// (2 curve_bias_sigmas sigma_c / order spacing); where fringe orders lie closer than that
     /// in the left image (short baselines), curves are ambiguous.
     double max_false_plane_rate = 0.25;
+    /// Order propagation along rows: between two decided edges of a row whose light planes are
+    /// as many stripe edges apart as the row has edges between them (one continuous surface),
+    /// each undecided edge is proposed the plane its position in that sequence names, if the
+    /// plane explains it. A curve takes the plane that at least `min_votes` of its edges and
+    /// `min_vote_share` of its proposals agree on; newly decided curves are anchors for the
+    /// next of `propagation_passes` passes (0 disables).
+    int min_votes = 3;
+    double min_vote_share = 0.8;
+    int propagation_passes = 4;
     bool organized = true;          ///< organized W x H cloud (NaN holes) or only valid points
     std::string frame_id = "moire_left";
     StripeEdgeDetector::Params edges;
@@ -148,6 +157,11 @@ class StereoMoireReconstructor {
     };
     std::vector<LabelScore> scores_;
     std::vector<float> est_r2_, est_s2_, est_bias_, est_se2_;  // model-error estimation
+    std::vector<signed char> proposal_;  // propagation: proposed candidate slot, -1 none
+    struct Vote {
+      int plane, n;
+    };
+    std::vector<Vote> votes_;
     std::vector<EdgeMatch> row_matches_;  // rows x capacity
     std::vector<int> row_count_;
     std::vector<EdgeMatch> matches_;
@@ -220,6 +234,10 @@ class StereoMoireReconstructor {
   /// of decided parts. With `estimate`, collects residuals and curve biases for the next pass.
   size_t assignOrders(Workspace& ws, const Noise& noise, bool estimate) const;
   void decideRun(Workspace& ws, const int* edges, int n, const Noise& noise, bool estimate, size_t& decided) const;
+  /// Order propagation (Params::propagation_passes): proposals of one row, then their
+  /// acceptance per curve; returns the number of curves decided.
+  void proposeRow(int v, Workspace& ws, const Noise& noise) const;
+  size_t acceptProposals(Workspace& ws, const Noise& noise) const;
   void pointsOfRow(int v, Workspace& ws) const;
 
   StereoMoireRig rig_;
@@ -227,6 +245,10 @@ class StereoMoireReconstructor {
   StripeEdgeDetector detector_;
   StereoRectification rect_;
   std::vector<PlaneCoeffs> planes_[2];  // by image edge type: [0] falling, [1] rising
+  // Position of each plane in the merged sequence of both types, in the order a row crosses
+  // them (rank_), and the plane at each position (by_rank_: type * 2^16 + index).
+  std::vector<int> rank_[2];
+  std::vector<int> by_rank_;
   double w_min_ = 0, w_max_ = 0;        // inverse depth range
   double w_max_above_ = 0;              // the next double above w_max_ (inclusive upper bound)
   double dcx_ = 0;                      // cx_R - cx_L
