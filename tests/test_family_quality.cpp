@@ -1,8 +1,8 @@
 // The correspondence on a quick subset of the random scene family (CI): ten 640x480 scenes drawn
 // from seeds 1-10, both methods on the same frames. The bounds guard what was measured when the
-// order propagation along rows landed (stereo-moire: median coverage 93.7 %, 5th percentile
-// 81.1 %, worst scene 1.35 % wrong, 0.23 % of all points; without propagation 92.0 %, 74.3 %,
-// 0.24 %; stripe stereo: median 54.3 %, 3.3 % of all points wrong, 10.6 % in the worst scene),
+// order propagation along rows and the paired test landed (stereo-moire: median coverage 93.7 %,
+// 5th percentile 81.2 %, worst scene 1.35 % wrong, 0.24 % of all points; without propagation
+// 89.3 %, 63.6 %, 0.26 %; stripe stereo: median 54.3 %, 3.3 % of all points wrong, 10.6 % in the worst scene),
 // with a margin. They are NOT the issue's
 // targets (median 97 %, <= 0.5 % wrong in every scene), which are not met yet: see
 // docs/architecture.md, "Known limits".

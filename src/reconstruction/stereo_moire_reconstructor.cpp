@@ -38,8 +38,10 @@ StereoMoireReconstructor::StereoMoireReconstructor(const StereoMoireRig& rig, co
   if (!(params.gate_sigmas > 0) || !(params.min_model_sigma_px > 0) ||
       !(params.max_model_sigma_px >= params.min_model_sigma_px) || !(params.max_residual_px > 0))
     throw ParameterError("gate: gate_sigmas > 0, 0 < min_model_sigma_px <= max_model_sigma_px, max_residual_px > 0");
-  if (!(params.min_margin_edges >= 0) || !(params.margin_fraction >= 0) || params.min_curve_edges < 1)
-    throw ParameterError("order assignment: min_margin_edges >= 0, margin_fraction >= 0, min_curve_edges >= 1");
+  if (!(params.min_margin_edges >= 0) || !(params.margin_fraction >= 0) || params.min_curve_edges < 1 ||
+      !(params.paired_support_fraction > 0))
+    throw ParameterError("order assignment: min_margin_edges >= 0, margin_fraction >= 0, min_curve_edges >= 1, "
+                         "paired_support_fraction > 0");
   params.curves.validate();
   if (params.min_votes < 1 || !(params.min_vote_share > 0.5 && params.min_vote_share <= 1) || params.propagation_passes < 0)
     throw ParameterError("order propagation: min_votes >= 1, min_vote_share in (0.5, 1], propagation_passes >= 0");
@@ -424,6 +426,38 @@ void StereoMoireReconstructor::decideRun(Workspace& ws, const int* edges, int n,
   if (margin < std::max(params_.min_margin_edges, params_.margin_fraction * B.n / (1.0 + noise.bias2 * B.sw))) {
     mark(kAmbiguous);
     return;
+  }
+  // Paired test: where the runner-up plane has evidence on much of the winner's support, the
+  // winner must beat it on those common edges too. Otherwise the win comes from edges whose left
+  // partner only the winner can see (an occlusion, the left image's border): an alias pair that
+  // fits alike wherever both are seen is ambiguous, however long the curve.
+  if (params_.paired_support_fraction <= 1.0) {
+    int runner = -1;
+    for (int l = 0; l < static_cast<int>(sc.size()); ++l)
+      if (l != best && (runner < 0 || sc[l].gain > sc[runner].gain)) runner = l;
+    if (runner >= 0) {
+      int nc = 0;
+      double cb = 0, cs = 0, swb = 0, sws = 0;
+      for (int q = 0; q < n; ++q) {
+        const Workspace::Candidate* cand = ws.cands_.data() + static_cast<size_t>(edges[q]) * kC;
+        double kb = -1, ks = -1, wb = 0, wr = 0;
+        for (int c = 0; c < ws.ncand_[edges[q]]; ++c) {
+          const double s2 = cand[c].sigma2 + noise.model2, cost = 0.5 * cand[c].residual * cand[c].residual / s2;
+          if (cost >= cout) continue;
+          if (cand[c].plane == B.plane) kb = cost, wb = 1.0 / s2;
+          if (cand[c].plane == sc[runner].plane) ks = cost, wr = 1.0 / s2;
+        }
+        if (kb < 0 || ks < 0) continue;
+        ++nc, cb += kb, cs += ks, swb += wb, sws += wr;
+      }
+      if (nc >= params_.paired_support_fraction * B.n) {
+        const double paired = (cs / (1.0 + noise.bias2 * sws) - cb / (1.0 + noise.bias2 * swb)) / cout;
+        if (paired < std::max(params_.min_margin_edges, params_.margin_fraction * nc / (1.0 + noise.bias2 * swb))) {
+          mark(kAmbiguous);
+          return;
+        }
+      }
+    }
   }
   // Resolvability: an edge that is not a light-plane edge (a shadow boundary) lies at a random
   // offset within the order spacing s of the nearest plane, and passes the bias test below when

@@ -87,6 +87,10 @@ class StereoMoireReconstructor {
     /// edges' worth of evidence, and by `margin_fraction` of the edges supporting it.
     double min_margin_edges = 2.0;
     double margin_fraction = 0.15;
+    /// When the runner-up has evidence on at least this fraction of the winner's edges, the
+    /// winner must beat it by the same margin on those common edges alone (an alias pair that
+    /// fits alike wherever both are seen is ambiguous); above 1 disables the test.
+    double paired_support_fraction = 0.5;
     int min_curve_edges = 2;        ///< fewer supporting edges: left out
     EdgeCurveParams curves;         ///< linking of right edges into curves across rows
     /// Corresponding edges must agree in bright level and contrast within this ratio (the
