@@ -6,6 +6,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include <cmath>
+#include <string>
 
 namespace moire_pcl {
 
@@ -34,7 +35,13 @@ StereoRectification::StereoRectification(const StereoMoireRig& rig, const Params
   const cv::Mat K1(rig.left().cvK()), K2(rig.right().cvK());
   const cv::Mat D1 = rig.left().cvDistortion(), D2 = rig.right().cvDistortion();
   cv::Mat R1, R2, P1, P2, Q;
-  cv::stereoRectify(K1, D1, K2, D2, size_, R, T, R1, R2, P1, P2, Q, 0, params.alpha, size_);
+  // OpenCV reports a degenerate rig (singular K, bad distortion vector, empty image size) as a
+  // cv::Exception; the library's callers catch its own typed errors only.
+  try {
+    cv::stereoRectify(K1, D1, K2, D2, size_, R, T, R1, R2, P1, P2, Q, 0, params.alpha, size_);
+  } catch (const cv::Exception& e) {
+    throw RigError("M1", std::string("the cameras cannot be rectified (M1, D1, M2, D2, R, T): ") + e.what());
+  }
   if (std::abs(P2.at<double>(1, 3)) > std::abs(P2.at<double>(0, 3)))
     throw RigError("T", "the baseline is mostly vertical; the reconstruction needs a horizontal one");
   fx_ = P1.at<double>(0, 0);
@@ -47,18 +54,32 @@ StereoRectification::StereoRectification(const StereoMoireRig& rig, const Params
     throw RigError("T", "the right camera must be to the right of the left camera (rectified T.x < 0)");
   for (int r = 0; r < 3; ++r)
     for (int c = 0; c < 3; ++c) R1_(r, c) = R1.at<double>(r, c);
-  cv::initUndistortRectifyMap(K1, D1, R1, P1, size_, CV_16SC2, map_l1_, map_l2_);
-  cv::initUndistortRectifyMap(K2, D2, R2, P2, size_, CV_16SC2, map_r1_, map_r2_);
+  try {
+    cv::initUndistortRectifyMap(K1, D1, R1, P1, size_, CV_16SC2, map_l1_, map_l2_);
+    cv::initUndistortRectifyMap(K2, D2, R2, P2, size_, CV_16SC2, map_r1_, map_r2_);
+  } catch (const cv::Exception& e) {
+    throw RigError("M1", std::string("no rectification maps for the cameras (M1, D1, M2, D2): ") + e.what());
+  }
 }
+
+namespace {
+void remapChecked(const cv::Mat& in, cv::Mat& out, const cv::Mat& m1, const cv::Mat& m2, const char* camera) {
+  try {
+    cv::remap(in, out, m1, m2, cv::INTER_LINEAR, cv::BORDER_CONSTANT);
+  } catch (const cv::Exception& e) {
+    throw ImageError(std::string("the ") + camera + " image cannot be rectified: " + e.what());
+  }
+}
+}  // namespace
 
 void StereoRectification::rectifyLeft(const cv::Mat& in, cv::Mat& out) const {
   if (identity_) out = in;
-  else cv::remap(in, out, map_l1_, map_l2_, cv::INTER_LINEAR, cv::BORDER_CONSTANT);
+  else remapChecked(in, out, map_l1_, map_l2_, "left");
 }
 
 void StereoRectification::rectifyRight(const cv::Mat& in, cv::Mat& out) const {
   if (identity_) out = in;
-  else cv::remap(in, out, map_r1_, map_r2_, cv::INTER_LINEAR, cv::BORDER_CONSTANT);
+  else remapChecked(in, out, map_r1_, map_r2_, "right");
 }
 
 Eigen::Vector4d StereoRectification::planeToRectified(const Eigen::Vector4d& p) const {
