@@ -34,6 +34,7 @@ set(MOIRE_PCL_SOURCES
   src/reconstruction/stripe_stereo_reconstructor.cpp
   src/reconstruction/gray_code_stereo.cpp
   src/reconstruction/single_shot_reconstructor.cpp
+  src/reconstruction/triangulation.cpp
   src/reconstruction/edge_curves.cpp
   src/fringe/gray_code_decoder.cpp
   src/simulation/scene.cpp

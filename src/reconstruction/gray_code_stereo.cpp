@@ -1,6 +1,7 @@
 #include "moire_pcl/reconstruction/gray_code_stereo.h"
 
 #include "moire_pcl/common/exceptions.h"
+#include "moire_pcl/reconstruction/triangulation.h"
 
 #include <opencv2/imgproc.hpp>
 
@@ -116,17 +117,16 @@ cv::Mat GrayCodeStereo::centroidDisparity(const cv::Mat& cl, const cv::Mat& cr) 
 pcl::PointCloud<pcl::PointXYZ>::Ptr GrayCodeStereo::cloud(const cv::Mat& disp) const {
   pcl::PointCloud<pcl::PointXYZ>::Ptr c(new pcl::PointCloud<pcl::PointXYZ>(disp.cols, disp.rows));
   const float nan = std::numeric_limits<float>::quiet_NaN();
-  const double fx = rect_.fx(), fy = rect_.fy(), B = rect_.baseline(), dcx = rect_.cxRight() - rect_.cxLeft();
+  const Triangulation tri(rect_);
   for (int v = 0; v < disp.rows; ++v)
     for (int u = 0; u < disp.cols; ++u) {
       auto& p = c->at(u, v);
-      const double d = disp.at<float>(v, u) + dcx;
-      if (!(d > 0)) {
+      const double w = tri.disparityInverseDepth(disp.at<float>(v, u));  // eq. (4)
+      if (!(w > 0)) {
         p.x = p.y = p.z = nan;
         continue;
       }
-      const double Z = fx * B / d;
-      const Eigen::Vector3d P = rect_.pointToLeft(Eigen::Vector3d((u - rect_.cxLeft()) / fx * Z, (v - rect_.cy()) / fy * Z, Z));
+      const Eigen::Vector3d P = tri.pointOnLeftRay(u, v, w);
       p.x = static_cast<float>(P.x() * 1e-3);
       p.y = static_cast<float>(P.y() * 1e-3);
       p.z = static_cast<float>(P.z() * 1e-3);
