@@ -33,7 +33,7 @@ set(MOIRE_PCL_SOURCES
   src/reconstruction/moire_profilometry.cpp
   src/reconstruction/stripe_stereo_reconstructor.cpp
   src/reconstruction/gray_code_stereo.cpp
-  src/reconstruction/single_shot_reconstructor.cpp
+  src/reconstruction/stereo_reconstructor.cpp
   src/reconstruction/triangulation.cpp
   src/reconstruction/edge_curves.cpp
   src/fringe/gray_code_decoder.cpp

@@ -99,9 +99,8 @@ int run(const Options& o, const std::string& family_flags) {
   params.family.validate();
   params.worst_count = static_cast<std::size_t>(o.worst);
   std::vector<FamilyMethod> methods;
-  using Method = SingleShotReconstructor::Method;
-  if (o.method != "stripe-stereo") methods.push_back(singleShotMethod(Method::StereoMoire));
-  if (o.method != "stereo-moire") methods.push_back(singleShotMethod(Method::StripeStereo));
+  if (o.method != "stripe-stereo") methods.push_back(rigMethod(FamilyRig::Calibrated));
+  if (o.method != "stereo-moire") methods.push_back(rigMethod(FamilyRig::CamerasOnly));
   OutputFiles outputs;  // all or none: a failure anywhere below removes what this run wrote
 
   std::vector<FamilyReport> reports;

@@ -7,7 +7,7 @@
 #include "moire_pcl/io/cloud_io.h"
 #include "moire_pcl/io/image_io.h"
 #include "moire_pcl/reconstruction/moire_profilometry.h"
-#include "moire_pcl/reconstruction/single_shot_reconstructor.h"
+#include "moire_pcl/reconstruction/stereo_reconstructor.h"
 #include "moire_pcl/simulation/paper_scenes.h"
 
 #include "option_checks.h"
@@ -115,6 +115,7 @@ int run(const Options& o) {
   pcl::PointCloud<pcl::PointXYZI> cloud_i;
   pcl::PointCloud<pcl::PointXYZ> cloud;
   std::unique_ptr<StereoRectification> rect;
+  std::string method_name;
   if (moire) {
     MoireProfilometry::Params p;
     p.use_right_camera = use_right;
@@ -129,29 +130,26 @@ int run(const Options& o) {
     rect = std::make_unique<StereoRectification>(rig, p.rectification);
   } else {
     // Stereo-moire with a calibrated projector; cameras-only stripe stereo (eq. 4) without one.
-    SingleShotReconstructor::Params p;
+    StereoReconstructor::Params p;
+    p.min_depth_mm = o.min_depth;
+    p.max_depth_mm = o.max_depth;
+    p.organized = !o.unorganized;
     p.stereo_moire.depth = depthModeFromString(o.depth);
-    p.stereo_moire.min_depth_mm = p.stripe_stereo.min_depth_mm = o.min_depth;
-    p.stereo_moire.max_depth_mm = p.stripe_stereo.max_depth_mm = o.max_depth;
     p.stereo_moire.gate_sigmas = o.gate_sigmas;
-    p.stereo_moire.organized = p.stripe_stereo.organized = !o.unorganized;
-    SingleShotReconstructor rec(rig, p);
-    SingleShotReconstructor::Workspace ws;
-    if (o.point_type == "xyzi") rec.reconstruct(frame, cloud_i, ws);
-    else rec.reconstruct(frame, cloud, ws);
-    matches = ws.matches();
-    rect = std::make_unique<StereoRectification>(rec.rectification());
+    const auto rec = StereoReconstructor::create(rig, p);
+    const auto ws = rec->createWorkspace();
+    if (o.point_type == "xyzi") rec->reconstruct(frame, cloud_i, *ws);
+    else rec->reconstruct(frame, cloud, *ws);
+    matches = ws->matches();
+    rect = std::make_unique<StereoRectification>(rec->rectification());
+    method_name = rec->methodName();
     if (!o.quiet) {
-      std::cout << ws.summary();
-      if (const auto* ss = rec.stripeStereo())
-        std::cout << "; disparity window [" << ss->minDisparity() << ", " << ss->maxDisparity() << "] px";
-      std::cout << "\n";
+      const std::string search = rec->searchSummary();
+      std::cout << rec->summary(*ws) << (search.empty() ? "" : "; " + search) << "\n";
     }
   }
   const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-  const std::string what = moire ? "plain moire"
-                           : rig.lightPlanes().empty() ? "stripe stereo (eq. 4 depth)"
-                                                       : "stereo-moire (" + o.depth + " depth)";
+  const std::string what = moire ? "plain moire" : method_name;
   if (!o.quiet) printSummary(what, matches, ms);
 
   if (sim && !o.quiet && vr->rig().hasProjector()) {

@@ -1,8 +1,9 @@
 // Speed of the single-shot stripe reconstruction on one core, beside OpenCV's block matchers on
 // the same 640x480 images in the same process. Run: ./build/bin/bench_reconstruction
 #include "moire_pcl/fringe/stripe_edge_detector.h"
-#include "moire_pcl/reconstruction/stereo_moire_reconstructor.h"
+#include "moire_pcl/reconstruction/stereo_reconstructor.h"
 #include "moire_pcl/simulation/paper_scenes.h"
+#include "moire_pcl/simulation/random_scenes.h"
 
 #include <benchmark/benchmark.h>
 
@@ -40,15 +41,29 @@ void BM_EdgeDetection(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations());
 }
 
+// Through the one interface (StereoReconstructor::create): the rig picks the method, so the
+// cameras-only variant is the same rig without its projector.
 void BM_StereoMoireMatch(benchmark::State& state) {
   const auto& f = fixture();
-  StereoMoireReconstructor rec(f.setup.rig);
-  StereoMoireReconstructor::Workspace ws;
+  const auto rec = StereoReconstructor::create(f.setup.rig);
+  const auto ws = rec->createWorkspace();
   for (auto _ : state) {
-    rec.match(f.frame.left[0], f.frame.right[0], ws);
-    benchmark::DoNotOptimize(ws.matches().size());
+    rec->compute(f.frame, *ws);
+    benchmark::DoNotOptimize(ws->matches().size());
   }
-  state.counters["points"] = static_cast<double>(ws.matches().size());
+  state.counters["points"] = static_cast<double>(ws->matches().size());
+  state.SetItemsProcessed(state.iterations());
+}
+
+void BM_StripeStereoMatch(benchmark::State& state) {
+  const auto& f = fixture();
+  const auto rec = StereoReconstructor::create(camerasOnly(f.setup.rig));
+  const auto ws = rec->createWorkspace();
+  for (auto _ : state) {
+    rec->compute(f.frame, *ws);
+    benchmark::DoNotOptimize(ws->matches().size());
+  }
+  state.counters["points"] = static_cast<double>(ws->matches().size());
   state.SetItemsProcessed(state.iterations());
 }
 
@@ -56,11 +71,11 @@ void BM_StereoMoireMatch(benchmark::State& state) {
 template <typename PointT>
 void BM_StereoMoireOrganizedCloud(benchmark::State& state) {
   const auto& f = fixture();
-  StereoMoireReconstructor rec(f.setup.rig);
-  StereoMoireReconstructor::Workspace ws;
+  const auto rec = StereoReconstructor::create(f.setup.rig);
+  const auto ws = rec->createWorkspace();
   pcl::PointCloud<PointT> cloud;
   for (auto _ : state) {
-    rec.reconstruct(f.frame, cloud, ws);
+    rec->reconstruct(f.frame, cloud, *ws);
     benchmark::DoNotOptimize(cloud.points.data());
   }
   state.SetItemsProcessed(state.iterations());
@@ -70,13 +85,13 @@ void BM_StereoMoireOrganizedCloud(benchmark::State& state) {
 // incrementally (the previous frame's points reset, the new ones written), not rewritten.
 void BM_StereoMoireOrganizedCloudReused(benchmark::State& state) {
   const auto& f = fixture();
-  StereoMoireReconstructor rec(f.setup.rig);
-  StereoMoireReconstructor::Workspace ws;
+  const auto rec = StereoReconstructor::create(f.setup.rig);
+  const auto ws = rec->createWorkspace();
   pcl::PointCloud<pcl::PointXYZI> cloud;
   std::vector<int> written;
   for (auto _ : state) {
-    rec.match(f.frame.left[0], f.frame.right[0], ws);
-    updateOrganizedCloud(ws.matches(), rec.outputSize(), cloud, written);
+    rec->compute(f.frame, *ws);
+    updateOrganizedCloud(ws->matches(), rec->outputSize(), cloud, written);
     benchmark::DoNotOptimize(cloud.points.data());
   }
   state.SetItemsProcessed(state.iterations());
@@ -84,13 +99,13 @@ void BM_StereoMoireOrganizedCloudReused(benchmark::State& state) {
 
 void BM_StereoMoireUnorganizedCloud(benchmark::State& state) {
   const auto& f = fixture();
-  StereoMoireReconstructor::Params p;
+  StereoReconstructor::Params p;
   p.organized = false;
-  StereoMoireReconstructor rec(f.setup.rig, p);
-  StereoMoireReconstructor::Workspace ws;
+  const auto rec = StereoReconstructor::create(f.setup.rig, p);
+  const auto ws = rec->createWorkspace();
   pcl::PointCloud<pcl::PointXYZ> cloud;
   for (auto _ : state) {
-    rec.reconstruct(f.frame, cloud, ws);
+    rec->reconstruct(f.frame, cloud, *ws);
     benchmark::DoNotOptimize(cloud.points.data());
   }
   state.SetItemsProcessed(state.iterations());
@@ -123,6 +138,7 @@ void BM_OpenCV_StereoSGBM(benchmark::State& state) {
 
 BENCHMARK(BM_EdgeDetection)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_StereoMoireMatch)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_StripeStereoMatch)->Unit(benchmark::kMicrosecond);
 BENCHMARK_TEMPLATE(BM_StereoMoireOrganizedCloud, pcl::PointXYZ)->Unit(benchmark::kMicrosecond);
 BENCHMARK_TEMPLATE(BM_StereoMoireOrganizedCloud, pcl::PointXYZI)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_StereoMoireOrganizedCloudReused)->Unit(benchmark::kMicrosecond);

@@ -49,7 +49,7 @@ inline double planeError(const Eigen::Vector4d& truth, const Eigen::Vector4d& ca
 
 struct ScanFigures {
   AccuracyReport report;
-  ReconstructionStats stats;
+  StereoMoireReconstructor::Stats stats;
 };
 
 /// Reconstructs the rendered scene `s` (rendered with the TRUE rig) with `rig` (e.g. the

@@ -14,11 +14,10 @@
 using namespace moire_pcl;
 
 TEST(FamilyQuality, QuickSubsetOfTheFamily) {
-  using Method = SingleShotReconstructor::Method;
   FamilyEvaluationParams p;
   p.family = RandomFamilyParams::quick();
   const std::vector<FamilyReport> r =
-      evaluateFamily(1, 10, {singleShotMethod(Method::StereoMoire), singleShotMethod(Method::StripeStereo)}, p);
+      evaluateFamily(1, 10, {rigMethod(FamilyRig::Calibrated), rigMethod(FamilyRig::CamerasOnly)}, p);
   ASSERT_EQ(r.size(), 2u);
   for (const FamilyReport& f : r) {
     const FamilyDistribution& d = f.distribution;

@@ -7,6 +7,7 @@
 #include "moire_pcl/io/stereo_moire_file_grabber.h"
 #include "moire_pcl/io/stereo_moire_grabber.h"
 #include "moire_pcl/io/video_capture_source.h"
+#include "moire_pcl/reconstruction/stripe_stereo_reconstructor.h"
 #include "test_util.h"
 
 #include <gtest/gtest.h>
@@ -256,13 +257,13 @@ TEST(StereoMoireGrabber, ReusedCloudsEqualFreshReconstructions) {
   G g(src);
   const auto& a = test::rendered("paper-env1");
   const auto& b = test::rendered("paper-env2");
-  const SingleShotReconstructor fresh(a.setup.rig);
+  const auto fresh = StereoReconstructor::create(a.setup.rig);
   std::vector<pcl::PointCloud<pcl::PointXYZI>> want(2);
   std::vector<pcl::PointCloud<pcl::PointXYZ>> want_xyz(2);
   for (int k = 0; k < 2; ++k) {
-    SingleShotReconstructor::Workspace ws;
-    fresh.reconstruct(k ? b.frame : a.frame, want[k], ws);
-    fresh.reconstruct(k ? b.frame : a.frame, want_xyz[k], ws);
+    const auto ws = fresh->createWorkspace();
+    fresh->reconstruct(k ? b.frame : a.frame, want[k], *ws);
+    fresh->reconstruct(k ? b.frame : a.frame, want_xyz[k], *ws);
   }
   auto same = [](const auto& got, const auto& ref) {
     if (got.size() != ref.size() || got.width != ref.width) return false;
@@ -298,7 +299,8 @@ TEST(StereoMoireGrabber, CamerasOnlyRigUsesStripeStereo) {
   StereoMoireRig cams = a.setup.rig;
   cams.clearProjector();
   G g(std::make_shared<MemorySource>(std::vector<StereoFrame>{a.frame}, cams));
-  EXPECT_EQ(g.reconstructor().method(), SingleShotReconstructor::Method::StripeStereo);
+  EXPECT_NE(dynamic_cast<const StripeStereoReconstructor*>(&g.reconstructor()), nullptr);
+  EXPECT_EQ(g.reconstructor().methodName(), "stripe stereo (eq. 4 depth)");
   std::size_t points = 0;
   g.connect<G::sig_cb_moire_point_cloud>([&](const pcl::PointCloud<pcl::PointXYZ>::ConstPtr& c) {
     for (const auto& p : *c) points += std::isfinite(p.z);

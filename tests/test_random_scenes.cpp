@@ -387,9 +387,8 @@ TEST(FamilyEvaluation, TwoMethodsOnSmallScenes) {
     ASSERT_EQ(s.size(), 2u);
     EXPECT_EQ(s[0].seed, s[1].seed);
   };
-  using Method = SingleShotReconstructor::Method;
   const std::vector<FamilyReport> r =
-      evaluateFamily(7, 2, {singleShotMethod(Method::StereoMoire), singleShotMethod(Method::StripeStereo)}, p);
+      evaluateFamily(7, 2, {rigMethod(FamilyRig::Calibrated), rigMethod(FamilyRig::CamerasOnly)}, p);
   EXPECT_EQ(calls, 2);
   ASSERT_EQ(r.size(), 2u);
   EXPECT_EQ(r[0].method, "stereo-moire");
@@ -419,8 +418,7 @@ TEST(FamilyEvaluation, TwoMethodsOnSmallScenes) {
   EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 5);  // header + 2 scenes x 2 methods
   const cv::Mat png = drawCoverageHistogram(r);
   EXPECT_EQ(png.type(), CV_8UC3);
-  EXPECT_THROW(evaluateFamily(1, 0, singleShotMethod(Method::StereoMoire), p), ParameterError);
-  EXPECT_THROW(singleShotMethod(Method::Auto), ParameterError);
+  EXPECT_THROW(evaluateFamily(1, 0, rigMethod(FamilyRig::Calibrated), p), ParameterError);
 }
 
 // ------------------------------------------------------------------------------------- app

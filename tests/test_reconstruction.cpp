@@ -3,7 +3,8 @@
 #include "moire_pcl/common/exceptions.h"
 #include "moire_pcl/evaluation/ground_truth_evaluator.h"
 #include "moire_pcl/reconstruction/moire_profilometry.h"
-#include "moire_pcl/reconstruction/single_shot_reconstructor.h"
+#include "moire_pcl/reconstruction/stereo_reconstructor.h"
+#include "moire_pcl/reconstruction/stripe_stereo_reconstructor.h"
 #include "moire_pcl/reconstruction/stereo_moire_reconstructor.h"
 #include "test_util.h"
 
@@ -21,7 +22,7 @@ namespace {
 
 struct Result {
   AccuracyReport all;
-  ReconstructionStats stats;
+  StereoMoireReconstructor::Stats stats;
   std::vector<EdgeMatch> matches;
 };
 
@@ -374,17 +375,23 @@ TEST(StereoMoire, LightPlanesInAnyOrderGiveTheSamePoints) {
   }
 }
 
-// The single-shot entry point picks the method from the rig and gives exactly what the chosen
-// reconstructor gives; a method that cannot run on the rig is a RigError.
-TEST(SingleShot, PicksTheMethodFromTheRig) {
+// create() picks the method from the rig and gives exactly what the chosen reconstructor gives;
+// a method that cannot run on the rig is a RigError.
+TEST(StereoReconstructor, CreatePicksTheMethodFromTheRig) {
   const auto& s = test::rendered("paper-env2");
-  const SingleShotReconstructor sm(s.setup.rig);
-  EXPECT_EQ(sm.method(), SingleShotReconstructor::Method::StereoMoire);
-  ASSERT_NE(sm.stereoMoire(), nullptr);
-  EXPECT_EQ(sm.stripeStereo(), nullptr);
-  SingleShotReconstructor::Workspace ws;
+  const StereoReconstructor::Ptr sm = StereoReconstructor::create(s.setup.rig);
+  ASSERT_NE(dynamic_cast<const StereoMoireReconstructor*>(sm.get()), nullptr);
+  EXPECT_EQ(sm->methodName(), "stereo-moire (fused depth)");
+  EXPECT_EQ(sm->searchSummary(), "");
+  const auto ws = sm->createWorkspace();
   pcl::PointCloud<pcl::PointXYZ> a, b;
-  sm.reconstruct(s.frame, a, ws);
+  StereoFrame frame = s.frame;
+  frame.seq = 17;
+  frame.stamp_us = 1234;
+  sm->reconstruct(frame, a, *ws);
+  EXPECT_EQ(a.header.seq, 17u);
+  EXPECT_EQ(a.header.stamp, 1234u);
+  EXPECT_EQ(a.header.frame_id, "moire_left");
   StereoMoireReconstructor::Workspace ws_ref;
   StereoMoireReconstructor(s.setup.rig).reconstruct(s.frame, b, ws_ref);
   ASSERT_EQ(a.size(), b.size());
@@ -395,39 +402,51 @@ TEST(SingleShot, PicksTheMethodFromTheRig) {
   }
   EXPECT_EQ(same, a.size());
   EXPECT_GT(valid, 3000u);
-  EXPECT_EQ(ws.matches().size(), ws_ref.matches().size());
-  EXPECT_NE(ws.summary().find("matched " + std::to_string(ws_ref.stats().matched)), std::string::npos) << ws.summary();
+  EXPECT_EQ(ws->matches().size(), ws_ref.matches().size());
+  EXPECT_EQ(ws->stats().matched, ws_ref.stats().matched);
+  const std::string line = sm->summary(*ws);
+  EXPECT_NE(line.find("matched " + std::to_string(ws_ref.stats().matched)), std::string::npos) << line;
+  // Depth mode is a parameter of the one interface, not another method.
+  StereoReconstructor::Params stereo;
+  stereo.stereo_moire.depth = DepthMode::Stereo;
+  EXPECT_EQ(StereoReconstructor::create(s.setup.rig, stereo)->methodName(), "stereo-moire (stereo depth)");
 
   StereoMoireRig cams = s.setup.rig;
   cams.clearProjector();
-  const SingleShotReconstructor ss(cams);
-  EXPECT_EQ(ss.method(), SingleShotReconstructor::Method::StripeStereo);
-  EXPECT_EQ(ss.methodName(), "stripe stereo (eq. 4 depth)");
-  ss.reconstruct(s.frame, a, ws);
-  EXPECT_GT(ws.matches().size(), 1000u);
-  EXPECT_NE(ws.summary().find("cameras only"), std::string::npos);
+  const StereoReconstructor::Ptr ss = StereoReconstructor::create(cams);
+  ASSERT_NE(dynamic_cast<const StripeStereoReconstructor*>(ss.get()), nullptr);
+  EXPECT_EQ(ss->methodName(), "stripe stereo (eq. 4 depth)");
+  EXPECT_NE(ss->searchSummary().find("disparity window ["), std::string::npos);
+  const auto ws2 = ss->createWorkspace();
+  ss->reconstruct(s.frame, a, *ws2);
+  EXPECT_GT(ws2->matches().size(), 1000u);
+  EXPECT_NE(ss->summary(*ws2).find("cameras only"), std::string::npos);
+  // A workspace of the other method is refused, not misread.
+  EXPECT_THROW(ss->compute(s.frame, *ws), ParameterError);
+  // A frame of N images passes through whole; the stripe methods need one per camera.
+  StereoFrame two = s.frame;
+  two.left.push_back(two.left[0]);
+  two.right.push_back(two.right[0]);
+  EXPECT_THROW(sm->compute(two, *ws), ImageError);
+  EXPECT_THROW(ss->compute(two, *ws2), ImageError);
 
-  SingleShotReconstructor::Params force;
-  force.method = SingleShotReconstructor::Method::StereoMoire;
-  EXPECT_THROW(SingleShotReconstructor(cams, force), RigError);
-  // Forced stripe stereo on a rig with a projector ignores the projector.
-  force.method = SingleShotReconstructor::Method::StripeStereo;
-  EXPECT_EQ(SingleShotReconstructor(s.setup.rig, force).method(), SingleShotReconstructor::Method::StripeStereo);
-  // A sinusoid projector has no stripe edges: refused whatever the method, naming the key.
+  // Stereo-moire forced on a cameras-only rig: RigError. Stripe stereo forced on a rig with a
+  // projector ignores the projector.
+  EXPECT_THROW(StereoMoireReconstructor{cams}, RigError);
+  EXPECT_GT(StripeStereoReconstructor(s.setup.rig).maxDisparity(), 0.0);
+  // A sinusoid projector has no stripe edges: refused, naming the key.
   StereoMoireRig sine = s.setup.rig;
   ProjectorModel proj = sine.projector();
   FringePattern pattern = proj.pattern();
   pattern.type = PatternType::Sinusoid;
   proj.setPattern(pattern);
   sine.setProjector(proj);
-  for (auto m : {SingleShotReconstructor::Method::Auto, SingleShotReconstructor::Method::StripeStereo}) {
-    force.method = m;
-    try {
-      SingleShotReconstructor rec(sine, force);
-      ADD_FAILURE() << "a sinusoid rig was accepted";
-    } catch (const RigError& e) {
-      EXPECT_EQ(e.key(), "pattern_type");
-    }
+  try {
+    StereoReconstructor::create(sine);
+    ADD_FAILURE() << "a sinusoid rig was accepted";
+  } catch (const RigError& e) {
+    EXPECT_EQ(e.key(), "pattern_type");
+    EXPECT_NE(std::string(e.what()).find("phase-shift frames are not reconstructed yet"), std::string::npos);
   }
   EXPECT_THROW(StereoMoireReconstructor{sine}, RigError);
 }

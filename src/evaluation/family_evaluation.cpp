@@ -51,27 +51,23 @@ std::string csvText(const std::string& s) {
 
 }  // namespace
 
-FamilyMethod singleShotMethod(SingleShotReconstructor::Method method, const SingleShotReconstructor::Params& base) {
-  using Method = SingleShotReconstructor::Method;
-  if (method == Method::Auto) throw ParameterError("singleShotMethod: give StereoMoire or StripeStereo, not Auto");
+FamilyMethod rigMethod(FamilyRig rig, const StereoReconstructor::Params& base) {
   FamilyMethod m;
-  const bool moire = method == Method::StereoMoire;
-  m.name = moire ? "stereo-moire" : "stripe-stereo";
-  m.uses_light_planes = moire;
-  m.run = [method, moire, base](const SimulatedSetup& s, const RandomSceneInfo& info, const StereoFrame& frame) {
-    SingleShotReconstructor::Params p = base;
-    p.method = method;
-    const WorkingRange& w = moire ? info.stereo_moire : info.cameras_only;
-    p.stereo_moire.min_depth_mm = p.stripe_stereo.min_depth_mm = w.min_depth_mm;
-    p.stereo_moire.max_depth_mm = p.stripe_stereo.max_depth_mm = w.max_depth_mm;
-    const SingleShotReconstructor rec(moire ? s.rig : camerasOnly(s.rig), p);
-    requireSingleShot(frame, rec.methodName());
-    SingleShotReconstructor::Workspace ws;
-    rec.match(frame.left.front(), frame.right.front(), ws);
+  const bool calibrated = rig == FamilyRig::Calibrated;
+  m.name = calibrated ? "stereo-moire" : "stripe-stereo";
+  m.uses_light_planes = calibrated;
+  m.run = [calibrated, base](const SimulatedSetup& s, const RandomSceneInfo& info, const StereoFrame& frame) {
+    StereoReconstructor::Params p = base;
+    const WorkingRange& w = calibrated ? info.stereo_moire : info.cameras_only;
+    p.min_depth_mm = w.min_depth_mm;
+    p.max_depth_mm = w.max_depth_mm;
+    const auto rec = StereoReconstructor::create(calibrated ? s.rig : camerasOnly(s.rig), p);
+    const auto ws = rec->createWorkspace();
+    rec->compute(frame, *ws);
     FamilyReconstructionResult r;
-    r.matches = ws.matches();
-    r.rectification = rec.rectification();
-    r.summary = ws.summary();
+    r.matches = ws->matches();
+    r.rectification = rec->rectification();
+    r.summary = rec->summary(*ws);
     return r;
   };
   return m;

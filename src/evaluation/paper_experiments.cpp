@@ -6,6 +6,7 @@
 #include "moire_pcl/measurement/shape_measurement.h"
 #include "moire_pcl/reconstruction/moire_profilometry.h"
 #include "moire_pcl/reconstruction/stereo_moire_reconstructor.h"
+#include "moire_pcl/reconstruction/stereo_reconstructor.h"
 #include "moire_pcl/simulation/paper_scenes.h"
 #include "moire_pcl/simulation/virtual_rig.h"
 
@@ -123,9 +124,11 @@ class Runner {
     return *last_;
   }
 
-  /// Reconstructs a frame; `matches` receives the edge matches (for ground truth).
+  /// Reconstructs a frame; `matches` receives the edge matches (for ground truth), `biased_curves`
+  /// the edges the stereo-moire reconstruction left out as off-plane curves.
   Cloud::Ptr reconstruct(const Frame& f, ExperimentMethod m, std::vector<EdgeMatch>* matches = nullptr,
-                         std::unique_ptr<StereoRectification>* rect = nullptr, ReconstructionStats* stats = nullptr) const {
+                         std::unique_ptr<StereoRectification>* rect = nullptr,
+                         std::size_t* biased_curves = nullptr) const {
     Cloud::Ptr cloud(new Cloud);
     if (m == ExperimentMethod::PlainMoire) {
       MoireProfilometry mp(f.setup.rig);
@@ -136,14 +139,19 @@ class Runner {
       if (matches) *matches = ws.matches();
       if (rect) *rect = std::make_unique<StereoRectification>(f.setup.rig);
     } else {
-      StereoMoireReconstructor::Params rp;
-      rp.depth = m == ExperimentMethod::Stereo ? DepthMode::Stereo : DepthMode::Fused;
-      StereoMoireReconstructor rec(f.setup.rig, rp);
-      StereoMoireReconstructor::Workspace ws;
-      rec.reconstruct(f.frame, *cloud, ws);
-      if (matches) *matches = ws.matches();
-      if (rect) *rect = std::make_unique<StereoRectification>(rec.rectification());
-      if (stats) *stats = ws.stats();
+      // Eq. (4) against fused depth is a parameter of the one reconstruction the rig picks
+      // (stereo-moire: every paper rig has a calibrated projector).
+      StereoReconstructor::Params rp;
+      rp.stereo_moire.depth = m == ExperimentMethod::Stereo ? DepthMode::Stereo : DepthMode::Fused;
+      const auto rec = StereoReconstructor::create(f.setup.rig, rp);
+      const auto ws = rec->createWorkspace();
+      rec->reconstruct(f.frame, *cloud, *ws);
+      if (matches) *matches = ws->matches();
+      if (rect) *rect = std::make_unique<StereoRectification>(rec->rectification());
+      if (biased_curves) {
+        const auto* sm = dynamic_cast<const StereoMoireReconstructor::Workspace*>(ws.get());
+        *biased_curves = sm ? sm->stats().biased_curves : 0;
+      }
     }
     return cloud;
   }
@@ -399,8 +407,8 @@ class Runner {
       for (const char* scene : {"paper-env1", "paper-env2", "paper-cylinder", "paper-env3"}) {
         const Frame& f = render(scene, sceneParams(70, b));
         for (int mi = 0; mi < 2; ++mi) {
-          ReconstructionStats stats;
-          const Cloud::Ptr cloud = reconstruct(f, methods[mi], nullptr, nullptr, &stats);
+          std::size_t biased_curves = 0;
+          const Cloud::Ptr cloud = reconstruct(f, methods[mi], nullptr, nullptr, &biased_curves);
           const std::string sc = scene;
           const bool planes = sc == "paper-env1" || sc == "paper-env2";
           const ShapeReport r = measure(f, cloud, methods[mi], planes, !planes, sc == "paper-cylinder");
@@ -411,7 +419,7 @@ class Runner {
             cell.value = how == "parallel planes" ? thicknessOf(r)
                          : how == "span across X" ? widthOf(r)
                                                   : radiusOf(r, std::string(specs[k].quantity).rfind("diameter", 0) == 0 ? 2.0 : 1.0);
-            cell.dropped_curve_points = stats.biased_curves;
+            cell.dropped_curve_points = biased_curves;
             if (how == "span across X" && r.width && r.width->success) {
               cell.interval_mm = r.width->sampling_interval_m * 1e3;
               cell.estimate_mm = r.width->width_estimate_m * 1e3;

@@ -11,8 +11,8 @@
 namespace moire_pcl {
 
 StereoMoireFileGrabberBase::StereoMoireFileGrabberBase(const std::string& dir, float fps, bool repeat,
-                                                       const SingleShotReconstructor::Params& params)
-    : source_(dir), reconstructor_(source_.rig(), params), fps_(fps), repeat_(repeat) {
+                                                       const StereoReconstructor::Params& params)
+    : source_(dir), reconstructor_(StereoReconstructor::create(source_.rig(), params)), fps_(fps), repeat_(repeat) {
   if (!(fps >= 0)) throw ParameterError("StereoMoireFileGrabber: frames_per_second must be >= 0");
   sig_file_name_ = createSignal<sig_cb_moire_file_name>();
   sig_error_ = createSignal<sig_cb_moire_error>();

@@ -23,7 +23,7 @@ template <typename PointT>
 class CloudPool {
  public:
   using Cloud = pcl::PointCloud<PointT>;
-  typename Cloud::Ptr fill(const SingleShotReconstructor& rec, const std::vector<EdgeMatch>& matches,
+  typename Cloud::Ptr fill(const StereoReconstructor& rec, const std::vector<EdgeMatch>& matches,
                            const StereoFrame& frame) {
     Entry* e = nullptr;
     for (auto& x : entries_)
@@ -61,7 +61,8 @@ class CloudPool {
 }  // namespace
 
 struct StereoMoireGrabber::Output {
-  SingleShotReconstructor::Workspace ws;
+  explicit Output(const StereoReconstructor& rec) : ws(rec.createWorkspace()) {}
+  std::unique_ptr<StereoReconstructor::Workspace> ws;
   CloudPool<pcl::PointXYZ> xyz;
   CloudPool<pcl::PointXYZI> xyzi;
   std::atomic<std::thread::id> owner{};  // sync output: the thread inside trigger()
@@ -72,10 +73,10 @@ StereoMoireGrabber::StereoMoireGrabber(FrameSource::Ptr source) : StereoMoireGra
 StereoMoireGrabber::StereoMoireGrabber(FrameSource::Ptr source, const Params& params)
     : source_(checked(std::move(source))),
       params_(params),
-      reconstructor_(source_->rig(), params.reconstruction),
+      reconstructor_(StereoReconstructor::create(source_->rig(), params.reconstruction)),
       queue_(params.queue_capacity, blocking(params, *source_)),
-      async_out_(std::make_unique<Output>()),
-      sync_out_(std::make_unique<Output>()) {
+      async_out_(std::make_unique<Output>(*reconstructor_)),
+      sync_out_(std::make_unique<Output>(*reconstructor_)) {
   sig_xyz_ = createSignal<sig_cb_moire_point_cloud>();
   sig_xyzi_ = createSignal<sig_cb_moire_point_cloud_i>();
   sig_images_ = createSignal<sig_cb_moire_images>();
@@ -210,16 +211,15 @@ void StereoMoireGrabber::process(const FrameConstPtr& frame, Output& out) {
   if (num_slots<sig_cb_moire_images>() > 0) (*sig_images_)(frame);
   if (xyzi || both || xyz) {
     // One reconstruction serves every cloud signal; each cloud is written from the matches.
-    requireSingleShot(*frame, "StereoMoireGrabber");
-    reconstructor_.match(frame->left.front(), frame->right.front(), out.ws);
-    const auto& matches = out.ws.matches();
+    reconstructor_->compute(*frame, *out.ws);
+    const auto& matches = out.ws->matches();
     if (xyzi || both) {
-      const pcl::PointCloud<pcl::PointXYZI>::ConstPtr ci = out.xyzi.fill(reconstructor_, matches, *frame);
+      const pcl::PointCloud<pcl::PointXYZI>::ConstPtr ci = out.xyzi.fill(*reconstructor_, matches, *frame);
       if (xyzi) (*sig_xyzi_)(ci);
       if (both) (*sig_xyzi_images_)(ci, frame);
     }
     if (xyz) {
-      const pcl::PointCloud<pcl::PointXYZ>::ConstPtr c = out.xyz.fill(reconstructor_, matches, *frame);
+      const pcl::PointCloud<pcl::PointXYZ>::ConstPtr c = out.xyz.fill(*reconstructor_, matches, *frame);
       (*sig_xyz_)(c);
     }
   }
@@ -268,7 +268,7 @@ bool StereoMoireGrabber::grabSingleCloud(pcl::PointCloud<pcl::PointXYZI>& cloud)
     if (!source_->grab(frame)) return false;
   }
   ++captured_;
-  reconstructor_.reconstruct(frame, cloud, sync_out_->ws);
+  reconstructor_->reconstruct(frame, cloud, *sync_out_->ws);
   return true;
 }
 

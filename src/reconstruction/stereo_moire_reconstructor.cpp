@@ -1,7 +1,6 @@
 #include "moire_pcl/reconstruction/stereo_moire_reconstructor.h"
 
 #include "moire_pcl/common/exceptions.h"
-#include "moire_pcl/reconstruction/impl/stereo_moire_reconstructor.hpp"
 
 #include <opencv2/core/utility.hpp>
 
@@ -10,93 +9,69 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <sstream>
 
 namespace moire_pcl {
 
-std::string toString(DepthMode m) {
-  switch (m) {
-    case DepthMode::Fused: return "fused";
-    case DepthMode::Projector: return "projector";
-    case DepthMode::Stereo: return "stereo";
-  }
-  return "?";
-}
-
-DepthMode depthModeFromString(const std::string& s) {
-  if (s == "fused") return DepthMode::Fused;
-  if (s == "projector") return DepthMode::Projector;
-  if (s == "stereo") return DepthMode::Stereo;
-  throw ParameterError("depth mode must be 'fused', 'projector' or 'stereo', got '" + s + "'");
+void StereoMoireParams::validate() const {
+  if (!(gate_sigmas > 0) || !(min_model_sigma_px > 0) || !(max_model_sigma_px >= min_model_sigma_px) ||
+      !(max_residual_px > 0))
+    throw ParameterError("gate: gate_sigmas > 0, 0 < min_model_sigma_px <= max_model_sigma_px, max_residual_px > 0");
+  if (!(min_margin_edges >= 0) || !(margin_fraction >= 0) || min_curve_edges < 1)
+    throw ParameterError("order assignment: min_margin_edges >= 0, margin_fraction >= 0, min_curve_edges >= 1");
+  if (!(curve_bias_sigmas >= 0) || !(max_curve_bias_fraction >= 0) ||
+      !(max_false_plane_rate > 0 && max_false_plane_rate <= 1))
+    throw ParameterError("curve bias test: curve_bias_sigmas, max_curve_bias_fraction >= 0, max_false_plane_rate in (0, 1]");
 }
 
 StereoMoireReconstructor::StereoMoireReconstructor(const StereoMoireRig& rig) : StereoMoireReconstructor(rig, Params()) {}
 
 StereoMoireReconstructor::StereoMoireReconstructor(const StereoMoireRig& rig, const Params& params)
-    : rig_(rig), params_(params), detector_(params.edges) {
-  if (!(params.min_depth_mm > 0) || !(params.max_depth_mm > params.min_depth_mm))
-    throw ParameterError("working range must satisfy 0 < min_depth_mm < max_depth_mm");
-  if (!(params.gate_sigmas > 0) || !(params.min_model_sigma_px > 0) ||
-      !(params.max_model_sigma_px >= params.min_model_sigma_px) || !(params.max_residual_px > 0))
-    throw ParameterError("gate: gate_sigmas > 0, 0 < min_model_sigma_px <= max_model_sigma_px, max_residual_px > 0");
-  if (!(params.min_margin_edges >= 0) || !(params.margin_fraction >= 0) || params.min_curve_edges < 1)
-    throw ParameterError("order assignment: min_margin_edges >= 0, margin_fraction >= 0, min_curve_edges >= 1");
-  params.curves.validate();
-  if (!(params.max_level_ratio >= 1)) throw ParameterError("max_level_ratio must be >= 1");
-  if (!(params.curve_bias_sigmas >= 0) || !(params.max_curve_bias_fraction >= 0) ||
-      !(params.max_false_plane_rate > 0 && params.max_false_plane_rate <= 1))
-    throw ParameterError("curve bias test: curve_bias_sigmas, max_curve_bias_fraction >= 0, max_false_plane_rate in (0, 1]");
-  rig_.validate();
-  if (rig_.hasProjector() && rig_.projector().pattern().type == PatternType::Sinusoid)
-    throw RigError("pattern_type", "a sinusoid pattern has no stripe edges; the single-shot reconstruction needs "
-                                   "pattern_type: stripes (phase-shift frames are not reconstructed yet)");
+    : StereoReconstructor(rig, params), params_(params), detector_(params.edges) {
+  params.StereoMoireParams::validate();
+  requireStripePattern(rig_);
   if (rig_.lightPlanes().empty())
     throw RigError("light_planes", "the stereo-moire reconstruction needs a stripe projector (pinhole model with a "
                                    "stripes pattern, or light_planes)");
-  rect_ = StereoRectification(rig_, params.rectification);
   w_min_ = 1.0 / params.max_depth_mm;
   w_max_ = 1.0 / params.min_depth_mm;
   w_max_above_ = std::nextafter(w_max_, 1e30);
-  dcx_ = rect_.cxRight() - rect_.cxLeft();
-  const double fx = rect_.fx(), fy = rect_.fy(), cxL = rect_.cxLeft(), cy = rect_.cy(), B = rect_.baseline();
+  dcx_ = tri_.dcx();
+  // The light-plane fan in the rectified frame (triangulation.h), by the edge type the images
+  // see.
   for (const LightPlane& lp : rig_.lightPlanes()) {
-    const Eigen::Vector4d q = rect_.planeToRectified(lp.coefficients);
-    PlaneCoeffs c;
-    c.nx = q[0];
-    c.ny = q[1];
-    c.nz = q[2];
-    c.d = q[3];
-    // A plane containing the x direction cannot be triangulated against a horizontal baseline.
-    if (std::abs(c.nx) < 0.05)
-      throw RigError("light_planes", "light plane " + std::to_string(lp.index) +
-                                         " is nearly parallel to the baseline (stripes must cross the image rows)");
-    if (std::abs(c.d) < 1e-6)
-      throw RigError("light_planes", "light plane " + std::to_string(lp.index) + " passes through the left camera centre");
-    // On the plane, X/Z = -(ny Y/Z + nz + d w) / nx with Y/Z = (v - cy) / fy, so
-    // x_L = cxL + fx X/Z = pL(v) + qL w and x_R = x_L + dcx - fx B w.
-    const double pL_a = cxL - fx * (c.nz - c.ny * cy / fy) / c.nx;
-    const double pL_b = -fx * c.ny / (fy * c.nx);
-    c.a = pL_a + dcx_;
-    c.b = pL_b;
-    c.qL = -fx * c.d / c.nx;
-    c.qR = c.qL - fx * B;
-    if (std::abs(c.qR) < 1e-9)
-      throw RigError("light_planes", "light plane " + std::to_string(lp.index) + " contains the right camera centre");
-    c.inv_qR = 1.0 / c.qR;
-    c.index = lp.index;
-    // Edge type as the images see it: columns grow with image x when nx > 0.
-    const EdgeType image_type = (c.nx > 0) == (lp.edge == EdgeType::Rising) ? EdgeType::Rising : EdgeType::Falling;
+    EdgeType image_type;
+    const PlaneCoeffs c = tri_.rectify(lp, image_type);
     planes_[image_type == EdgeType::Rising ? 1 : 0].push_back(c);
   }
   // The matcher's binary search needs each type's planes in the order a ray crosses them: sort
   // by the right-image column each predicts at mid-image, mid-range (the rig lists them in that
   // order already; this keeps the search independent of how the rig was built).
-  const double v_mid = cy, w_mid = 0.5 * (w_min_ + w_max_);
+  const double v_mid = rect_.cy(), w_mid = 0.5 * (w_min_ + w_max_);
   for (auto& list : planes_)
     std::sort(list.begin(), list.end(), [&](const PlaneCoeffs& p, const PlaneCoeffs& q) {
       return p.a + p.b * v_mid + p.qR * w_mid < q.a + q.b * v_mid + q.qR * w_mid;
     });
 }
 
+std::string StereoMoireReconstructor::methodName() const {
+  return "stereo-moire (" + toString(params_.depth) + " depth)";
+}
+
+std::string StereoMoireReconstructor::summary(const StereoReconstructor::Workspace& base) const {
+  const Stats& s = dynamic_cast<const Workspace&>(base).stats();
+  std::ostringstream o;
+  o << "edges: " << s.left_edges << " left, " << s.right_edges << " right; matched " << s.matched << ", ambiguous "
+    << s.ambiguous << ", unconfirmed " << s.unconfirmed << ", out of range " << s.out_of_range << ", order conflicts "
+    << s.order_conflicts << ", shared " << s.shared_conflicts << ", off-plane curves " << s.biased_curves << "; noise "
+    << s.noise_left_gl << "/" << s.noise_right_gl << " gl";
+  return o.str();
+}
+
+void StereoMoireReconstructor::computeFrame(const StereoFrame& frame, StereoReconstructor::Workspace& ws) const {
+  requireSingleShot(frame, "the stereo-moire reconstruction");
+  match(frame.left.front(), frame.right.front(), own<Workspace>(ws, "stereo-moire reconstruction"));
+}
 
 namespace {
 constexpr unsigned char kOutOfRange = 0, kUnconfirmed = 1, kAmbiguous = 2, kBiased = 3, kMatched = 4;
@@ -135,8 +110,8 @@ void StereoMoireReconstructor::match(const cv::Mat& left_in, const cv::Mat& righ
   // 3. Order assignment, twice: a first pass with a provisional model error measures the
   // frame's residual spread and curve biases on the curves it decides; the second decides with
   // what was measured (and applies the curve-bias test).
-  ReconstructionStats& s = ws.stats_;
-  s = ReconstructionStats{};
+  Stats& s = ws.stats_;
+  s = Stats{};
   const double m0 = std::clamp(0.1, params_.min_model_sigma_px, params_.max_model_sigma_px);
   Noise noise{m0 * m0, 0.0, 0.0, false};
   ws.est_r2_.clear();
@@ -469,23 +444,19 @@ void StereoMoireReconstructor::pointsOfRow(int v, Workspace& ws) const {
     m.tolerance_px = static_cast<float>(g * std::sqrt(cd.sigma2 + ws.model2_));
     m.order_spacing_px = cd.spacing < 1e6f ? cd.spacing : 0.0f;
     m.intensity = el.bright;
-    // Depth.
-    const double pR = c.a + c.b * v, pL = pR - dcx_;
+    // Depth (triangulation.h).
     double w;
     switch (params_.depth) {
       case DepthMode::Stereo:
-        w = (el.x - er.x + dcx_) / (rect_.fx() * rect_.baseline());
+        w = tri_.stereoInverseDepth(el.x, er.x);
         break;
       case DepthMode::Projector:
-        w = (xr - pR) * c.inv_qR;
+        w = Triangulation::planeInverseDepth(c, xr, v);
         break;
       case DepthMode::Fused:
-      default: {
-        const double sl = gainL / el.slope, sr = gainR / er.slope;
-        const double il = 1.0 / (sl * sl), ir = 1.0 / (sr * sr);
-        w = (c.qL * (el.x - pL) * il + c.qR * (xr - pR) * ir) / (c.qL * c.qL * il + c.qR * c.qR * ir);
+      default:
+        w = tri_.fusedInverseDepth(c, el.x, xr, v, gainL / el.slope, gainR / er.slope);
         break;
-      }
     }
     // Eq. (4) alone can leave the working range (or go behind the cameras) on a noisy edge pair
     // that the plane confirmed; such a point is not reported.
@@ -493,10 +464,8 @@ void StereoMoireReconstructor::pointsOfRow(int v, Workspace& ws) const {
       ws.fate_[e] = kOutOfRange;
       continue;
     }
-    const double Z = 1.0 / w, Y = (v - rect_.cy()) / rect_.fy() * Z;
-    const double X = params_.depth == DepthMode::Stereo ? (el.x - rect_.cxLeft()) / rect_.fx() * Z
-                                                        : -(c.ny * Y + c.nz * Z + c.d) / c.nx;
-    m.point_mm = rect_.pointToLeft(Eigen::Vector3d(X, Y, Z)).cast<float>();
+    m.point_mm = (params_.depth == DepthMode::Stereo ? tri_.pointOnLeftRay(el.x, v, w) : tri_.pointOnPlane(c, v, w))
+                     .cast<float>();
     ++n;
   }
   ws.row_count_[v] = n;
@@ -556,13 +525,5 @@ int StereoMoireReconstructor::enforceRowConstraints(EdgeMatch* m, int n, bool or
     if (!drop[i]) m[out++] = m[i];
   return out;
 }
-
-// Explicit instantiations.
-template void StereoMoireReconstructor::reconstruct<pcl::PointXYZ>(const StereoFrame&, pcl::PointCloud<pcl::PointXYZ>&, Workspace&) const;
-template void StereoMoireReconstructor::reconstruct<pcl::PointXYZI>(const StereoFrame&, pcl::PointCloud<pcl::PointXYZI>&, Workspace&) const;
-template pcl::PointCloud<pcl::PointXYZ>::Ptr StereoMoireReconstructor::reconstruct<pcl::PointXYZ>(const StereoFrame&, ReconstructionStats*) const;
-template pcl::PointCloud<pcl::PointXYZI>::Ptr StereoMoireReconstructor::reconstruct<pcl::PointXYZI>(const StereoFrame&, ReconstructionStats*) const;
-template void StereoMoireReconstructor::toCloud<pcl::PointXYZ>(const Workspace&, pcl::PointCloud<pcl::PointXYZ>&) const;
-template void StereoMoireReconstructor::toCloud<pcl::PointXYZI>(const Workspace&, pcl::PointCloud<pcl::PointXYZI>&) const;
 
 }  // namespace moire_pcl

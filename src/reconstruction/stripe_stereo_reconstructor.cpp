@@ -10,30 +10,56 @@
 #include <array>
 #include <climits>
 #include <cmath>
+#include <sstream>
+#include <string>
 
 namespace moire_pcl {
 
 StripeStereoReconstructor::StripeStereoReconstructor(const StereoMoireRig& rig) : StripeStereoReconstructor(rig, Params()) {}
 
-StripeStereoReconstructor::StripeStereoReconstructor(const StereoMoireRig& rig, const Params& params)
-    : rig_(rig), params_(params) {
-  if (!(params.min_depth_mm > 0) || !(params.max_depth_mm > params.min_depth_mm))
-    throw ParameterError("working range must satisfy 0 < min_depth_mm < max_depth_mm");
-  if (params.max_candidates < 1 || params.max_candidates > Workspace::kMax)
-    throw ParameterError("max_candidates must be in 1..16");
-  if (!(params.min_margin_edges >= 0) || !(params.margin_fraction >= 0) || params.min_votes < 1 ||
-      !(params.min_vote_share > 0.5 && params.min_vote_share <= 1) || params.propagation_passes < 0)
+void StripeStereoParams::validate(int max_candidates_limit) const {
+  if (max_candidates < 1 || max_candidates > max_candidates_limit)
+    throw ParameterError("max_candidates must be in 1.." + std::to_string(max_candidates_limit));
+  if (!(min_margin_edges >= 0) || !(margin_fraction >= 0) || min_votes < 1 ||
+      !(min_vote_share > 0.5 && min_vote_share <= 1) || propagation_passes < 0)
     throw ParameterError("curve decisions: min_margin_edges, margin_fraction >= 0, min_votes >= 1, "
                          "min_vote_share in (0.5, 1], propagation_passes >= 0");
-  if (!(params.max_level_ratio >= 1)) throw ParameterError("max_level_ratio must be >= 1");
-  params.curves.validate();
-  rig_.validate();
-  rect_ = StereoRectification(rig_, params.rectification);
-  dcx_ = rect_.cxRight() - rect_.cxLeft();
+}
+
+void StripeStereoReconstructor::Params::validate() const {
+  ReconstructionParams::validate();
+  StripeStereoParams::validate(Workspace::kMax);
+}
+
+StripeStereoReconstructor::StripeStereoReconstructor(const StereoMoireRig& rig, const Params& params)
+    : StereoReconstructor(rig, params), params_(params) {
+  params.StripeStereoParams::validate(Workspace::kMax);
+  dcx_ = tri_.dcx();
   // x_L - x_R = f B / z - dcx
-  const double fb = rect_.fx() * rect_.baseline();
+  const double fb = tri_.fb();
   d_min_ = fb / params.max_depth_mm - dcx_;
   d_max_ = fb / params.min_depth_mm - dcx_;
+}
+
+std::string StripeStereoReconstructor::methodName() const { return "stripe stereo (eq. 4 depth)"; }
+
+std::string StripeStereoReconstructor::summary(const StereoReconstructor::Workspace& base) const {
+  const Stats& s = dynamic_cast<const Workspace&>(base).stats();
+  std::ostringstream o;
+  o << "cameras only: edges " << s.left_edges << " left, " << s.right_edges << " right; matched " << s.matched
+    << ", ambiguous " << s.ambiguous << ", no candidate " << s.no_candidate << ", conflicts " << s.conflicts;
+  return o.str();
+}
+
+std::string StripeStereoReconstructor::searchSummary() const {
+  std::ostringstream o;
+  o << "disparity window [" << d_min_ << ", " << d_max_ << "] px";
+  return o.str();
+}
+
+void StripeStereoReconstructor::computeFrame(const StereoFrame& frame, StereoReconstructor::Workspace& ws) const {
+  requireSingleShot(frame, "the stripe stereo reconstruction");
+  match(frame.left.front(), frame.right.front(), own<Workspace>(ws, "stripe stereo reconstruction"));
 }
 
 namespace {
@@ -333,7 +359,6 @@ void StripeStereoReconstructor::finishRow(int v, Workspace& ws) const {
   }
   EdgeMatch* out = ws.row_matches_.data() + base;
   int n = 0;
-  const double fx = rect_.fx(), fy = rect_.fy(), B = rect_.baseline();
   for (int j = 0; j < nr; ++j) {
     switch (fate[j]) {
       case kNoCandidate: ++st.no_candidate; break;
@@ -343,11 +368,9 @@ void StripeStereoReconstructor::finishRow(int v, Workspace& ws) const {
     }
     if (partner[j] < 0) continue;
     const StripeEdge& el = le[partner[j]];
-    const double d = el.x - re[j].x + dcx_;
-    if (!(d > 0)) continue;
-    const double Z = fx * B / d;
-    const Eigen::Vector3d P = rect_.pointToLeft(
-        Eigen::Vector3d((el.x - rect_.cxLeft()) / fx * Z, (v - rect_.cy()) / fy * Z, Z));
+    const double w = tri_.stereoInverseDepth(el.x, re[j].x);  // eq. (4)
+    if (!(w > 0)) continue;
+    const Eigen::Vector3d P = tri_.pointOnLeftRay(el.x, v, w);
     EdgeMatch& m = out[n++];
     m.x_left = el.x;
     m.x_right = re[j].x;
@@ -358,16 +381,5 @@ void StripeStereoReconstructor::finishRow(int v, Workspace& ws) const {
   }
   ws.row_count_[v] = n;
 }
-
-template <typename PointT>
-void StripeStereoReconstructor::reconstruct(const StereoFrame& frame, pcl::PointCloud<PointT>& cloud, Workspace& ws) const {
-  requireSingleShot(frame, "the stripe stereo reconstruction");
-  match(frame.left.front(), frame.right.front(), ws);
-  matchesToCloud(ws.matches(), outputSize(), params_.organized, cloud);
-  setCloudHeader(frame, params_.frame_id, cloud);
-}
-
-template void StripeStereoReconstructor::reconstruct<pcl::PointXYZ>(const StereoFrame&, pcl::PointCloud<pcl::PointXYZ>&, Workspace&) const;
-template void StripeStereoReconstructor::reconstruct<pcl::PointXYZI>(const StereoFrame&, pcl::PointCloud<pcl::PointXYZI>&, Workspace&) const;
 
 }  // namespace moire_pcl

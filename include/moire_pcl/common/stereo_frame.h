@@ -26,6 +26,15 @@ struct StereoFrame {
   bool empty() const { return left.empty() || right.empty(); }
 };
 
+/// What a frame's cloud takes from the frame: time stamp, sequence number and sensor pose.
+struct FrameHeader {
+  std::uint64_t stamp_us = 0;
+  std::uint32_t seq = 0;
+  Eigen::Vector4f sensor_origin = Eigen::Vector4f(0, 0, 0, 1);
+  Eigen::Quaternionf sensor_orientation = Eigen::Quaternionf::Identity();
+};
+inline FrameHeader headerOf(const StereoFrame& f) { return {f.stamp_us, f.seq, f.sensor_origin, f.sensor_orientation}; }
+
 /// Throws ImageError unless the frame holds exactly one image per camera (a single-shot stripe
 /// frame); `who` names the reconstruction in the message.
 inline void requireSingleShot(const StereoFrame& frame, const std::string& who) {

@@ -5,12 +5,13 @@
 /// the worst scenes by seed, a coverage histogram) and a Markdown/CSV/PNG report of it.
 ///
 /// The reconstruction is a callback, so the instrument does not depend on how a method works:
-/// singleShotMethod() wraps SingleShotReconstructor (stereo-moire, or cameras-only stripe
-/// stereo on the rig without its projector), each with the scene's suggested working range.
+/// rigMethod() wraps StereoReconstructor::create on the scene's full rig (stereo-moire) or on the
+/// rig without its projector (cameras-only stripe stereo), each with the scene's suggested
+/// working range.
 /// Correctness is judged method-independently (GroundTruthEvaluator::correspondenceOf), plus the
 /// fringe order for methods that name a light plane, so the methods' wrong ratios compare directly.
 #include "moire_pcl/evaluation/ground_truth_evaluator.h"
-#include "moire_pcl/reconstruction/single_shot_reconstructor.h"
+#include "moire_pcl/reconstruction/stereo_reconstructor.h"
 #include "moire_pcl/simulation/random_scenes.h"
 
 #include <opencv2/core.hpp>
@@ -46,11 +47,15 @@ struct FamilyMethod {
   FamilyReconstruction run;
 };
 
-/// SingleShotReconstructor as a family method: `StereoMoire` on the full rig with the scene's
-/// `stereo_moire` working range, or `StripeStereo` on camerasOnly(rig) with its `cameras_only`
-/// range (set in both Params' min/max_depth_mm; the rest of `base` is kept). Named
-/// "stereo-moire" / "stripe-stereo". Throws ParameterError for Method::Auto.
-FamilyMethod singleShotMethod(SingleShotReconstructor::Method method, const SingleShotReconstructor::Params& base = {});
+/// Which rig of a scene a family method reconstructs on; StereoReconstructor::create then picks
+/// the method from that rig, as it does for a user's rig file.
+enum class FamilyRig {
+  Calibrated,   ///< the full rig (light planes): stereo-moire, the `stereo_moire` working range
+  CamerasOnly,  ///< camerasOnly(rig): cameras-only stripe stereo, the `cameras_only` range
+};
+/// StereoReconstructor::create as a family method on that rig, with the scene's working range
+/// in `base` (the rest of `base` is kept). Named "stereo-moire" / "stripe-stereo".
+FamilyMethod rigMethod(FamilyRig rig, const StereoReconstructor::Params& base = {});
 
 /// One scene rendered once (rendering dominates; every method is scored on the same frame).
 struct RenderedRandomScene {

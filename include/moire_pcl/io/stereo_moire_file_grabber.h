@@ -4,7 +4,7 @@
 /// (folder, frames_per_second = 0, repeat = false); fps == 0 is trigger mode, where start() and
 /// trigger() each publish the next frame synchronously; fps > 0 plays back on a thread.
 #include "moire_pcl/io/dataset.h"
-#include "moire_pcl/reconstruction/single_shot_reconstructor.h"
+#include "moire_pcl/reconstruction/stereo_reconstructor.h"
 
 #include <pcl/PCLPointCloud2.h>
 #include <pcl/io/file_grabber.h>
@@ -25,7 +25,7 @@ class StereoMoireFileGrabberBase : public pcl::Grabber {
   using sig_cb_moire_error = void(const std::string&);      ///< playback stopped on this error
 
   StereoMoireFileGrabberBase(const std::string& dataset_dir, float frames_per_second, bool repeat,
-                             const SingleShotReconstructor::Params& params);
+                             const StereoReconstructor::Params& params);
   ~StereoMoireFileGrabberBase() noexcept override;
 
   void start() override;
@@ -50,7 +50,7 @@ class StereoMoireFileGrabberBase : public pcl::Grabber {
   bool getCloudAt(std::size_t idx, pcl::PCLPointCloud2& blob, Eigen::Vector4f& origin,
                   Eigen::Quaternionf& orientation) const;
   const ImageSequenceSource& dataset() const { return source_; }
-  const SingleShotReconstructor& reconstructor() const { return reconstructor_; }
+  const StereoReconstructor& reconstructor() const { return *reconstructor_; }
 
  protected:
   /// Reconstructs and publishes frame `idx` on the typed signal (implemented by the template).
@@ -60,7 +60,7 @@ class StereoMoireFileGrabberBase : public pcl::Grabber {
   void cloudAt(std::size_t idx, pcl::PointCloud<PointT>& cloud) const;
 
   ImageSequenceSource source_;
-  SingleShotReconstructor reconstructor_;
+  StereoReconstructor::ConstPtr reconstructor_;
   boost::signals2::signal<sig_cb_moire_file_name>* sig_file_name_;
   boost::signals2::signal<sig_cb_moire_error>* sig_error_;
 
@@ -86,7 +86,7 @@ class StereoMoireFileGrabber : public StereoMoireFileGrabberBase, public pcl::Fi
 
   explicit StereoMoireFileGrabber(const std::string& dataset_dir, float frames_per_second = 0, bool repeat = false);
   StereoMoireFileGrabber(const std::string& dataset_dir, float frames_per_second, bool repeat,
-                         const SingleShotReconstructor::Params& params);
+                         const StereoReconstructor::Params& params);
   ~StereoMoireFileGrabber() noexcept override { stop(); }
 
   const typename pcl::PointCloud<PointT>::ConstPtr operator[](std::size_t idx) const override;

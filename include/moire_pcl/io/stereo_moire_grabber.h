@@ -6,7 +6,7 @@
 ///       [](const pcl::PointCloud<pcl::PointXYZI>::ConstPtr& cloud) { ... });
 ///   grabber->start();  ...  grabber->stop();
 ///
-/// The rig decides the reconstruction (SingleShotReconstructor): stereo-moire with a calibrated
+/// The rig decides the reconstruction (StereoReconstructor::create): stereo-moire with a calibrated
 /// projector, cameras-only stripe stereo without one. Capture and reconstruction run on two
 /// threads with a bounded latest-only queue between them (live sources drop the oldest frame and
 /// count it; recorded sources wait). Callbacks are called on the reconstruction thread (or, for
@@ -20,7 +20,7 @@
 #include "moire_pcl/common/stereo_frame.h"
 #include "moire_pcl/io/frame_source.h"
 #include "moire_pcl/io/latest_queue.h"
-#include "moire_pcl/reconstruction/single_shot_reconstructor.h"
+#include "moire_pcl/reconstruction/stereo_reconstructor.h"
 
 #include <pcl/common/time.h>
 #include <pcl/io/grabber.h>
@@ -48,7 +48,7 @@ class StereoMoireGrabber : public pcl::Grabber {
   using sig_cb_moire_error = void(const std::string&);
 
   struct Params {
-    SingleShotReconstructor::Params reconstruction;
+    StereoReconstructor::Params reconstruction;
     std::size_t queue_capacity = 2;  ///< frames between capture and reconstruction
     /// Never drop frames (the capture thread waits for the reconstruction); default: drop for
     /// live sources, wait for recorded ones.
@@ -87,7 +87,7 @@ class StereoMoireGrabber : public pcl::Grabber {
   std::size_t framesCaptured() const { return captured_.load(); }
   std::size_t framesPublished() const { return published_.load(); }
   std::size_t getDroppedFrameCount() const { return queue_.dropped() + dropped_before_.load(); }
-  const SingleShotReconstructor& reconstructor() const { return reconstructor_; }
+  const StereoReconstructor& reconstructor() const { return *reconstructor_; }
   const FrameSource& source() const { return *source_; }
 
  private:
@@ -100,7 +100,7 @@ class StereoMoireGrabber : public pcl::Grabber {
 
   FrameSource::Ptr source_;
   Params params_;
-  SingleShotReconstructor reconstructor_;
+  StereoReconstructor::ConstPtr reconstructor_;
   LatestQueue<FrameConstPtr> queue_;
   std::unique_ptr<Output> async_out_, sync_out_;
   std::mutex source_mutex_;     // one reader of the source at a time

@@ -110,12 +110,16 @@ void updateOrganizedCloud(const std::vector<EdgeMatch>& matches, cv::Size grid, 
 
 /// Stamp, sequence number, frame id and sensor pose of a frame, onto its cloud.
 template <typename PointT>
-void setCloudHeader(const StereoFrame& frame, const std::string& frame_id, pcl::PointCloud<PointT>& cloud) {
+void setCloudHeader(const FrameHeader& frame, const std::string& frame_id, pcl::PointCloud<PointT>& cloud) {
   cloud.header.stamp = frame.stamp_us;
   cloud.header.seq = frame.seq;
   cloud.header.frame_id = frame_id;
   cloud.sensor_origin_ = frame.sensor_origin;
   cloud.sensor_orientation_ = frame.sensor_orientation;
+}
+template <typename PointT>
+void setCloudHeader(const StereoFrame& frame, const std::string& frame_id, pcl::PointCloud<PointT>& cloud) {
+  setCloudHeader(headerOf(frame), frame_id, cloud);
 }
 
 }  // namespace moire_pcl

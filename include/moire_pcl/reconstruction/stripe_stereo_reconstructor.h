@@ -15,49 +15,33 @@
 ///      them); a curve whose rows agree on one left curve takes it. Repeated while it decides
 ///      more;
 ///   5. rejectors: a left edge claimed twice is trusted for neither, and order is kept (C2).
-/// What stays ambiguous is left out and counted, never guessed. Depth is eq. (4), z = T f / d.
-#include "moire_pcl/common/stereo_frame.h"
-#include "moire_pcl/fringe/stripe_edge_detector.h"
-#include "moire_pcl/geometry/rectification.h"
-#include "moire_pcl/geometry/stereo_moire_rig.h"
+/// What stays ambiguous is left out and counted, never guessed. Depth is eq. (4), z = T f / d
+/// (triangulation.h).
+///
+/// One of the methods behind StereoReconstructor (stereo_reconstructor.h): create() picks it for
+/// a rig without light planes; construct it directly to force it on any rig (the projector
+/// model is then ignored).
 #include "moire_pcl/reconstruction/edge_curves.h"
-#include "moire_pcl/reconstruction/edge_match.h"
+#include "moire_pcl/reconstruction/stereo_reconstructor.h"
 
-#include <pcl/point_cloud.h>
-
+#include <memory>
 #include <string>
 #include <vector>
 
 namespace moire_pcl {
 
-class StripeStereoReconstructor {
+class StripeStereoReconstructor : public StereoReconstructor {
  public:
-  struct Params {
-    double min_depth_mm = 150.0;   ///< working range, gives the disparity window
-    double max_depth_mm = 3000.0;
-    double max_level_ratio = 1.5;  ///< bright level and contrast of partners agree within this
-    int max_candidates = 8;        ///< more same-type candidates than this: ambiguous at once
-    /// A right curve takes a left curve when it beats the runner-up (another left curve, or
-    /// none) by this many rows and by `margin_fraction` of its supporting rows. Periodic stripes
-    /// make near-ties common; on the random family (seeds 1-30) 0.15 gave 51.6 % coverage with
-    /// 9.2 % of the points wrong, 0.5 gives 35.5 % with 3.5 % wrong.
-    double min_margin_edges = 2.0;
-    double margin_fraction = 0.5;
-    /// Propagation along rows: a curve takes the left curve its rows were paired with when at
-    /// least this many rows and this share of its votes agree.
-    int min_votes = 3;
-    double min_vote_share = 0.8;
-    int propagation_passes = 4;
-    EdgeCurveParams curves;        ///< linking of both images' edges
-    bool organized = true;
-    std::string frame_id = "moire_left";
-    StripeEdgeDetector::Params edges;
-    StereoRectification::Params rectification;
+  /// The common params and stripe stereo's own (reconstruction_params.h).
+  struct Params : ReconstructionParams, StripeStereoParams {
+    Params() = default;
+    Params(const ReconstructionParams& common, const StripeStereoParams& own)
+        : ReconstructionParams(common), StripeStereoParams(own) {}
+    /// Both parts' checks (ParameterError).
+    void validate() const;
   };
 
-  struct Stats {
-    size_t left_edges = 0, right_edges = 0, matched = 0;
-    size_t ambiguous = 0;      ///< candidates, but neither its curve nor its row decides among them
+  struct Stats : ReconstructionStats {
     size_t no_candidate = 0;   ///< nothing of the same type in the window
     size_t conflicts = 0;      ///< dropped by uniqueness or ordering
   };
@@ -79,18 +63,13 @@ class StripeStereoReconstructor {
                const EdgeCurves& to_curves, double lo_px, double hi_px);
   };
 
-  class Workspace {
+  class Workspace : public StereoReconstructor::Workspace {
    public:
-    const StripeEdges& leftEdges() const { return left_edges_; }
-    const StripeEdges& rightEdges() const { return right_edges_; }
-    const std::vector<EdgeMatch>& matches() const { return matches_; }
-    const Stats& stats() const { return stats_; }
+    const Stats& stats() const override { return stats_; }
 
    private:
     friend class StripeStereoReconstructor;
     static constexpr int kMax = 16;
-    cv::Mat left_, right_;
-    StripeEdges left_edges_, right_edges_;
     EdgeCurves left_curves_, right_curves_;
     Side side_[2];  // [0] right edges looking for left partners, [1] the reverse
     std::vector<int> chain_;
@@ -107,7 +86,6 @@ class StripeStereoReconstructor {
     std::vector<EdgeMatch> row_matches_;
     std::vector<int> row_count_;
     std::vector<Stats> row_stats_;
-    std::vector<EdgeMatch> matches_;
     Stats stats_;
   };
 
@@ -116,16 +94,26 @@ class StripeStereoReconstructor {
   StripeStereoReconstructor(const StereoMoireRig& rig, const Params& params);
 
   const Params& params() const { return params_; }
-  const StereoRectification& rectification() const { return rect_; }
-  cv::Size outputSize() const { return rect_.imageSize(); }
+  const ReconstructionParams& reconstructionParams() const override { return params_; }
+  std::unique_ptr<StereoReconstructor::Workspace> createWorkspace() const override {
+    return std::make_unique<Workspace>();
+  }
+  /// "stripe stereo (eq. 4 depth)".
+  std::string methodName() const override;
+  std::string summary(const StereoReconstructor::Workspace& ws) const override;
+  /// "disparity window [lo, hi] px".
+  std::string searchSummary() const override;
   /// Disparity window (x_L - x_R, pixels, rectified) of the working range.
   double minDisparity() const { return d_min_; }
   double maxDisparity() const { return d_max_; }
 
+  /// Edges, correspondences and 3D points of one image pair, into `ws` (see
+  /// StereoMoireReconstructor::match).
   void match(const cv::Mat& left, const cv::Mat& right, Workspace& ws) const;
-  /// Instantiated for pcl::PointXYZ and pcl::PointXYZI (see StereoMoireReconstructor).
-  template <typename PointT>
-  void reconstruct(const StereoFrame& frame, pcl::PointCloud<PointT>& cloud, Workspace& ws) const;
+
+ protected:
+  /// One image per camera (ImageError otherwise), then match().
+  void computeFrame(const StereoFrame& frame, StereoReconstructor::Workspace& ws) const override;
 
  private:
   void candidatesOfRow(int v, Side& side) const;
@@ -136,9 +124,7 @@ class StripeStereoReconstructor {
   size_t acceptProposals(Workspace& ws) const;
   void finishRow(int v, Workspace& ws) const;
 
-  StereoMoireRig rig_;
   Params params_;
-  StereoRectification rect_;
   double d_min_ = 0, d_max_ = 0, dcx_ = 0;
 };
 

@@ -5,17 +5,17 @@ namespace moire_pcl {
 
 template <typename PointT>
 void StereoMoireFileGrabberBase::cloudAt(std::size_t idx, pcl::PointCloud<PointT>& cloud) const {
-  SingleShotReconstructor::Workspace ws;
-  reconstructor_.reconstruct(source_.load(idx), cloud, ws);
+  const auto ws = reconstructor_->createWorkspace();
+  reconstructor_->reconstruct(source_.load(idx), cloud, *ws);
 }
 
 template <typename PointT>
 StereoMoireFileGrabber<PointT>::StereoMoireFileGrabber(const std::string& dir, float fps, bool repeat)
-    : StereoMoireFileGrabber(dir, fps, repeat, SingleShotReconstructor::Params()) {}
+    : StereoMoireFileGrabber(dir, fps, repeat, StereoReconstructor::Params()) {}
 
 template <typename PointT>
 StereoMoireFileGrabber<PointT>::StereoMoireFileGrabber(const std::string& dir, float fps, bool repeat,
-                                                       const SingleShotReconstructor::Params& params)
+                                                       const StereoReconstructor::Params& params)
     : StereoMoireFileGrabberBase(dir, fps, repeat, params) {
   sig_cloud_ = this->template createSignal<sig_cb_moire_file_cloud>();
 }

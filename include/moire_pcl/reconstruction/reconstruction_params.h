@@ -1,0 +1,106 @@
+#pragma once
+/// \file One Params and stats vocabulary for every stereo reconstruction method: what every
+/// method takes (working range, cloud layout, edge detector, rectification, curve linking, the
+/// intensity check) is `ReconstructionParams`; what only one method uses lives in its own struct
+/// (`StereoMoireParams`, `StripeStereoParams`). A method's full Params is the common part plus
+/// its own (StereoMoireReconstructor::Params, StripeStereoReconstructor::Params), and
+/// StereoReconstructor::Params carries the common part once plus every method's own part, so
+/// create() can pick the method from the rig.
+#include "moire_pcl/fringe/stripe_edge_detector.h"
+#include "moire_pcl/geometry/rectification.h"
+#include "moire_pcl/reconstruction/edge_curves.h"
+
+#include <cstddef>
+#include <string>
+
+namespace moire_pcl {
+
+/// What every method takes.
+struct ReconstructionParams {
+  double min_depth_mm = 150.0;    ///< working range (z in the left frame)
+  double max_depth_mm = 3000.0;
+  /// Corresponding edges must agree in bright level and contrast within this ratio (the
+  /// paper's intensity comparison; loosen it for cameras with unequal gains).
+  double max_level_ratio = 1.5;
+  EdgeCurveParams curves;         ///< linking of edges into curves across rows
+  bool organized = true;          ///< organized W x H cloud (NaN holes) or only valid points
+  std::string frame_id = "moire_left";
+  StripeEdgeDetector::Params edges;
+  StereoRectification::Params rectification;
+  /// Throws ParameterError unless 0 < min_depth_mm < max_depth_mm, max_level_ratio >= 1 and the
+  /// curve parameters are valid.
+  void validate() const;
+};
+
+/// How stereo-moire turns a decided match into depth (see triangulation.h).
+enum class DepthMode {
+  Fused,      ///< the point on the light plane that best explains both cameras (default)
+  Projector,  ///< right-camera ray intersected with the light plane
+  Stereo,     ///< eq. (4), z = T f / d: the paper's own
+};
+std::string toString(DepthMode mode);
+/// "fused" | "projector" | "stereo"; throws ParameterError otherwise.
+DepthMode depthModeFromString(const std::string& s);
+
+/// Stereo-moire (calibrated light planes) only.
+struct StereoMoireParams {
+  DepthMode depth = DepthMode::Fused;
+  /// An edge supports a plane when its residual is within gate_sigmas of its uncertainty
+  /// (noise and model error); beyond, it counts as much as no evidence (truncated Gaussian).
+  double gate_sigmas = 4.0;
+  /// Model error of a prediction, px: the frame's value is measured on its decided curves
+  /// (residual spread beyond the edges' noise), at least `min_model_sigma_px` and at most
+  /// `max_model_sigma_px` (a frame that seems to need more is not trusted with more).
+  double min_model_sigma_px = 0.02;
+  double max_model_sigma_px = 0.35;
+  /// Candidate evidence: the nearest left edge within this many px of the prediction.
+  double max_residual_px = 1.5;
+  /// A curve takes its best plane only when it beats the runner-up by at least this many
+  /// edges' worth of evidence, and by `margin_fraction` of the edges supporting it.
+  double min_margin_edges = 2.0;
+  double margin_fraction = 0.15;
+  int min_curve_edges = 2;        ///< fewer supporting edges: left out
+  bool enforce_ordering = true;   ///< constraint C2
+  /// A curve is not a light-plane edge (a shadow or silhouette edge near a plane) when its
+  /// mean residual is `curve_bias_sigmas` beyond the frame's measured spread of curve biases
+  /// (and its own standard error) and exceeds `max_curve_bias_fraction` of the distance to the
+  /// next fringe order (a smaller offset changes the depth by less than that fraction of an
+  /// order); 0 disables the test.
+  double curve_bias_sigmas = 4.0;
+  double max_curve_bias_fraction = 0.02;
+  /// Highest accepted chance that an edge which is not a light-plane edge passes the bias test
+  /// (2 curve_bias_sigmas sigma_c / order spacing); where fringe orders lie closer than that
+  /// in the left image (short baselines), curves are ambiguous.
+  double max_false_plane_rate = 0.25;
+  /// Throws ParameterError for values outside the documented domains.
+  void validate() const;
+};
+
+/// Cameras-only stripe stereo only.
+struct StripeStereoParams {
+  int max_candidates = 8;        ///< more same-type candidates than this: ambiguous at once
+  /// A right curve takes a left curve when it beats the runner-up (another left curve, or
+  /// none) by this many rows and by `margin_fraction` of its supporting rows. Periodic stripes
+  /// make near-ties common; on the random family (seeds 1-30) 0.15 gave 51.6 % coverage with
+  /// 9.2 % of the points wrong, 0.5 gives 35.5 % with 3.5 % wrong.
+  double min_margin_edges = 2.0;
+  double margin_fraction = 0.5;
+  /// Propagation along rows: a curve takes the left curve its rows were paired with when at
+  /// least this many rows and this share of its votes agree.
+  int min_votes = 3;
+  double min_vote_share = 0.8;
+  int propagation_passes = 4;
+  /// Throws ParameterError for values outside the documented domains (max_candidates up to
+  /// `max_candidates_limit`).
+  void validate(int max_candidates_limit) const;
+};
+
+/// What happened to the edges of one frame, in every method; each method's Stats adds its own
+/// reasons for leaving edges out.
+struct ReconstructionStats {
+  std::size_t left_edges = 0, right_edges = 0;
+  std::size_t matched = 0;     ///< points produced
+  std::size_t ambiguous = 0;   ///< candidates, but the evidence does not decide among them
+};
+
+}  // namespace moire_pcl
