@@ -276,6 +276,35 @@ TEST(ProjectorCalibration, ThreePlaneDistancesGiveTheSeedProjector) {
   EXPECT_NE(one.find("at least two"), std::string::npos) << one;
 }
 
+// A stripe edge missed in a few rows (here: two rows blanked) must not split its line: the
+// EdgeCurves pieces are joined across the gap, so every view keeps its lines and the planes fit
+// as well as without the gap.
+TEST(ProjectorCalibration, LinesBridgeRowsWithoutEdges) {
+  const StereoMoireRig truth = makeSeedRig();
+  std::vector<PlaneObservation> obs, gapped;
+  for (double z : {420.0, 500.0, 610.0}) {
+    const StereoFrame f = renderPlaneView(truth, planeAtDistance(z), test::calibrationImaging(60 + z));
+    obs.push_back({std::to_string(int(z)) + " mm", planeAtDistance(z), f.left[0], f.right[0]});
+    PlaneObservation g = obs.back();
+    g.left = g.left.clone();
+    g.right = g.right.clone();
+    for (cv::Mat* img : {&g.left, &g.right}) img->rowRange(200, 202).setTo(cv::Scalar::all(60));
+    gapped.push_back(g);
+  }
+  ProjectorCalibrator::Params p;
+  p.projector_focal_px = truth.projector().K()(0, 0);
+  const ProjectorCalibrationResult a = ProjectorCalibrator(p).calibrate(truth, obs);
+  const ProjectorCalibrationResult b = ProjectorCalibrator(p).calibrate(truth, gapped);
+  ASSERT_EQ(a.views.size(), b.views.size());
+  for (size_t i = 0; i < a.views.size(); ++i) {
+    EXPECT_EQ(b.views[i].lines, a.views[i].lines) << a.views[i].name;
+    EXPECT_EQ(b.views[i].lines_both, a.views[i].lines_both) << a.views[i].name;
+  }
+  EXPECT_EQ(b.rig.lightPlanes().size(), a.rig.lightPlanes().size());
+  EXPECT_LT(b.plane_fit_rms_mm, 0.05);
+  std::printf("two blank rows: plane-fit RMS %.4f mm (without %.4f mm)\n", b.plane_fit_rms_mm, a.plane_fit_rms_mm);
+}
+
 // Planes whose pose comes from a chessboard on them: tilted planes, which also break the
 // parallel-plane ambiguity.
 TEST(ProjectorCalibration, BoardPosedTiltedPlanes) {

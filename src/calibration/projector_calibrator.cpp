@@ -1,6 +1,7 @@
 #include "moire_pcl/calibration/projector_calibrator.h"
 
 #include "moire_pcl/common/exceptions.h"
+#include "moire_pcl/reconstruction/edge_curves.h"
 
 #include <Eigen/Eigenvalues>
 #include <Eigen/LU>
@@ -94,50 +95,73 @@ double distanceToLine(const Eigen::Vector3d& X, const Eigen::Vector3d& c, const 
 struct Curve {
   EdgeType type;
   std::vector<cv::Point2d> px;
-  int last_row;
-  double last_x;
 };
 
+// Stripe edges of one image as curves: the reconstruction's linker (EdgeCurves, the same stripe
+// edge in consecutive rows), then pieces joined across rows where an edge was missed: a piece
+// starting within max_gap + 1 rows of another's end, of the same type, and within max_step px per
+// row of it, continues the nearest such piece.
 std::vector<Curve> linkEdges(const StripeEdges& E, double max_step, int max_gap) {
-  std::vector<Curve> done, open;
-  for (int v = 0; v < E.rows(); ++v) {
-    // Close curves that have skipped too many rows.
-    for (size_t i = 0; i < open.size();) {
-      if (v - open[i].last_row > max_gap + 1) {
-        done.push_back(std::move(open[i]));
-        open.erase(open.begin() + i);
-      } else {
-        ++i;
-      }
-    }
-    std::vector<char> claimed(open.size(), 0);
-    const StripeEdge* row = E.row(v);
-    std::vector<Curve> started;
+  EdgeCurveParams cp;
+  cp.max_link_px = max_step;
+  EdgeCurves curves;
+  curves.link(E, cp);
+  struct Piece {
+    Curve c;
+    int first_row, last_row;
+    int next = -1;
+    bool joined = false;  // continues another piece
+  };
+  std::vector<Piece> pieces;
+  std::vector<int> chain;
+  const int cap = E.capacity();
+  for (int v = 0; v < E.rows(); ++v)
     for (int k = 0; k < E.count(v); ++k) {
-      const StripeEdge& e = row[k];
-      int best = -1;
-      double best_d = kInf;
-      for (size_t i = 0; i < open.size(); ++i) {
-        if (claimed[i] || open[i].type != e.type) continue;
-        const double d = std::abs(e.x - open[i].last_x);
-        if (d <= max_step * (v - open[i].last_row) && d < best_d) {
+      const std::size_t head = static_cast<std::size_t>(v) * cap + k;
+      if (curves.up(head) >= 0) continue;
+      curves.curveFrom(head, chain);
+      Piece p{Curve{E.row(v)[k].type, {}}, v, v};
+      for (int e : chain) {
+        const int r = e / cap;
+        p.c.px.emplace_back(E.row(r)[e % cap].x, r);
+        p.last_row = r;
+      }
+      pieces.push_back(std::move(p));
+    }
+  // Pieces are in order of their first row; each looks for a predecessor among the pieces
+  // ending in the max_gap + 1 rows above it.
+  std::vector<std::vector<int>> ending(E.rows());
+  for (std::size_t i = 0; i < pieces.size(); ++i) ending[pieces[i].last_row].push_back(static_cast<int>(i));
+  std::vector<char> has_next(pieces.size(), 0);
+  for (std::size_t j = 0; j < pieces.size(); ++j) {
+    const Piece& b = pieces[j];
+    int best = -1;
+    double best_d = kInf;
+    for (int r = std::max(0, b.first_row - 1 - max_gap); r < b.first_row; ++r)
+      for (int i : ending[r]) {
+        const Piece& a = pieces[i];
+        if (has_next[i] || a.c.type != b.c.type) continue;
+        const double d = std::abs(b.c.px.front().x - a.c.px.back().x);
+        if (d <= max_step * (b.first_row - r) && d < best_d) {
           best_d = d;
-          best = static_cast<int>(i);
+          best = i;
         }
       }
-      if (best >= 0) {
-        claimed[best] = 1;
-        open[best].px.emplace_back(e.x, v);
-        open[best].last_row = v;
-        open[best].last_x = e.x;
-      } else {
-        started.push_back(Curve{e.type, {cv::Point2d(e.x, v)}, v, e.x});
-      }
+    if (best >= 0) {
+      has_next[best] = 1;
+      pieces[best].next = static_cast<int>(j);
+      pieces[j].joined = true;
     }
-    for (auto& c : started) open.push_back(std::move(c));
   }
-  for (auto& c : open) done.push_back(std::move(c));
-  return done;
+  std::vector<Curve> out;
+  for (std::size_t i = 0; i < pieces.size(); ++i) {
+    if (pieces[i].joined) continue;
+    Curve c{pieces[i].c.type, {}};
+    for (int q = static_cast<int>(i); q >= 0; q = pieces[q].next)
+      c.px.insert(c.px.end(), pieces[q].c.px.begin(), pieces[q].c.px.end());
+    out.push_back(std::move(c));
+  }
+  return out;
 }
 
 // Stripe lines of one camera image of a plane view.

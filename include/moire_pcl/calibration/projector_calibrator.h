@@ -114,7 +114,9 @@ class ProjectorCalibrator {
   struct Params {
     StripeEdgeDetector::Params edges;
     int min_line_rows = 40;          ///< edge curves over fewer rows are dropped
-    double max_link_step_px = 1.5;   ///< an edge continues a curve when within this many px per row
+    /// Edges link into curves with EdgeCurves (max_link_px = this); a curve piece continues one
+    /// that ended up to `max_link_gap_rows` rows above when within this many px per row.
+    double max_link_step_px = 1.5;
     int max_link_gap_rows = 3;       ///< rows a curve may skip
     double outlier_sigmas = 4.0;     ///< points farther from their line (robust sigmas) are dropped
     double merge_distance_mm = 3.0;  ///< left and right lines closer than this are one light plane
