@@ -15,16 +15,15 @@
 using namespace moire_pcl;
 
 TEST(FamilyQuality, QuickSubsetOfTheFamily) {
-  using Method = SingleShotReconstructor::Method;
   FamilyEvaluationParams p;
   p.family = RandomFamilyParams::quick();
   // The third method is stereo-moire without order propagation along rows, on the same frames.
-  SingleShotReconstructor::Params no_propagation;
+  StereoReconstructor::Params no_propagation;
   no_propagation.stereo_moire.propagation_passes = 0;
   const std::vector<FamilyReport> r =
       evaluateFamily(1, 10,
-                     {singleShotMethod(Method::StereoMoire), singleShotMethod(Method::StripeStereo),
-                      singleShotMethod(Method::StereoMoire, no_propagation)},
+                     {rigMethod(FamilyRig::Calibrated), rigMethod(FamilyRig::CamerasOnly),
+                      rigMethod(FamilyRig::Calibrated, no_propagation)},
                      p);
   ASSERT_EQ(r.size(), 3u);
   for (const FamilyReport& f : r) {
