@@ -60,6 +60,7 @@ set(MOIRE_PCL_SOURCES
   src/io/dataset_layout.cpp
   src/io/simulated_source.cpp
   src/io/video_capture_source.cpp
+  src/io/grabber_base.cpp
   src/io/stereo_moire_grabber.cpp
   src/io/stereo_moire_file_grabber.cpp
   src/filters/filters.cpp

@@ -20,6 +20,8 @@
 #include <condition_variable>
 #include <filesystem>
 #include <mutex>
+#include <thread>
+#include <vector>
 
 using namespace moire_pcl;
 using namespace std::chrono_literals;
@@ -366,6 +368,189 @@ TEST(StereoMoireGrabber, StartAfterStopFromASlotRestarts) {
   EXPECT_FALSE(g.isRunning());
 }
 
+// Every public entry point at once, from several threads: connect() and registerCallback()
+// (pcl::Grabber's registration is not thread-safe: concurrent calls corrupted its containers),
+// trigger() and start()/stop(). Slots of one grabber never run on two threads at once (trigger()
+// used to test running_ before taking the lifecycle lock, so a concurrent start() published beside
+// it).
+TEST(StereoMoireGrabber, StormOfConnectTriggerStartStopFromManyThreads) {
+  G g(memorySource(2, /*endless=*/true, /*recorded=*/false));
+  std::atomic<int> inside{0}, overlaps{0};
+  std::atomic<std::size_t> delivered{0};
+  g.connect<G::sig_cb_moire_point_cloud>([&](const pcl::PointCloud<pcl::PointXYZ>::ConstPtr&) {
+    if (inside.fetch_add(1) != 0) ++overlaps;
+    std::this_thread::sleep_for(500us);  // widens the window in which a second publisher would overlap
+    inside.fetch_sub(1);
+    ++delivered;
+  });
+  std::atomic<bool> go{false};
+  std::atomic<int> trigger_errors{0};
+  std::vector<std::thread> threads;
+  for (int t = 0; t < 2; ++t)
+    threads.emplace_back([&] {
+      while (!go) std::this_thread::yield();
+      for (int i = 0; i < 20000; ++i) {
+        auto c = i % 2 ? g.connect<G::sig_cb_moire_images>([](const G::FrameConstPtr&) {})
+                       : g.registerCallback<G::sig_cb_moire_error>(std::function<G::sig_cb_moire_error>([](const std::string&) {}));
+        c.disconnect();
+      }
+    });
+  threads.emplace_back([&] {
+    while (!go) std::this_thread::yield();
+    for (int i = 0; i < 300; ++i) {
+      try {
+        g.trigger();
+      } catch (...) {
+        ++trigger_errors;
+      }
+    }
+  });
+  threads.emplace_back([&] {
+    while (!go) std::this_thread::yield();
+    for (int i = 0; i < 40; ++i) {
+      g.start();
+      std::this_thread::sleep_for(2ms);  // lets the run publish beside a trigger() (not a timing assert)
+      g.stop();
+    }
+  });
+  go = true;
+  for (auto& t : threads) t.join();
+  g.stop();
+  EXPECT_EQ(overlaps.load(), 0) << "slots ran on two threads at once";
+  EXPECT_EQ(trigger_errors.load(), 0);
+  EXPECT_GT(delivered.load(), 0u);
+  EXPECT_FALSE(g.isRunning());
+}
+
+// trigger() used to test running_ before taking the lifecycle lock: a start() from another thread
+// while a trigger() slot ran then published beside it. Now start() waits until trigger() returns.
+TEST(StereoMoireGrabber, StartWaitsForATriggerInProgress) {
+  G g(memorySource(2, true, false));
+  const auto trigger_thread = std::this_thread::get_id();
+  std::mutex m;
+  std::condition_variable cv;
+  bool run_published = false, run_published_during_trigger = false;
+  std::thread starter;
+  g.connect<G::sig_cb_moire_point_cloud>([&](const pcl::PointCloud<pcl::PointXYZ>::ConstPtr&) {
+    std::unique_lock<std::mutex> l(m);
+    if (std::this_thread::get_id() != trigger_thread) {  // a cloud of the run
+      run_published = true;
+      cv.notify_all();
+      return;
+    }
+    starter = std::thread([&] { g.start(); });
+    // A bounded wait for what must not happen: a cloud of the run while this slot runs.
+    run_published_during_trigger = cv.wait_for(l, 1500ms, [&] { return run_published; });
+  });
+  ASSERT_TRUE(g.trigger());
+  starter.join();
+  EXPECT_FALSE(run_published_during_trigger) << "the run published while trigger() was publishing";
+  {
+    std::unique_lock<std::mutex> l(m);
+    EXPECT_TRUE(cv.wait_for(l, 20s, [&] { return run_published; })) << "start() did not start after trigger()";
+  }
+  g.stop();
+}
+
+// Pooled clouds go back to the pool through their deleter: once no slot holds a cloud, a weak_ptr
+// to it has expired (it used to lock the pool's cloud while a later frame was written into it),
+// and the next frame reuses the released cloud's memory.
+TEST(StereoMoireGrabber, WeakPointersToReleasedCloudsExpire) {
+  G g(memorySource(4));
+  using ConstCloud = pcl::PointCloud<pcl::PointXYZI>::ConstPtr;
+  std::vector<std::weak_ptr<const pcl::PointCloud<pcl::PointXYZI>>> weak;
+  std::vector<const void*> address;
+  std::vector<std::uint32_t> locked;  // seqs seen through an old weak_ptr: must stay empty
+  g.connect<G::sig_cb_moire_point_cloud_i>([&](const ConstCloud& c) {
+    for (auto& w : weak)
+      if (auto s = w.lock()) locked.push_back(s->header.seq);
+    weak.push_back(c);
+    address.push_back(c.get());
+  });
+  for (int i = 0; i < 4; ++i) ASSERT_TRUE(g.trigger());
+  EXPECT_TRUE(locked.empty()) << "an old weak_ptr locked a cloud now holding frame " << locked.front();
+  for (auto& w : weak) EXPECT_TRUE(w.expired());
+  ASSERT_EQ(address.size(), 4u);
+  EXPECT_EQ(address[1], address[0]) << "a released cloud is reused for the next frame";
+}
+
+// A cloud a slot keeps may outlive the grabber and its pool (the deleter then frees it).
+TEST(StereoMoireGrabber, AKeptCloudOutlivesTheGrabber) {
+  pcl::PointCloud<pcl::PointXYZI>::ConstPtr kept;
+  {
+    G g(memorySource(2));
+    g.connect<G::sig_cb_moire_point_cloud_i>([&](const pcl::PointCloud<pcl::PointXYZI>::ConstPtr& c) { kept = c; });
+    ASSERT_TRUE(g.trigger());
+    ASSERT_TRUE(g.trigger());
+  }
+  ASSERT_TRUE(kept);
+  EXPECT_EQ(kept->header.seq, 1u);
+  EXPECT_EQ(kept->width, 640u);
+  kept.reset();  // the pool is gone: the deleter frees the cloud
+}
+
+// The error signal's typed twin: slots get the exception itself, the library's type intact.
+TEST(StereoMoireGrabber, ExceptionSignalCarriesTheTypedException) {
+  G g(memorySource(3, false, true, /*fail_at=*/1));
+  Counter errors;
+  std::exception_ptr got;
+  std::string message;
+  g.connect<G::sig_cb_moire_error>([&](const std::string& e) { message = e; });
+  g.connect<G::sig_cb_moire_exception>([&](const std::exception_ptr& e) {
+    got = e;
+    errors.error("typed");
+  });
+  g.start();
+  ASSERT_TRUE(errors.waitFor([&] { return !errors.errors.empty(); }));
+  ASSERT_TRUE(waitUntilStopped(g));
+  g.stop();
+  ASSERT_TRUE(got);
+  try {
+    std::rethrow_exception(got);
+  } catch (const IoError& e) {
+    EXPECT_STREQ(e.what(), "camera unplugged");
+  } catch (...) {
+    ADD_FAILURE() << "not the source's IoError";
+  }
+  EXPECT_EQ(message, "MemorySource: camera unplugged");  // the string signal is unchanged
+  EXPECT_EQ(errors.errors.size(), 1u);
+}
+
+// A slot of trigger() runs while trigger() holds the lifecycle lock: start() from it is refused
+// (it would publish beside the trigger), stop() from it has nothing to stop and returns.
+TEST(StereoMoireGrabber, StartFromATriggerSlotIsAnErrorAndStopReturns) {
+  G g(memorySource(3));
+  int refused = 0;
+  g.connect<G::sig_cb_moire_point_cloud>([&](const pcl::PointCloud<pcl::PointXYZ>::ConstPtr&) {
+    g.stop();
+    try {
+      g.start();
+    } catch (const StateError&) {
+      ++refused;
+    }
+  });
+  ASSERT_TRUE(g.trigger());
+  EXPECT_EQ(refused, 1);
+  EXPECT_FALSE(g.isRunning());
+  pcl::PointCloud<pcl::PointXYZI> cloud;
+  EXPECT_TRUE(g.grabSingleCloud(cloud));  // and the grabber still works
+}
+
+// Slots may connect more slots while the grabber runs (on its own thread): no deadlock, and the
+// new slot sees later frames.
+TEST(StereoMoireGrabber, ConnectFromASlotWhileRunning) {
+  G g(memorySource(2, true, false));
+  Counter later;
+  std::atomic<bool> connected{false};
+  g.connect<G::sig_cb_moire_point_cloud>([&](const pcl::PointCloud<pcl::PointXYZ>::ConstPtr&) {
+    if (!connected.exchange(true))
+      g.connect<G::sig_cb_moire_point_cloud_i>([&](const pcl::PointCloud<pcl::PointXYZI>::ConstPtr& c) { later.hit(c->header.seq); });
+  });
+  g.start();
+  ASSERT_TRUE(later.waitFor([&] { return later.n >= 2; }));
+  g.stop();
+}
+
 TEST(SimulatedSource, MovingRigFramesLandOnTheWorld) {
   const MappingDemo demo = makeMappingDemo(3);
   SimulatedSource::Params p;
@@ -529,6 +714,67 @@ TEST(StereoMoireFileGrabber, IndexedAccessEqualsWhatTheCallbackDelivered) {
   r.stop();
   EXPECT_FALSE(r.isRunning());
   EXPECT_EQ(r.getFramesPerSecond(), 0.0f);
+}
+
+// Playback errors reach both error signals, the exception typed; operator[] is re-entrant with
+// its pooled workspaces (concurrent calls give what one call alone gives).
+TEST(StereoMoireFileGrabber, PlaybackErrorIsTypedAndIndexedAccessIsReentrant) {
+  TempDir d;
+  const auto& a = test::rendered("paper-env1");
+  const auto& b = test::rendered("paper-env2");
+  {
+    DatasetWriter w(d.path(), a.setup.rig);
+    StereoFrame f;
+    for (std::uint32_t i = 0; i < 4; ++i) {
+      f = i % 2 ? b.frame : a.frame;
+      f.seq = i;
+      w.write(f);
+    }
+  }
+  using FG = StereoMoireFileGrabber<pcl::PointXYZ>;
+  {
+    FG g(d.path());
+    const auto want0 = g[0], want1 = g[1];
+    std::atomic<int> mismatches{0};
+    std::vector<std::thread> threads;
+    for (int t = 0; t < 3; ++t)
+      threads.emplace_back([&, t] {
+        for (int i = 0; i < 4; ++i) {
+          const std::size_t k = (i + t) % 2;
+          const auto c = g[k];
+          const auto& want = k ? *want1 : *want0;
+          for (std::size_t p = 0; p < c->size(); ++p) {
+            const float z0 = (*c)[p].z, z1 = want[p].z;
+            if (std::isfinite(z0) != std::isfinite(z1) || (std::isfinite(z0) && z0 != z1)) {
+              ++mismatches;
+              break;
+            }
+          }
+        }
+      });
+    for (auto& th : threads) th.join();
+    EXPECT_EQ(mismatches.load(), 0);
+  }
+  ImageSequenceSource probe(d.path());
+  std::filesystem::remove(probe.path(probe.entry(2).left[0]));
+  FG g(d.path(), 500.0f);
+  Counter errors;
+  std::exception_ptr got;
+  std::size_t clouds = 0;
+  std::vector<std::string> names;  // file names only: the error has a signal of its own
+  g.connect([&](const pcl::PointCloud<pcl::PointXYZ>::ConstPtr&) { ++clouds; });
+  g.connect<FG::sig_cb_moire_file_name>([&](const std::string& n) { names.push_back(n); });
+  g.connect<FG::sig_cb_moire_exception>([&](const std::exception_ptr& e) {
+    got = e;
+    errors.error("typed");
+  });
+  g.start();
+  ASSERT_TRUE(errors.waitFor([&] { return !errors.errors.empty(); }));
+  ASSERT_TRUE(waitUntilStopped(g));
+  g.stop();
+  EXPECT_EQ(clouds, 2u);
+  EXPECT_EQ(names.size(), 2u);
+  EXPECT_THROW(std::rethrow_exception(got), ImageError);
 }
 
 TEST(VideoCaptureSource, PairsTwoVideoFilesByFrameIndex) {

@@ -12,10 +12,10 @@ namespace moire_pcl {
 
 StereoMoireFileGrabberBase::StereoMoireFileGrabberBase(const std::string& dir, float fps, bool repeat,
                                                        const SingleShotReconstructor::Params& params)
-    : source_(dir), reconstructor_(source_.rig(), params), fps_(fps), repeat_(repeat) {
+    : GrabberBase(/*string_error_signal=*/false),
+      source_(dir), reconstructor_(source_.rig(), params), fps_(fps), repeat_(repeat) {
   if (!(fps >= 0)) throw ParameterError("StereoMoireFileGrabber: frames_per_second must be >= 0");
   sig_file_name_ = createSignal<sig_cb_moire_file_name>();
-  sig_error_ = createSignal<sig_cb_moire_error>();
 }
 
 StereoMoireFileGrabberBase::~StereoMoireFileGrabberBase() noexcept {
@@ -23,6 +23,23 @@ StereoMoireFileGrabberBase::~StereoMoireFileGrabberBase() noexcept {
     stop();
   } catch (...) {
   }
+}
+
+std::unique_ptr<SingleShotReconstructor::Workspace> StereoMoireFileGrabberBase::takeWorkspace() const {
+  {
+    std::lock_guard<std::mutex> lock(workspace_mutex_);
+    if (!workspaces_.empty()) {
+      auto ws = std::move(workspaces_.back());
+      workspaces_.pop_back();
+      return ws;
+    }
+  }
+  return std::make_unique<Workspace>();
+}
+
+void StereoMoireFileGrabberBase::returnWorkspace(std::unique_ptr<Workspace> ws) const {
+  std::lock_guard<std::mutex> lock(workspace_mutex_);
+  workspaces_.push_back(std::move(ws));
 }
 
 std::string StereoMoireFileGrabberBase::getLeftFileNameAtIndex(std::size_t idx) const {
@@ -65,55 +82,30 @@ void StereoMoireFileGrabberBase::start() {
     publishNext();
     return;
   }
-  if (std::this_thread::get_id() == play_id_.load())
-    throw StateError("StereoMoireFileGrabber::start() called from one of its own slots");
-  std::lock_guard<std::mutex> lifecycle(lifecycle_mutex_);
-  if (running_ && !stop_requested_) return;
-  if (thread_.joinable()) thread_.join();  // a run that ended, or was stopped from a slot
-  stop_requested_ = false;
-  running_ = true;
-  thread_ = std::thread(&StereoMoireFileGrabberBase::playLoop, this);
+  GrabberBase::start();
 }
 
-void StereoMoireFileGrabberBase::stop() {
-  // From a slot on the playback thread: only ask it to end (see StereoMoireGrabber::stop).
-  if (std::this_thread::get_id() == play_id_.load()) {
-    stop_requested_ = true;
-    return;
-  }
-  std::lock_guard<std::mutex> lifecycle(lifecycle_mutex_);
-  stop_requested_ = true;
-  if (thread_.joinable()) thread_.join();
-  running_ = false;
-}
-
-void StereoMoireFileGrabberBase::signalError(const std::string& what) {
-  try {
-    if (sig_error_->num_slots() > 0) (*sig_error_)(what);
-  } catch (...) {  // a throwing error slot must not terminate the process from our thread
-  }
+void StereoMoireFileGrabberBase::launchRun() {
+  spawn([this] { playLoop(); });
 }
 
 void StereoMoireFileGrabberBase::playLoop() {
-  play_id_ = std::this_thread::get_id();
   using clock = std::chrono::steady_clock;
   const auto period = std::chrono::duration_cast<clock::duration>(std::chrono::duration<double>(1.0 / fps_));
   auto next = clock::now();
   try {
-    while (!stop_requested_) {
+    while (!stopRequested()) {
       if (!publishNext()) break;
       next += period;
       // Sleep in short slices so that stop() is prompt.
-      while (!stop_requested_ && clock::now() < next)
+      while (!stopRequested() && clock::now() < next)
         std::this_thread::sleep_for(std::min<clock::duration>(next - clock::now(), std::chrono::milliseconds(5)));
     }
-  } catch (const std::exception& e) {  // a broken frame ends playback (trigger() throws instead)
-    signalError(e.what());
-  } catch (...) {
-    signalError("unknown error");
+  } catch (...) {  // a broken frame ends playback (trigger() throws instead)
+    abortRun();
+    signalError(std::current_exception());
   }
-  running_ = false;
-  play_id_ = std::thread::id();
+  endRun();
 }
 
 template class StereoMoireFileGrabber<pcl::PointXYZ>;

@@ -2,8 +2,7 @@
 
 #include "moire_pcl/common/exceptions.h"
 
-#include <atomic>
-#include <deque>
+#include <vector>
 
 namespace moire_pcl {
 
@@ -19,44 +18,63 @@ bool blocking(const StereoMoireGrabber::Params& p, const FrameSource& s) {
 
 // Clouds handed to slots are reused once no slot holds them any more: refilling an organized
 // cloud then touches only the points of the previous and the current frame, not every pixel.
+// A cloud comes back through its shared_ptr's deleter, so each publication is a new shared_ptr
+// and weak_ptrs to an earlier one have expired before the cloud is written again. The free list
+// is shared with the deleters: a cloud a slot keeps may outlive the pool (it is then freed).
 template <typename PointT>
 class CloudPool {
  public:
   using Cloud = pcl::PointCloud<PointT>;
+  CloudPool() : shared_(std::make_shared<Shared>()) {}
+  ~CloudPool() {
+    std::vector<std::unique_ptr<Entry>> free;
+    std::lock_guard<std::mutex> lock(shared_->m);
+    shared_->open = false;
+    free.swap(shared_->free);
+  }
+  CloudPool(const CloudPool&) = delete;
+  CloudPool& operator=(const CloudPool&) = delete;
+
   typename Cloud::Ptr fill(const SingleShotReconstructor& rec, const std::vector<EdgeMatch>& matches,
                            const StereoFrame& frame) {
-    Entry* e = nullptr;
-    for (auto& x : entries_)
-      if (x.cloud.use_count() == 1) {  // only the pool holds it
-        // Pairs with the release in the last holder's shared_ptr destructor: its reads of the
-        // cloud happen before our writes.
-        std::atomic_thread_fence(std::memory_order_acquire);
-        e = &x;
-        break;
-      }
-    Entry fresh;
-    if (!e) {
-      if (entries_.size() < kMaxClouds) {
-        entries_.push_back({typename Cloud::Ptr(new Cloud), {}});
-        e = &entries_.back();
-      } else {  // slots hold every pooled cloud: this one is theirs alone
-        fresh.cloud.reset(new Cloud);
-        e = &fresh;
+    std::unique_ptr<Entry> e;
+    {
+      // The mutex orders the last holder's reads of the cloud (before its deleter) before our writes.
+      std::lock_guard<std::mutex> lock(shared_->m);
+      if (!shared_->free.empty()) {
+        e = std::move(shared_->free.back());
+        shared_->free.pop_back();
       }
     }
-    if (rec.organized()) updateOrganizedCloud(matches, rec.outputSize(), *e->cloud, e->written);
-    else matchesToCloud(matches, rec.outputSize(), false, *e->cloud);
-    setCloudHeader(frame, rec.frameId(), *e->cloud);
-    return e->cloud;
+    if (!e) e = std::make_unique<Entry>();
+    if (rec.organized()) updateOrganizedCloud(matches, rec.outputSize(), e->cloud, e->written);
+    else matchesToCloud(matches, rec.outputSize(), false, e->cloud);
+    setCloudHeader(frame, rec.frameId(), e->cloud);
+    Entry* raw = e.release();
+    return typename Cloud::Ptr(&raw->cloud, Recycle{shared_, raw});
   }
 
  private:
   struct Entry {
-    typename Cloud::Ptr cloud;
+    Cloud cloud;
     std::vector<int> written;  // grid indices the last frame set
   };
-  static constexpr std::size_t kMaxClouds = 8;
-  std::deque<Entry> entries_;
+  struct Shared {
+    std::mutex m;
+    std::vector<std::unique_ptr<Entry>> free;
+    bool open = true;
+  };
+  static constexpr std::size_t kMaxFree = 8;
+  struct Recycle {
+    std::shared_ptr<Shared> shared;
+    Entry* entry;
+    void operator()(Cloud*) const {
+      std::unique_ptr<Entry> e(entry);  // declared first: freed (if not kept) after the unlock
+      std::lock_guard<std::mutex> lock(shared->m);
+      if (shared->open && shared->free.size() < kMaxFree) shared->free.push_back(std::move(e));
+    }
+  };
+  std::shared_ptr<Shared> shared_;
 };
 }  // namespace
 
@@ -64,13 +82,13 @@ struct StereoMoireGrabber::Output {
   SingleShotReconstructor::Workspace ws;
   CloudPool<pcl::PointXYZ> xyz;
   CloudPool<pcl::PointXYZI> xyzi;
-  std::atomic<std::thread::id> owner{};  // sync output: the thread inside trigger()
 };
 
 StereoMoireGrabber::StereoMoireGrabber(FrameSource::Ptr source) : StereoMoireGrabber(std::move(source), Params()) {}
 
 StereoMoireGrabber::StereoMoireGrabber(FrameSource::Ptr source, const Params& params)
-    : source_(checked(std::move(source))),
+    : GrabberBase(/*string_error_signal=*/true),
+      source_(checked(std::move(source))),
       params_(params),
       reconstructor_(source_->rig(), params.reconstruction),
       queue_(params.queue_capacity, blocking(params, *source_)),
@@ -80,82 +98,42 @@ StereoMoireGrabber::StereoMoireGrabber(FrameSource::Ptr source, const Params& pa
   sig_xyzi_ = createSignal<sig_cb_moire_point_cloud_i>();
   sig_images_ = createSignal<sig_cb_moire_images>();
   sig_xyzi_images_ = createSignal<sig_cb_moire_point_cloud_images>();
-  sig_error_ = createSignal<sig_cb_moire_error>();
 }
 
 StereoMoireGrabber::~StereoMoireGrabber() noexcept {
   try {
-    stop();
+    stop();  // here, not in GrabberBase: the threads use this class's members
   } catch (...) {  // joining cannot really fail here; never throw from a destructor
   }
 }
 
-bool StereoMoireGrabber::onOwnThread() const {
-  const auto self = std::this_thread::get_id();
-  return self == capture_id_.load() || self == process_id_.load();
-}
-
-void StereoMoireGrabber::start() {
-  if (onOwnThread()) throw StateError("StereoMoireGrabber::start() called from one of its own slots");
-  std::lock_guard<std::mutex> lifecycle(lifecycle_mutex_);
-  if (running_ && !stop_requested_) return;
-  // A run that ended by itself (end of stream, error, stop() from a slot) still has its threads
-  // to join; they end without waiting on anything, so this returns.
-  if (capture_thread_.joinable()) capture_thread_.join();
-  if (process_thread_.joinable()) process_thread_.join();
+void StereoMoireGrabber::prepareRun() {
   dropped_before_ += queue_.dropped();
   queue_.reset();
   {
     std::lock_guard<std::mutex> lock(error_mutex_);
-    source_error_.clear();
+    source_error_ = nullptr;
   }
-  stop_requested_ = false;
-  {
-    std::lock_guard<std::mutex> lock(fps_mutex_);
-    frequency_.reset();
-  }
-  running_ = true;
-  process_thread_ = std::thread(&StereoMoireGrabber::processLoop, this);
-  capture_thread_ = std::thread(&StereoMoireGrabber::captureLoop, this);
+  std::lock_guard<std::mutex> lock(fps_mutex_);
+  frequency_.reset();
 }
 
-void StereoMoireGrabber::stop() {
-  // A slot may call stop() on one of our own threads: there it only asks the threads to end
-  // (they do by themselves; joining or locking here could deadlock against start() or stop()).
-  if (onOwnThread()) {
-    stop_requested_ = true;
-    queue_.stop();
-    return;
-  }
-  // From outside, the request is made under the lifecycle lock, so that a start() running
-  // concurrently cannot clear it again before this call joins the threads it asked to end.
-  std::lock_guard<std::mutex> lifecycle(lifecycle_mutex_);
-  stop_requested_ = true;
-  queue_.stop();
-  if (capture_thread_.joinable()) capture_thread_.join();
-  if (process_thread_.joinable()) process_thread_.join();
-  running_ = false;
+void StereoMoireGrabber::launchRun() {
+  spawn([this] { processLoop(); });
+  spawn([this] { captureLoop(); });
 }
+
+void StereoMoireGrabber::requestStop() { queue_.stop(); }
 
 float StereoMoireGrabber::getFramesPerSecond() const {
-  if (!running_) return 0.0f;
+  if (!isRunning()) return 0.0f;
   std::lock_guard<std::mutex> lock(fps_mutex_);
   return static_cast<float>(frequency_.getFrequency());
 }
 
-void StereoMoireGrabber::fail(const std::string& what) {
-  stop_requested_ = true;
-  queue_.stop();
-  try {
-    if (sig_error_->num_slots() > 0) (*sig_error_)(what);
-  } catch (...) {  // an error slot that throws must not terminate the process from our thread
-  }
-}
-
 void StereoMoireGrabber::captureLoop() {
-  capture_id_ = std::this_thread::get_id();
   try {
-    while (!stop_requested_) {
+    while (!stopRequested()) {
       auto frame = std::make_shared<StereoFrame>();
       bool ok;
       {
@@ -166,41 +144,36 @@ void StereoMoireGrabber::captureLoop() {
       ++captured_;
       if (!queue_.push(std::move(frame))) break;
     }
-  } catch (const std::exception& e) {
-    std::lock_guard<std::mutex> lock(error_mutex_);
-    source_error_ = source_->name() + ": " + e.what();
   } catch (...) {
     std::lock_guard<std::mutex> lock(error_mutex_);
-    source_error_ = source_->name() + ": unknown error";
+    source_error_ = std::current_exception();
   }
   // The reconstruction thread publishes what is queued, then (after an error) signals it.
   queue_.close();
-  capture_id_ = std::thread::id();
 }
 
 void StereoMoireGrabber::processLoop() {
-  process_id_ = std::this_thread::get_id();
-  while (!stop_requested_) {
+  while (!stopRequested()) {
     auto frame = queue_.pop();
-    if (!frame || stop_requested_) break;
+    if (!frame || stopRequested()) break;
     try {
       process(*frame, *async_out_);
-    } catch (const std::exception& e) {
-      fail(std::string("reconstruction: ") + e.what());
-      break;
     } catch (...) {
-      fail("reconstruction: unknown error");
+      abortRun();
+      signalError(std::current_exception(), "reconstruction: ");
       break;
     }
   }
-  std::string source_error;
+  std::exception_ptr source_error;
   {
     std::lock_guard<std::mutex> lock(error_mutex_);
-    source_error.swap(source_error_);
+    std::swap(source_error, source_error_);
   }
-  if (!source_error.empty() && !stop_requested_) fail(source_error);
-  running_ = false;
-  process_id_ = std::thread::id();
+  if (source_error && !stopRequested()) {
+    abortRun();
+    signalError(source_error, source_->name() + ": ");
+  }
+  endRun();
 }
 
 void StereoMoireGrabber::process(const FrameConstPtr& frame, Output& out) {
@@ -228,25 +201,9 @@ void StereoMoireGrabber::process(const FrameConstPtr& frame, Output& out) {
   frequency_.event();
 }
 
-namespace {
-// Marks the synchronous output as used by this thread for the scope of a trigger() call.
-class SyncScope {
- public:
-  explicit SyncScope(std::atomic<std::thread::id>& owner) : owner_(owner) { owner_ = std::this_thread::get_id(); }
-  ~SyncScope() { owner_ = std::thread::id(); }
-
- private:
-  std::atomic<std::thread::id>& owner_;
-};
-}  // namespace
-
 bool StereoMoireGrabber::trigger() {
-  if (running_) return false;
-  // A slot that triggers again would wait for itself.
-  if (sync_out_->owner.load() == std::this_thread::get_id())
-    throw StateError("StereoMoireGrabber::trigger() called from one of its own slots");
-  std::lock_guard<std::mutex> lock(sync_mutex_);
-  SyncScope scope(sync_out_->owner);
+  const SyncCall call(*this, "trigger()");
+  if (!call) return false;  // running
   auto frame = std::make_shared<StereoFrame>();
   {
     std::lock_guard<std::mutex> source_lock(source_mutex_);
@@ -258,10 +215,8 @@ bool StereoMoireGrabber::trigger() {
 }
 
 bool StereoMoireGrabber::grabSingleCloud(pcl::PointCloud<pcl::PointXYZI>& cloud) {
-  if (running_) return false;
-  if (sync_out_->owner.load() == std::this_thread::get_id())
-    throw StateError("StereoMoireGrabber::grabSingleCloud() called from one of its own slots");
-  std::lock_guard<std::mutex> lock(sync_mutex_);
+  const SyncCall call(*this, "grabSingleCloud()");
+  if (!call) return false;  // running
   StereoFrame frame;
   {
     std::lock_guard<std::mutex> source_lock(source_mutex_);

@@ -2,38 +2,40 @@
 /// \file Recorded frames as a pcl::FileGrabber: a dataset folder (io/dataset.h) in, the same
 /// reconstruction as the live grabber out. Follows pcl::PCDGrabber: constructed with
 /// (folder, frames_per_second = 0, repeat = false); fps == 0 is trigger mode, where start() and
-/// trigger() each publish the next frame synchronously; fps > 0 plays back on a thread.
+/// trigger() each publish the next frame synchronously; fps > 0 plays back on a thread. Slots may
+/// be connected at any time from any thread (GrabberBase::registerCallback).
 #include "moire_pcl/io/dataset.h"
+#include "moire_pcl/io/grabber_base.h"
 #include "moire_pcl/reconstruction/single_shot_reconstructor.h"
 
 #include <pcl/PCLPointCloud2.h>
 #include <pcl/io/file_grabber.h>
-#include <pcl/io/grabber.h>
 #include <pcl/point_cloud.h>
 
 #include <atomic>
+#include <memory>
 #include <mutex>
 #include <string>
-#include <thread>
+#include <vector>
 
 namespace moire_pcl {
 
 /// The non-template part: playback, position, file names and time stamps.
-class StereoMoireFileGrabberBase : public pcl::Grabber {
+/// A broken frame during playback ends it on sig_cb_moire_exception (typed); trigger() throws
+/// instead. There is no string error signal: it would be the file-name signal's type.
+class StereoMoireFileGrabberBase : public GrabberBase {
  public:
   using sig_cb_moire_file_name = void(const std::string&);  ///< left image of the frame published
-  using sig_cb_moire_error = void(const std::string&);      ///< playback stopped on this error
 
   StereoMoireFileGrabberBase(const std::string& dataset_dir, float frames_per_second, bool repeat,
                              const SingleShotReconstructor::Params& params);
   ~StereoMoireFileGrabberBase() noexcept override;
 
+  /// Playback (fps > 0) as GrabberBase::start(); in trigger mode publishes the next frame.
   void start() override;
-  void stop() override;
-  bool isRunning() const override { return running_.load(); }
   std::string getName() const override { return "StereoMoireFileGrabber"; }
   /// The playback rate while running; 0 in trigger mode or when stopped.
-  float getFramesPerSecond() const override { return running_ && fps_ > 0 ? fps_ : 0.0f; }
+  float getFramesPerSecond() const override { return isRunning() && fps_ > 0 ? fps_ : 0.0f; }
 
   /// Publishes the next frame now (after the last: the first again if repeat is on, else
   /// nothing). Synchronous; publications are serialised (with playback too) and a slot may call
@@ -55,33 +57,36 @@ class StereoMoireFileGrabberBase : public pcl::Grabber {
  protected:
   /// Reconstructs and publishes frame `idx` on the typed signal (implemented by the template).
   virtual void publish(std::size_t idx) = 0;
-  /// Frame `idx` reconstructed into `cloud` (re-entrant: uses its own workspace).
+  /// Frame `idx` reconstructed into `cloud` (re-entrant: each concurrent call takes its own
+  /// workspace from a pool, and gives it back for the next frame).
   template <typename PointT>
   void cloudAt(std::size_t idx, pcl::PointCloud<PointT>& cloud) const;
+  void launchRun() override;
 
   ImageSequenceSource source_;
   SingleShotReconstructor reconstructor_;
   boost::signals2::signal<sig_cb_moire_file_name>* sig_file_name_;
-  boost::signals2::signal<sig_cb_moire_error>* sig_error_;
 
  private:
+  using Workspace = SingleShotReconstructor::Workspace;
+  std::unique_ptr<Workspace> takeWorkspace() const;
+  void returnWorkspace(std::unique_ptr<Workspace> ws) const;
   void playLoop();
   bool publishNext();
-  void signalError(const std::string& what);
   float fps_;
   bool repeat_;
   std::atomic<std::size_t> next_{0};
   std::recursive_mutex mutex_;  // one publication at a time (trigger, playback, a slot's trigger)
-  std::mutex lifecycle_mutex_;  // start() / stop() from outside the playback thread
-  std::thread thread_;
-  std::atomic<std::thread::id> play_id_{};
-  std::atomic<bool> running_{false}, stop_requested_{false};
+  mutable std::mutex workspace_mutex_;
+  mutable std::vector<std::unique_ptr<Workspace>> workspaces_;  // idle ones
 };
 
 /// Typed part: the cloud signal and indexed access (operator[] reconstructs frame idx).
 template <typename PointT>
 class StereoMoireFileGrabber : public StereoMoireFileGrabberBase, public pcl::FileGrabber<PointT> {
  public:
+  using Ptr = std::shared_ptr<StereoMoireFileGrabber>;
+  using ConstPtr = std::shared_ptr<const StereoMoireFileGrabber>;
   using sig_cb_moire_file_cloud = void(const typename pcl::PointCloud<PointT>::ConstPtr&);
 
   explicit StereoMoireFileGrabber(const std::string& dataset_dir, float frames_per_second = 0, bool repeat = false);
@@ -92,6 +97,8 @@ class StereoMoireFileGrabber : public StereoMoireFileGrabberBase, public pcl::Fi
   const typename pcl::PointCloud<PointT>::ConstPtr operator[](std::size_t idx) const override;
   std::size_t size() const override { return numFrames(); }
 
+  using StereoMoireFileGrabberBase::connect;  // connect<Sig>(f) for the other signals
+  /// The cloud signal's slot.
   template <typename F>
   boost::signals2::connection connect(F&& f) {
     return this->template registerCallback<sig_cb_moire_file_cloud>(std::function<sig_cb_moire_file_cloud>(std::forward<F>(f)));

@@ -10,42 +10,46 @@
 /// projector, cameras-only stripe stereo without one. Capture and reconstruction run on two
 /// threads with a bounded latest-only queue between them (live sources drop the oldest frame and
 /// count it; recorded sources wait). Callbacks are called on the reconstruction thread (or, for
-/// trigger(), on the caller's). Work is done only for signals that have slots. Clouds come from a
-/// small pool and are reused once no slot holds them any more, so a slot may keep a ConstPtr as
-/// long as it likes (a std::weak_ptr does not count as holding). Do not destroy the grabber
-/// from one of its own slots (its threads cannot join themselves). An exception in the source reaches the error signal after the frames
-/// captured before it were published; one in the reconstruction reaches it at once; either
-/// stops the grabber and never terminates the process. stop() and the destructor join both
-/// threads, also with slots still connected.
+/// trigger(), on the caller's), never on two threads at once. Slots may be connected at any time
+/// from any thread, also while running (GrabberBase::registerCallback). Work is done only for
+/// signals that have slots. Clouds come from a small pool: a cloud goes back to it when the last
+/// ConstPtr to it is released (so a std::weak_ptr to it expires then, as for any shared_ptr), and
+/// a slot may keep a ConstPtr as long as it likes, also after the grabber is gone. Do not destroy
+/// the grabber from one of its own slots (its threads cannot join themselves). An exception in
+/// the source reaches the error signals after the frames captured before it were published; one
+/// in the reconstruction reaches them at once; either stops the grabber and never terminates the
+/// process. stop() and the destructor join both threads, also with slots still connected.
 #include "moire_pcl/common/stereo_frame.h"
 #include "moire_pcl/io/frame_source.h"
+#include "moire_pcl/io/grabber_base.h"
 #include "moire_pcl/io/latest_queue.h"
 #include "moire_pcl/reconstruction/single_shot_reconstructor.h"
 
 #include <pcl/common/time.h>
-#include <pcl/io/grabber.h>
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
 
 #include <atomic>
-#include <functional>
+#include <exception>
 #include <memory>
 #include <mutex>
 #include <string>
-#include <thread>
 
 namespace moire_pcl {
 
-class StereoMoireGrabber : public pcl::Grabber {
+class StereoMoireGrabber : public GrabberBase {
  public:
   using Ptr = std::shared_ptr<StereoMoireGrabber>;
+  using ConstPtr = std::shared_ptr<const StereoMoireGrabber>;
   using FrameConstPtr = std::shared_ptr<const StereoFrame>;
   // Signals (PCL style: register with registerCallback<sig>(std::function) or connect<sig>(lambda)).
+  // The error that stopped a run: sig_cb_moire_exception (typed, from GrabberBase), then its
+  // message, prefixed with where it happened ("reconstruction: ", the source's name).
+  using sig_cb_moire_error = void(const std::string&);
   using sig_cb_moire_point_cloud = void(const pcl::PointCloud<pcl::PointXYZ>::ConstPtr&);
   using sig_cb_moire_point_cloud_i = void(const pcl::PointCloud<pcl::PointXYZI>::ConstPtr&);
   using sig_cb_moire_images = void(const FrameConstPtr&);
   using sig_cb_moire_point_cloud_images = void(const pcl::PointCloud<pcl::PointXYZI>::ConstPtr&, const FrameConstPtr&);
-  using sig_cb_moire_error = void(const std::string&);
 
   struct Params {
     SingleShotReconstructor::Params reconstruction;
@@ -60,29 +64,19 @@ class StereoMoireGrabber : public pcl::Grabber {
   StereoMoireGrabber(FrameSource::Ptr source, const Params& params);
   ~StereoMoireGrabber() noexcept override;
 
-  /// Starts capture and reconstruction; also restarts a run that ended by itself or was stopped
-  /// from a slot. Throws StateError when called from a slot of this grabber.
-  void start() override;
-  void stop() override;
-  bool isRunning() const override { return running_.load(); }
   std::string getName() const override { return "StereoMoireGrabber"; }
   /// Measured rate of published frames while running; 0 when stopped (trigger mode).
   float getFramesPerSecond() const override;
 
   /// Synchronous: takes the next frame from the source, reconstructs it and calls the connected
-  /// slots before returning. False at the end of the stream, or while running. Errors are thrown
+  /// slots before returning. False at the end of the stream, or while running (checked under the
+  /// lifecycle lock: a concurrent start() waits until this call has published). Errors are thrown
   /// (typed, as the source and reconstruction throw them), not signalled. Thread-safe; StateError
-  /// when called from one of its own slots.
+  /// when called from one of its own slots; start() from such a slot is a StateError too.
   bool trigger();
   /// Synchronous, without signals: the next frame's cloud. False at the end of the stream or
   /// while running. Thread-safe.
   bool grabSingleCloud(pcl::PointCloud<pcl::PointXYZI>& cloud);
-
-  /// Wraps any callable in the std::function registerCallback needs (PCL #3079).
-  template <typename Sig, typename F>
-  boost::signals2::connection connect(F&& f) {
-    return registerCallback<Sig>(std::function<Sig>(std::forward<F>(f)));
-  }
 
   std::size_t framesCaptured() const { return captured_.load(); }
   std::size_t framesPublished() const { return published_.load(); }
@@ -90,13 +84,16 @@ class StereoMoireGrabber : public pcl::Grabber {
   const SingleShotReconstructor& reconstructor() const { return reconstructor_; }
   const FrameSource& source() const { return *source_; }
 
+ protected:
+  void prepareRun() override;
+  void launchRun() override;
+  void requestStop() override;
+
  private:
   void captureLoop();
   void processLoop();
   struct Output;  // a workspace and cloud pools: one for the thread, one for trigger()
   void process(const FrameConstPtr& frame, Output& out);
-  void fail(const std::string& what);
-  bool onOwnThread() const;
 
   FrameSource::Ptr source_;
   Params params_;
@@ -104,13 +101,8 @@ class StereoMoireGrabber : public pcl::Grabber {
   LatestQueue<FrameConstPtr> queue_;
   std::unique_ptr<Output> async_out_, sync_out_;
   std::mutex source_mutex_;     // one reader of the source at a time
-  std::mutex lifecycle_mutex_;  // start() / stop() from outside our threads
-  std::mutex sync_mutex_;       // trigger() / grabSingleCloud()
   std::mutex error_mutex_;
-  std::string source_error_;    // the capture thread's, published after the queue drained
-  std::thread capture_thread_, process_thread_;
-  std::atomic<std::thread::id> capture_id_{}, process_id_{};
-  std::atomic<bool> running_{false}, stop_requested_{false};
+  std::exception_ptr source_error_;  // the capture thread's, published after the queue drained
   std::atomic<std::size_t> captured_{0}, published_{0}, dropped_before_{0};
   mutable std::mutex fps_mutex_;
   pcl::EventFrequency frequency_;
@@ -119,7 +111,6 @@ class StereoMoireGrabber : public pcl::Grabber {
   boost::signals2::signal<sig_cb_moire_point_cloud_i>* sig_xyzi_;
   boost::signals2::signal<sig_cb_moire_images>* sig_images_;
   boost::signals2::signal<sig_cb_moire_point_cloud_images>* sig_xyzi_images_;
-  boost::signals2::signal<sig_cb_moire_error>* sig_error_;
 };
 
 }  // namespace moire_pcl

@@ -5,8 +5,9 @@ namespace moire_pcl {
 
 template <typename PointT>
 void StereoMoireFileGrabberBase::cloudAt(std::size_t idx, pcl::PointCloud<PointT>& cloud) const {
-  SingleShotReconstructor::Workspace ws;
-  reconstructor_.reconstruct(source_.load(idx), cloud, ws);
+  auto ws = takeWorkspace();
+  reconstructor_.reconstruct(source_.load(idx), cloud, *ws);
+  returnWorkspace(std::move(ws));  // not after an exception: a broken workspace is dropped
 }
 
 template <typename PointT>
@@ -29,8 +30,10 @@ const typename pcl::PointCloud<PointT>::ConstPtr StereoMoireFileGrabber<PointT>:
 
 template <typename PointT>
 void StereoMoireFileGrabber<PointT>::publish(std::size_t idx) {
+  // The cloud first: a frame that does not reconstruct is not published, not even its name.
+  const auto cloud = sig_cloud_->num_slots() > 0 ? (*this)[idx] : nullptr;
   if (sig_file_name_->num_slots() > 0) (*sig_file_name_)(getLeftFileNameAtIndex(idx));
-  if (sig_cloud_->num_slots() > 0) (*sig_cloud_)((*this)[idx]);
+  if (cloud) (*sig_cloud_)(cloud);
 }
 
 }  // namespace moire_pcl
