@@ -7,7 +7,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD_DIR=${BUILD_DIR:-build}
 
-PACKAGES=(cmake g++ make pkg-config
+PACKAGES=(cmake g++ clang libclang-rt-14-dev make pkg-config
           libpcl-dev libopencv-dev libopencv-contrib-dev libeigen3-dev libflann-dev
           libboost-all-dev libgtest-dev libgmock-dev libbenchmark-dev liboctomap-dev)
 

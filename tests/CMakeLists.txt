@@ -164,3 +164,13 @@ moire_cli_rejects(cli.moire_scan.out_extension_none moire_scan "unknown extensio
   --simulate paper-plane --out ${_cli_out}/scan LEAVES_NO ${_cli_out}/scan)
 moire_cli_rejects(cli.moire_dataset.out_extension_txt moire_dataset "unknown extension '.txt'" EXIT 2
   --layout ${_cli_out}/none.yml --root ${_cli_out} --shot 1 --out ${_cli_out}/shot.txt LEAVES_NO ${_cli_out}/shot.txt)
+
+# What scripts/sanitize.sh checks under ASan+UBSan: these unit tests and the apps the CLI battery
+# runs, as one target so that make builds them in parallel (a list of --target goals would be
+# built one after the other).
+set(MOIRE_ASAN_TESTS test_geometry test_rig_file test_io_robustness test_stripe_edge_detector test_virtual_rig
+    test_reconstruction test_stripe_stereo test_grabber test_filters test_measurement)
+add_custom_target(sanitize_asan_targets)
+add_dependencies(sanitize_asan_targets ${MOIRE_ASAN_TESTS} moire_scan moire_measure moire_dataset moire_grab make_hostile_inputs)
+string(REPLACE ";" "\n" _asan_tests "${MOIRE_ASAN_TESTS}")
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/asan_tests.txt "${_asan_tests}\n")

@@ -11,6 +11,7 @@
 
 #include <gtest/gtest.h>
 
+#include <opencv2/core/utility.hpp>
 #include <opencv2/videoio.hpp>
 #include <pcl/common/transforms.h>
 
@@ -18,6 +19,7 @@
 #include <cmath>
 #include <atomic>
 #include <condition_variable>
+#include <cstdlib>
 #include <filesystem>
 #include <mutex>
 #include <thread>
@@ -27,6 +29,13 @@ using namespace moire_pcl;
 using namespace std::chrono_literals;
 
 namespace {
+
+// OpenCV's worker threads (TBB here) synchronise where ThreadSanitizer cannot see it, as TBB is
+// not instrumented: scripts/sanitize.sh sets MOIRE_OPENCV_THREADS=1 so that OpenCV runs serially.
+const bool opencv_threads_set = [] {
+  if (const char* n = std::getenv("MOIRE_OPENCV_THREADS")) cv::setNumThreads(std::atoi(n));
+  return true;
+}();
 
 // Frames from memory: fast, optionally endless (cycling), optionally failing at frame `fail_at`.
 class MemorySource : public FrameSource {
@@ -705,7 +714,10 @@ TEST(StereoMoireFileGrabber, IndexedAccessEqualsWhatTheCallbackDelivered) {
   });
   EXPECT_TRUE(r.isRepeatOn());
   r.start();
-  EXPECT_TRUE(r.isRunning() || n >= 4);
+  {
+    std::lock_guard<std::mutex> l(m);  // n is the playback thread's
+    EXPECT_TRUE(r.isRunning() || n >= 4);
+  }
   {
     std::unique_lock<std::mutex> l(m);
     ASSERT_TRUE(cv.wait_for(l, 20s, [&] { return n >= 4; }));
