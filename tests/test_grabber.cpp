@@ -32,7 +32,7 @@ namespace {
 
 // OpenCV's worker threads (TBB here) synchronise where ThreadSanitizer cannot see it, as TBB is
 // not instrumented: scripts/sanitize.sh sets MOIRE_OPENCV_THREADS=1 so that OpenCV runs serially.
-const bool opencv_threads_set = [] {
+[[maybe_unused]] const bool opencv_threads_set = [] {
   if (const char* n = std::getenv("MOIRE_OPENCV_THREADS")) cv::setNumThreads(std::atoi(n));
   return true;
 }();
@@ -109,6 +109,24 @@ bool waitUntilStopped(const pcl::Grabber& g, std::chrono::milliseconds timeout =
 }
 
 using G = StereoMoireGrabber;
+
+// Runs a grabber until it stops on an error; the error as the typed signal gave it (once).
+template <typename Grabber>
+std::exception_ptr runUntilError(Grabber& g) {
+  Counter errors;
+  std::exception_ptr got;
+  const boost::signals2::scoped_connection c =
+      g.template connect<GrabberBase::sig_cb_moire_exception>([&](const std::exception_ptr& e) {
+        got = e;
+        errors.error("typed");
+      });
+  g.start();
+  EXPECT_TRUE(errors.waitFor([&] { return !errors.errors.empty(); }));
+  EXPECT_TRUE(waitUntilStopped(g));
+  g.stop();
+  EXPECT_EQ(errors.errors.size(), 1u);
+  return got;
+}
 
 }  // namespace
 
@@ -501,18 +519,9 @@ TEST(StereoMoireGrabber, AKeptCloudOutlivesTheGrabber) {
 // The error signal's typed twin: slots get the exception itself, the library's type intact.
 TEST(StereoMoireGrabber, ExceptionSignalCarriesTheTypedException) {
   G g(memorySource(3, false, true, /*fail_at=*/1));
-  Counter errors;
-  std::exception_ptr got;
   std::string message;
   g.connect<G::sig_cb_moire_error>([&](const std::string& e) { message = e; });
-  g.connect<G::sig_cb_moire_exception>([&](const std::exception_ptr& e) {
-    got = e;
-    errors.error("typed");
-  });
-  g.start();
-  ASSERT_TRUE(errors.waitFor([&] { return !errors.errors.empty(); }));
-  ASSERT_TRUE(waitUntilStopped(g));
-  g.stop();
+  const std::exception_ptr got = runUntilError(g);
   ASSERT_TRUE(got);
   try {
     std::rethrow_exception(got);
@@ -522,7 +531,6 @@ TEST(StereoMoireGrabber, ExceptionSignalCarriesTheTypedException) {
     ADD_FAILURE() << "not the source's IoError";
   }
   EXPECT_EQ(message, "MemorySource: camera unplugged");  // the string signal is unchanged
-  EXPECT_EQ(errors.errors.size(), 1u);
 }
 
 // A slot of trigger() runs while trigger() holds the lifecycle lock: start() from it is refused
@@ -770,20 +778,11 @@ TEST(StereoMoireFileGrabber, PlaybackErrorIsTypedAndIndexedAccessIsReentrant) {
   ImageSequenceSource probe(d.path());
   std::filesystem::remove(probe.path(probe.entry(2).left[0]));
   FG g(d.path(), 500.0f);
-  Counter errors;
-  std::exception_ptr got;
   std::size_t clouds = 0;
   std::vector<std::string> names;  // file names only: the error has a signal of its own
   g.connect([&](const pcl::PointCloud<pcl::PointXYZ>::ConstPtr&) { ++clouds; });
   g.connect<FG::sig_cb_moire_file_name>([&](const std::string& n) { names.push_back(n); });
-  g.connect<FG::sig_cb_moire_exception>([&](const std::exception_ptr& e) {
-    got = e;
-    errors.error("typed");
-  });
-  g.start();
-  ASSERT_TRUE(errors.waitFor([&] { return !errors.errors.empty(); }));
-  ASSERT_TRUE(waitUntilStopped(g));
-  g.stop();
+  const std::exception_ptr got = runUntilError(g);
   EXPECT_EQ(clouds, 2u);
   EXPECT_EQ(names.size(), 2u);
   EXPECT_THROW(std::rethrow_exception(got), ImageError);
