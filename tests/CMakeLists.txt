@@ -167,9 +167,11 @@ moire_cli_rejects(cli.moire_dataset.out_extension_txt moire_dataset "unknown ext
 
 # What scripts/sanitize.sh checks under ASan+UBSan: these unit tests and the apps the CLI battery
 # runs, as one target so that make builds them in parallel (a list of --target goals would be
-# built one after the other).
+# built one after the other). test_reconstruction is left out: under ASan it ran for over 11 min
+# of CPU (its reconstruction paths run here through test_grabber, test_stripe_stereo and
+# test_virtual_rig).
 set(MOIRE_ASAN_TESTS test_geometry test_rig_file test_io_robustness test_stripe_edge_detector test_virtual_rig
-    test_reconstruction test_stripe_stereo test_grabber test_filters test_measurement)
+    test_stripe_stereo test_grabber test_filters test_measurement)
 add_custom_target(sanitize_asan_targets)
 add_dependencies(sanitize_asan_targets ${MOIRE_ASAN_TESTS} moire_scan moire_measure moire_dataset moire_grab make_hostile_inputs)
 string(REPLACE ";" "\n" _asan_tests "${MOIRE_ASAN_TESTS}")
