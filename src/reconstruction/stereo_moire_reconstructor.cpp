@@ -93,6 +93,14 @@ void StereoMoireReconstructor::computeFrame(const StereoFrame& frame, StereoReco
 namespace {
 constexpr unsigned char kOutOfRange = 0, kUnconfirmed = 1, kAmbiguous = 2, kBiased = 3, kMatched = 4;
 
+// Residual cost of a candidate under the frame's noise model, r^2 / 2(s^2 + m^2): it explains
+// its edge when the cost is below the gate's g^2 / 2.
+template <typename Candidate>
+double residualCost(const Candidate& c, double model2) {
+  const double s2 = c.sigma2 + model2, r = c.residual;
+  return 0.5 * r * r / s2;
+}
+
 double median(std::vector<float>& v) {
   if (v.empty()) return 0.0;
   std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
@@ -360,8 +368,8 @@ void StereoMoireReconstructor::decideRun(Workspace& ws, const int* edges, int n,
     const int e = edges[q];
     const Workspace::Candidate* cand = ws.cands_.data() + static_cast<size_t>(e) * kC;
     for (int c = 0; c < ws.ncand_[e]; ++c) {
-      const double s2 = cand[c].sigma2 + noise.model2;
-      const double r = cand[c].residual, cost = 0.5 * r * r / s2;
+      const double s2 = cand[c].sigma2 + noise.model2, r = cand[c].residual;
+      const double cost = residualCost(cand[c], noise.model2);
       if (cost >= cout) continue;
       auto it = std::find_if(sc.begin(), sc.end(), [&](const Workspace::LabelScore& l) { return l.plane == cand[c].plane; });
       if (it == sc.end()) {
@@ -416,7 +424,7 @@ void StereoMoireReconstructor::decideRun(Workspace& ws, const int* edges, int n,
         const Workspace::Candidate* cand = ws.cands_.data() + static_cast<size_t>(edges[q]) * kC;
         double kb = -1, ks = -1, wb = 0, wr = 0;
         for (int c = 0; c < ws.ncand_[edges[q]]; ++c) {
-          const double s2 = cand[c].sigma2 + noise.model2, cost = 0.5 * cand[c].residual * cand[c].residual / s2;
+          const double s2 = cand[c].sigma2 + noise.model2, cost = residualCost(cand[c], noise.model2);
           if (cost >= cout) continue;
           if (cand[c].plane == B.plane) kb = cost, wb = 1.0 / s2;
           if (cand[c].plane == sc[runner].plane) ks = cost, wr = 1.0 / s2;
@@ -461,8 +469,8 @@ void StereoMoireReconstructor::decideRun(Workspace& ws, const int* edges, int n,
     const Workspace::Candidate* cand = ws.cands_.data() + static_cast<size_t>(e) * kC;
     for (int c = 0; c < ws.ncand_[e]; ++c) {
       if (cand[c].plane != B.plane) continue;
-      const double s2 = cand[c].sigma2 + noise.model2, r = cand[c].residual;
-      if (0.5 * r * r / s2 >= cout) break;
+      const double r = cand[c].residual;
+      if (residualCost(cand[c], noise.model2) >= cout) break;
       ws.label_[e] = static_cast<signed char>(c);
       ws.fate_[e] = kMatched;
       if (estimate && B.n >= 5) {
@@ -503,7 +511,7 @@ void StereoMoireReconstructor::proposeRow(int v, Workspace& ws, const Noise& noi
         const Workspace::Candidate* cand = ws.cands_.data() + e * kC;
         for (int c = 0; c < ws.ncand_[e]; ++c)
           if (cand[c].plane == code % 65536 &&
-              0.5 * cand[c].residual * cand[c].residual / (cand[c].sigma2 + noise.model2) < cout)
+              residualCost(cand[c], noise.model2) < cout)
             ws.proposal_[e] = static_cast<signed char>(c);
       }
     }
@@ -542,7 +550,7 @@ size_t StereoMoireReconstructor::acceptProposals(Workspace& ws, const Noise& noi
         if (ws.fate_[e] != kAmbiguous) continue;
         const Workspace::Candidate* cand = ws.cands_.data() + static_cast<size_t>(e) * kC;
         for (int c = 0; c < ws.ncand_[e]; ++c)
-          if (cand[c].plane == B.plane && 0.5 * cand[c].residual * cand[c].residual / (cand[c].sigma2 + noise.model2) < cout) {
+          if (cand[c].plane == B.plane && residualCost(cand[c], noise.model2) < cout) {
             ws.label_[e] = static_cast<signed char>(c);
             ws.fate_[e] = kMatched;
             break;
