@@ -1,5 +1,14 @@
-// Speed of the single-shot stripe reconstruction on one core, beside OpenCV's block matchers on
-// the same 640x480 images in the same process. Run: ./build/bin/bench_reconstruction
+// Speed of the stripe reconstruction beside general stereo matchers on the same images, in the
+// same process, one core (cv::setNumThreads(1); pin the process with `taskset -c 0`). Each
+// benchmark reports, next to its time, how many of its correspondences are right by the virtual
+// rig's ground truth (GroundTruthEvaluator::correspondenceOf, the judge the family uses):
+// general matchers lock onto the wrong stripe on periodic patterns, so a time alone says little.
+//
+// Names are what a reader greps for: BM_<method>/<width>x<height>[/<fringe mm>].
+//   ./build/bin/bench_reconstruction                       # all, one run each
+//   bash scripts/benchmarks.sh                             # medians of 5, writes docs/benchmarks.md
+// BM_Stripes2Cores is the one meant to run unpinned (the script does so).
+#include "moire_pcl/evaluation/ground_truth_evaluator.h"
 #include "moire_pcl/fringe/stripe_edge_detector.h"
 #include "moire_pcl/reconstruction/stereo_reconstructor.h"
 #include "moire_pcl/simulation/paper_scenes.h"
@@ -12,137 +21,219 @@
 
 #include <pcl/point_types.h>
 
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <tuple>
+#include <utility>
+
 using namespace moire_pcl;
 
 namespace {
 
-struct Fixture {
-  SimulatedSetup setup = makePaperScene("paper-env2");
-  StereoFrame frame;
-  Fixture() {
-    cv::setNumThreads(1);  // one core for everyone
-    frame = VirtualRig(setup.rig, setup.scene, setup.imaging).render(0);
-  }
+// Environment 2 of the seed paper (box 140 mm before the reference plane) at a given size; the
+// focal length scales with the width so that the field of view, and so the stripe count, stays.
+struct Scene {
+  SimulatedSetup setup;
+  StereoFrame frame;          // as the cameras give it
+  cv::Mat left_rect, right_rect;  // rectified, for the general matchers
+  std::unique_ptr<VirtualRig> vr;
+  StereoRectification rect;
+  std::unique_ptr<GroundTruthEvaluator> truth;
 };
 
-const Fixture& fixture() {
-  static Fixture f;
-  return f;
+const Scene& scene(int width, int height, double fringe_mm = 70.0) {
+  static std::map<std::tuple<int, int, double>, std::unique_ptr<Scene>> cache;
+  static std::mutex m;
+  std::lock_guard<std::mutex> lock(m);
+  auto& s = cache[{width, height, fringe_mm}];
+  if (s) return *s;
+  cv::setNumThreads(1);  // one core for everyone
+  s = std::make_unique<Scene>();
+  PaperSceneParams p;
+  p.rig.image_width = width;
+  p.rig.image_height = height;
+  p.rig.focal_px = 800.0 * width / 640.0;
+  p.rig.fringe_width_mm = fringe_mm;
+  s->setup = makePaperScene("paper-env2", p);
+  s->vr = std::make_unique<VirtualRig>(s->setup.rig, s->setup.scene, s->setup.imaging);
+  s->frame = s->vr->render(0);
+  const auto rec = StereoReconstructor::create(s->setup.rig);
+  s->rect = rec->rectification();
+  s->rect.rectifyLeft(s->frame.left[0], s->left_rect);
+  s->rect.rectifyRight(s->frame.right[0], s->right_rect);
+  s->truth = std::make_unique<GroundTruthEvaluator>(*s->vr, s->rect);
+  return *s;
 }
 
-void BM_EdgeDetection(benchmark::State& state) {
-  const auto& f = fixture();
+// Share of correspondences the ground truth confirms, and how many were judged.
+void reportAccuracy(benchmark::State& state, const Scene& s, const std::vector<EdgeMatch>& matches) {
+  size_t right = 0;
+  for (const EdgeMatch& m : matches) right += !s.truth->correspondenceOf(m).wrong;
+  state.counters["points"] = static_cast<double>(matches.size());
+  state.counters["correct"] = matches.empty() ? 0.0 : static_cast<double>(right) / matches.size();
+}
+
+// A dense disparity map (left image, x_right = x_left - d) as correspondences, every 4th pixel
+// of every 4th row: what the truth judges.
+std::vector<EdgeMatch> sampledMatches(const cv::Mat& disparity_px) {
+  std::vector<EdgeMatch> out;
+  for (int v = 0; v < disparity_px.rows; v += 4)
+    for (int u = 0; u < disparity_px.cols; u += 4) {
+      const float d = disparity_px.at<float>(v, u);
+      if (!(d > 0)) continue;
+      EdgeMatch m;
+      m.row = v;
+      m.x_left = static_cast<float>(u);
+      m.x_right = static_cast<float>(u) - d;
+      out.push_back(m);
+    }
+  return out;
+}
+
+void setLabel(benchmark::State& state, const Scene& s) {
+  state.SetLabel(std::to_string(s.frame.left[0].cols) + "x" + std::to_string(s.frame.left[0].rows));
+}
+
+// The memory floor: reading both input images once.
+void BM_ReadImages(benchmark::State& state, int w, int h) {
+  const Scene& s = scene(w, h);
+  for (auto _ : state) {
+    std::uint64_t sum = 0;
+    for (const cv::Mat* im : {&s.frame.left[0], &s.frame.right[0]}) {
+      const cv::Mat& m = *im;
+      for (int v = 0; v < m.rows; ++v) {
+        const std::uint8_t* p = m.ptr<std::uint8_t>(v);
+        for (size_t k = 0; k < m.cols * m.elemSize(); ++k) sum += p[k];
+      }
+    }
+    benchmark::DoNotOptimize(sum);
+  }
+  state.SetBytesProcessed(state.iterations() * 2 * s.frame.left[0].total() * s.frame.left[0].elemSize());
+}
+
+void BM_EdgeDetection(benchmark::State& state, int w, int h) {
+  const Scene& s = scene(w, h);
   StripeEdgeDetector det;
   StripeEdges edges;
   for (auto _ : state) {
-    det.detect(f.frame.left[0], edges);
+    det.detect(s.frame.left[0], edges);
     benchmark::DoNotOptimize(edges.total());
   }
-  state.SetItemsProcessed(state.iterations());
+  state.counters["edges"] = static_cast<double>(edges.total());
 }
 
-// Through the one interface (StereoReconstructor::create): the rig picks the method, so the
-// cameras-only variant is the same rig without its projector.
-void BM_StereoMoireMatch(benchmark::State& state) {
-  const auto& f = fixture();
-  const auto rec = StereoReconstructor::create(f.setup.rig);
-  const auto ws = rec->createWorkspace();
-  for (auto _ : state) {
-    rec->compute(f.frame, *ws);
-    benchmark::DoNotOptimize(ws->matches().size());
-  }
-  state.counters["points"] = static_cast<double>(ws->matches().size());
-  state.SetItemsProcessed(state.iterations());
-}
-
-void BM_StripeStereoMatch(benchmark::State& state) {
-  const auto& f = fixture();
-  const auto rec = StereoReconstructor::create(camerasOnly(f.setup.rig));
-  const auto ws = rec->createWorkspace();
-  for (auto _ : state) {
-    rec->compute(f.frame, *ws);
-    benchmark::DoNotOptimize(ws->matches().size());
-  }
-  state.counters["points"] = static_cast<double>(ws->matches().size());
-  state.SetItemsProcessed(state.iterations());
-}
-
-// An organized cloud rewritten every frame, as reconstruct() does (XYZ: 16 bytes a point, XYZI: 32).
-template <typename PointT>
-void BM_StereoMoireOrganizedCloud(benchmark::State& state) {
-  const auto& f = fixture();
-  const auto rec = StereoReconstructor::create(f.setup.rig);
-  const auto ws = rec->createWorkspace();
-  pcl::PointCloud<PointT> cloud;
-  for (auto _ : state) {
-    rec->reconstruct(f.frame, cloud, *ws);
-    benchmark::DoNotOptimize(cloud.points.data());
-  }
-  state.SetItemsProcessed(state.iterations());
-}
-
-// What the grabber does with its pooled clouds: the organized XYZI cloud is refilled
-// incrementally (the previous frame's points reset, the new ones written), not rewritten.
-void BM_StereoMoireOrganizedCloudReused(benchmark::State& state) {
-  const auto& f = fixture();
-  const auto rec = StereoReconstructor::create(f.setup.rig);
+// Frame in memory -> organized XYZI cloud, through the one interface (StereoReconstructor::create
+// picks the method from the rig; cameras-only is the same rig without its projector model).
+void runStripes(benchmark::State& state, const Scene& s, const StereoMoireRig& rig) {
+  const auto rec = StereoReconstructor::create(rig);
   const auto ws = rec->createWorkspace();
   pcl::PointCloud<pcl::PointXYZI> cloud;
-  std::vector<int> written;
+  // The first frame sizes the workspace and the cloud (at 1280x1024 ~0.5 s of page faults);
+  // every later frame reuses them, as the grabbers do.
+  rec->reconstruct(s.frame, cloud, *ws);
   for (auto _ : state) {
-    rec->compute(f.frame, *ws);
-    updateOrganizedCloud(ws->matches(), rec->outputSize(), cloud, written);
+    rec->reconstruct(s.frame, cloud, *ws);
     benchmark::DoNotOptimize(cloud.points.data());
   }
-  state.SetItemsProcessed(state.iterations());
+  reportAccuracy(state, s, ws->matches());
+  setLabel(state, s);
 }
 
-void BM_StereoMoireUnorganizedCloud(benchmark::State& state) {
-  const auto& f = fixture();
-  StereoReconstructor::Params p;
-  p.organized = false;
-  const auto rec = StereoReconstructor::create(f.setup.rig, p);
-  const auto ws = rec->createWorkspace();
-  pcl::PointCloud<pcl::PointXYZ> cloud;
-  for (auto _ : state) {
-    rec->reconstruct(f.frame, cloud, *ws);
-    benchmark::DoNotOptimize(cloud.points.data());
-  }
-  state.SetItemsProcessed(state.iterations());
+void BM_Stripes(benchmark::State& state, int w, int h) {
+  const Scene& s = scene(w, h);
+  runStripes(state, s, s.setup.rig);
 }
 
-void BM_OpenCV_StereoBM(benchmark::State& state) {
-  const auto& f = fixture();
-  auto bm = cv::StereoBM::create(static_cast<int>(state.range(0)), 15);
+void BM_StripesCamerasOnly(benchmark::State& state, int w, int h) {
+  const Scene& s = scene(w, h);
+  runStripes(state, s, camerasOnly(s.setup.rig));
+}
+
+// Rows split across two cores (cv::parallel_for_ inside): run this one unpinned.
+void BM_Stripes2Cores(benchmark::State& state, int w, int h) {
+  const Scene& s = scene(w, h);
+  cv::setNumThreads(2);
+  runStripes(state, s, s.setup.rig);
+  cv::setNumThreads(1);
+}
+
+// Time against stripe count: the same 640x480 view with fringes 35, 70 and 140 mm wide.
+void BM_StripesFringe(benchmark::State& state, int fringe_mm) {
+  const Scene& s = scene(640, 480, fringe_mm);
+  runStripes(state, s, s.setup.rig);
+}
+
+// PCL's pcl::BlockBasedStereoMatching is not a peer here: in Debian's PCL 1.13 its compute()
+// dies with SIGSEGV inside libpcl_stereo on this 640x480 8-bit pair (radius 7, 64 disparities).
+
+// OpenCV's matchers on the rectified pair, 64 disparities (paper-env2 spans 19-25 px at 640x480;
+// scaled with the width).
+int disparities(const Scene& s) { return 64 * ((s.left_rect.cols + 639) / 640); }
+
+void BM_OpenCV_StereoBM(benchmark::State& state, int w, int h) {
+  const Scene& s = scene(w, h);
+  auto bm = cv::StereoBM::create(disparities(s), 15);
   cv::Mat disp;
   for (auto _ : state) {
-    bm->compute(f.frame.left[0], f.frame.right[0], disp);
+    bm->compute(s.left_rect, s.right_rect, disp);
     benchmark::DoNotOptimize(disp.data);
   }
-  state.SetItemsProcessed(state.iterations());
+  cv::Mat d;
+  disp.convertTo(d, CV_32F, 1.0 / 16);
+  reportAccuracy(state, s, sampledMatches(d));
+  setLabel(state, s);
 }
 
-void BM_OpenCV_StereoSGBM(benchmark::State& state) {
-  const auto& f = fixture();
-  auto sgbm = cv::StereoSGBM::create(0, static_cast<int>(state.range(0)), 5, 8 * 25, 32 * 25, 1, 0, 10, 100, 1,
+void BM_OpenCV_StereoSGBM(benchmark::State& state, int w, int h) {
+  const Scene& s = scene(w, h);
+  auto sgbm = cv::StereoSGBM::create(0, disparities(s), 5, 8 * 25, 32 * 25, 1, 0, 10, 100, 1,
                                      cv::StereoSGBM::MODE_SGBM_3WAY);
   cv::Mat disp;
   for (auto _ : state) {
-    sgbm->compute(f.frame.left[0], f.frame.right[0], disp);
+    sgbm->compute(s.left_rect, s.right_rect, disp);
     benchmark::DoNotOptimize(disp.data);
   }
-  state.SetItemsProcessed(state.iterations());
+  cv::Mat d;
+  disp.convertTo(d, CV_32F, 1.0 / 16);
+  reportAccuracy(state, s, sampledMatches(d));
+  setLabel(state, s);
+}
+
+
+// The virtual rig rendering one stereo frame of a static scene (both images, all rows).
+void BM_VirtualRigRender(benchmark::State& state, int w, int h) {
+  const Scene& s = scene(w, h);
+  std::uint64_t k = 1;
+  for (auto _ : state) benchmark::DoNotOptimize(s.vr->render(k++).left[0].data);
 }
 
 }  // namespace
 
-BENCHMARK(BM_EdgeDetection)->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_StereoMoireMatch)->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_StripeStereoMatch)->Unit(benchmark::kMicrosecond);
-BENCHMARK_TEMPLATE(BM_StereoMoireOrganizedCloud, pcl::PointXYZ)->Unit(benchmark::kMicrosecond);
-BENCHMARK_TEMPLATE(BM_StereoMoireOrganizedCloud, pcl::PointXYZI)->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_StereoMoireOrganizedCloudReused)->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_StereoMoireUnorganizedCloud)->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_OpenCV_StereoBM)->Arg(64)->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_OpenCV_StereoSGBM)->Arg(64)->Unit(benchmark::kMicrosecond);
-BENCHMARK_MAIN();
+int main(int argc, char** argv) {
+  using benchmark::RegisterBenchmark;
+  const std::pair<int, int> sizes[] = {{640, 480}, {1280, 1024}};
+  for (auto [w, h] : sizes) {
+    const std::string r = "/" + std::to_string(w) + "x" + std::to_string(h);
+    RegisterBenchmark(("BM_ReadImages" + r).c_str(), BM_ReadImages, w, h)->Unit(benchmark::kMicrosecond);
+    RegisterBenchmark(("BM_EdgeDetection" + r).c_str(), BM_EdgeDetection, w, h)->Unit(benchmark::kMicrosecond);
+    RegisterBenchmark(("BM_Stripes" + r).c_str(), BM_Stripes, w, h)->Unit(benchmark::kMicrosecond);
+    RegisterBenchmark(("BM_StripesCamerasOnly" + r).c_str(), BM_StripesCamerasOnly, w, h)
+        ->Unit(benchmark::kMicrosecond);
+  }
+  RegisterBenchmark("BM_Stripes2Cores/640x480", BM_Stripes2Cores, 640, 480)->Unit(benchmark::kMicrosecond);
+  for (int mm : {35, 70, 140})
+    RegisterBenchmark(("BM_StripesFringe/640x480/" + std::to_string(mm) + "mm").c_str(), BM_StripesFringe, mm)
+        ->Unit(benchmark::kMicrosecond);
+  RegisterBenchmark("BM_OpenCV_StereoBM/640x480", BM_OpenCV_StereoBM, 640, 480)->Unit(benchmark::kMicrosecond);
+  RegisterBenchmark("BM_OpenCV_StereoSGBM/640x480", BM_OpenCV_StereoSGBM, 640, 480)->Unit(benchmark::kMillisecond);
+  RegisterBenchmark("BM_VirtualRigRender/640x480", BM_VirtualRigRender, 640, 480)
+      ->Unit(benchmark::kMillisecond)
+      ->Iterations(3);
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

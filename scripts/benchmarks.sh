@@ -1,0 +1,17 @@
+#!/usr/bin/env bash
+# Runs bench_reconstruction (medians of 5 repetitions; one core pinned, except the two-core
+# benchmark) and writes docs/benchmarks.md from the results. Needs a Release build in build/
+# (bash scripts/setup.sh) and python3. Usage: bash scripts/benchmarks.sh [build-dir]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+build=${1:-build}
+bin="$build/bin/bench_reconstruction"
+[ -x "$bin" ] || { echo "benchmarks: $bin not found (build with Google Benchmark installed first)" >&2; exit 1; }
+out=$(mktemp -d)
+trap 'rm -rf "$out"' EXIT
+args=(--benchmark_repetitions=5 --benchmark_report_aggregates_only=true --benchmark_format=json)
+taskset -c 0 "$bin" "${args[@]}" --benchmark_filter='-BM_Stripes2Cores' >"$out/one.json"
+"$bin" "${args[@]}" --benchmark_filter='BM_Stripes2Cores' >"$out/two.json"
+python3 scripts/benchmarks_report.py "$out/one.json" "$out/two.json" "$build/CMakeCache.txt" >"$out/benchmarks.md"
+mv "$out/benchmarks.md" docs/benchmarks.md
+echo "benchmarks: wrote docs/benchmarks.md"
