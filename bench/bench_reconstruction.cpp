@@ -202,11 +202,20 @@ void BM_OpenCV_StereoSGBM(benchmark::State& state, int w, int h) {
 }
 
 
-// The virtual rig rendering one stereo frame of a static scene (both images, all rows).
+// The virtual rig rendering one stereo frame of a static scene: after the first frame only the
+// noise is drawn (VirtualRig caches the noise-free images).
 void BM_VirtualRigRender(benchmark::State& state, int w, int h) {
   const Scene& s = scene(w, h);
   std::uint64_t k = 1;
   for (auto _ : state) benchmark::DoNotOptimize(s.vr->render(k++).left[0].data);
+}
+
+// A moving rig: every pose is a new scene for the renderer (rays, shadows, shading, blur).
+void BM_VirtualRigRenderMoving(benchmark::State& state, int w, int h) {
+  const Scene& s = scene(w, h);
+  std::uint64_t k = 1;
+  for (auto _ : state)
+    benchmark::DoNotOptimize(VirtualRig(s.setup.rig, s.setup.scene, s.setup.imaging).render(k++).left[0].data);
 }
 
 }  // namespace
@@ -228,7 +237,8 @@ int main(int argc, char** argv) {
         ->Unit(benchmark::kMicrosecond);
   RegisterBenchmark("BM_OpenCV_StereoBM/640x480", BM_OpenCV_StereoBM, 640, 480)->Unit(benchmark::kMicrosecond);
   RegisterBenchmark("BM_OpenCV_StereoSGBM/640x480", BM_OpenCV_StereoSGBM, 640, 480)->Unit(benchmark::kMillisecond);
-  RegisterBenchmark("BM_VirtualRigRender/640x480", BM_VirtualRigRender, 640, 480)
+  RegisterBenchmark("BM_VirtualRigRender/640x480", BM_VirtualRigRender, 640, 480)->Unit(benchmark::kMillisecond);
+  RegisterBenchmark("BM_VirtualRigRenderMoving/640x480", BM_VirtualRigRenderMoving, 640, 480)
       ->Unit(benchmark::kMillisecond)
       ->Iterations(3);
   benchmark::Initialize(&argc, argv);

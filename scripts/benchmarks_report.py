@@ -116,13 +116,16 @@ def main():
         ("cameras-only, 640x480: >= 1500 frames/s", 1e3 / c640, 1500),
         ("2 cores >= 1.7x one", s640 / t("BM_Stripes2Cores/640x480"), 1.7),
         (">= 50x faster than StereoSGBM", sgbm / s640, 50),
+        ("virtual rig, static scene, 640x480: >= 30 frames/s (one core here)", 1e3 / t("BM_VirtualRigRender/640x480"), 30),
+        ("virtual rig, moving pose, 640x480: >= 5 frames/s (one core here)",
+         1e3 / t("BM_VirtualRigRenderMoving/640x480/iterations:3"), 5),
     ]
     for text, value, goal in targets:
         w("| %s | %.1f | %s |" % (text, value, "yes" if value >= goal else "**no**"))
     w("")
-    w("Not benchmarked yet (issue 12): phase shift (no dense mode yet), the grabber end to end, the virtual")
-    w("rig with a moving pose. PCL's `pcl::BlockBasedStereoMatching` is not a peer: in Debian's PCL 1.13")
-    w("its `compute()` dies with SIGSEGV inside libpcl_stereo on this pair.")
+    w("Not benchmarked yet (issue 12): phase shift (no dense mode yet), the grabber end to end. PCL's")
+    w("`pcl::BlockBasedStereoMatching` is not a peer: in Debian's PCL 1.13 its `compute()` dies with")
+    w("SIGSEGV inside libpcl_stereo on this pair.")
     sys.stdout.write("\n".join(out) + "\n")
 
 

@@ -14,6 +14,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include <cmath>
+#include <thread>
 
 using namespace moire_pcl;
 
@@ -149,6 +150,31 @@ TEST(VirtualRig, RadiometryAndNoise) {
   // Same seed, same image: rendering is deterministic.
   const cv::Mat c = s.rig->renderImage(CameraId::Left, 0, 11);
   EXPECT_EQ(cv::norm(a, c, cv::NORM_INF), 0.0);
+}
+
+TEST(VirtualRig, StaticSceneIsRenderedOnceThenEachFrameOnlyDrawsItsNoise) {
+  PaperSceneParams p;
+  p.imaging.supersampling = 2;
+  const SimulatedSetup s = makePaperScene("paper-env2", p);
+  const VirtualRig warm(s.rig, s.scene, s.imaging);
+  const StereoFrame f0 = warm.render(0);
+  // From the cache, from two threads at once: the same bytes as a rig that renders frame 5 first.
+  StereoFrame a, b;
+  std::thread t1([&] { a = warm.render(5); }), t2([&] { b = VirtualRig(warm).render(5); });
+  t1.join();
+  t2.join();
+  const StereoFrame fresh = VirtualRig(s.rig, s.scene, s.imaging).render(5);
+  for (const StereoFrame* f : {&a, &b}) {
+    EXPECT_EQ(cv::norm(f->left[0], fresh.left[0], cv::NORM_INF), 0.0);
+    EXPECT_EQ(cv::norm(f->right[0], fresh.right[0], cv::NORM_INF), 0.0);
+  }
+  // Another frame is another noise draw over the same noise-free image (read noise 2 gl).
+  cv::Mat d;
+  cv::subtract(fresh.left[0], f0.left[0], d, cv::noArray(), CV_32F);
+  cv::Scalar m, sd;
+  cv::meanStdDev(d, m, sd);
+  EXPECT_NEAR(m[0], 0.0, 0.05);
+  EXPECT_NEAR(sd[0] / std::sqrt(2.0), s.imaging.read_noise_gl, 0.25);
 }
 
 TEST(VirtualRig, SixteenBitAndBlurredEdges) {

@@ -18,6 +18,7 @@ SimulatedSource::SimulatedSource(const StereoMoireRig& rig, const Scene& world, 
 void SimulatedSource::setObjectMotion(const std::string& object, PoseAt pose) {
   world_.surfaceId(object);  // throws SceneError for an unknown object
   motion_[object] = std::move(pose);
+  static_rig_.reset();
 }
 
 Eigen::Isometry3d SimulatedSource::rigPose(std::size_t frame) const {
@@ -42,8 +43,12 @@ Scene SimulatedSource::sceneInRigFrame(std::size_t frame) const {
 bool SimulatedSource::grab(StereoFrame& frame) {
   if (params_.frames > 0 && next_ >= params_.frames) return false;
   const std::size_t i = next_++;
-  VirtualRig vr(rig_, sceneInRigFrame(i), imaging_);
-  frame = vr.render(i);
+  if (!rig_path_ && motion_.empty()) {
+    if (!static_rig_) static_rig_ = std::make_shared<VirtualRig>(rig_, sceneInRigFrame(0), imaging_);
+    frame = static_rig_->render(i);
+  } else {
+    frame = VirtualRig(rig_, sceneInRigFrame(i), imaging_).render(i);
+  }
   frame.stamp_us = params_.start_stamp_us + static_cast<std::uint64_t>(1e6 * timeOf(i) + 0.5);
   const Eigen::Isometry3d pose = rigPose(i);
   frame.sensor_origin = Eigen::Vector4f(static_cast<float>(pose.translation().x() * 1e-3),

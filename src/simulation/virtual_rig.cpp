@@ -7,6 +7,7 @@
 
 #include <cmath>
 #include <limits>
+#include <mutex>
 
 namespace moire_pcl {
 
@@ -111,7 +112,7 @@ cv::Mat VirtualRig::renderFloat(CameraId camera, int step, double uniform) const
   return img;
 }
 
-cv::Mat VirtualRig::finish(const cv::Mat& radiance, std::uint64_t seed) const {
+cv::Mat VirtualRig::integrate(const cv::Mat& radiance) const {
   const int s = params_.supersampling;
   cv::Mat blurred = radiance;
   if (params_.camera_blur_px > 0) {
@@ -122,7 +123,17 @@ cv::Mat VirtualRig::finish(const cv::Mat& radiance, std::uint64_t seed) const {
   cv::Mat px;
   if (s > 1) cv::resize(blurred, px, cv::Size(radiance.cols / s, radiance.rows / s), 0, 0, cv::INTER_AREA);
   else px = blurred;
+  return px;
+}
 
+const cv::Mat& VirtualRig::noiseFree(CameraId camera, int step) const {
+  std::lock_guard<std::mutex> lock(cache_->mutex);
+  cv::Mat& m = cache_->images[{camera == CameraId::Left ? 0 : 1, step}];
+  if (m.empty()) m = integrate(renderFloat(camera, step, -1.0));
+  return m;  // never changed once filled; std::map keeps the reference valid
+}
+
+cv::Mat VirtualRig::quantize(const cv::Mat& px, std::uint64_t seed) const {
   cv::RNG rng(seed * 0x9E3779B97F4A7C15ull + 0x2545F4914F6CDD1Dull);
   const bool deep = params_.bit_depth == 16;
   const double scale = deep ? 257.0 : 1.0, maxv = deep ? 65535.0 : 255.0;
@@ -143,11 +154,11 @@ cv::Mat VirtualRig::finish(const cv::Mat& radiance, std::uint64_t seed) const {
 }
 
 cv::Mat VirtualRig::renderImage(CameraId camera, int step, std::uint64_t seed) const {
-  return finish(renderFloat(camera, step, -1.0), seed);
+  return quantize(noiseFree(camera, step), seed);
 }
 
 cv::Mat VirtualRig::renderUniform(CameraId camera, double pattern_value, std::uint64_t seed) const {
-  return finish(renderFloat(camera, 0, std::max(0.0, pattern_value)), seed);
+  return quantize(integrate(renderFloat(camera, 0, std::max(0.0, pattern_value))), seed);
 }
 
 StereoFrame VirtualRig::render(std::uint64_t frame_index) const {

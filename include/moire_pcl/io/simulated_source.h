@@ -9,6 +9,7 @@
 
 #include <functional>
 #include <map>
+#include <memory>
 
 namespace moire_pcl {
 
@@ -28,7 +29,10 @@ class SimulatedSource : public FrameSource {
   SimulatedSource(const StereoMoireRig& rig, const Scene& world, const ImagingParams& imaging, const Params& params);
 
   /// World pose of the left camera over time (X_world = pose * X_left).
-  void setRigPath(PoseAt world_from_left) { rig_path_ = std::move(world_from_left); }
+  void setRigPath(PoseAt world_from_left) {
+    rig_path_ = std::move(world_from_left);
+    static_rig_.reset();
+  }
   /// Motion of one object: X_world = pose(t) * X_object (X_object = its world position at t = 0).
   void setObjectMotion(const std::string& object, PoseAt pose);
 
@@ -57,6 +61,9 @@ class SimulatedSource : public FrameSource {
   PoseAt rig_path_;
   std::map<std::string, PoseAt> motion_;
   std::size_t next_ = 0;
+  // Without a rig path or moving objects every frame sees the same scene: one VirtualRig renders
+  // it once and each frame draws only its noise.
+  std::shared_ptr<VirtualRig> static_rig_;
 };
 
 /// A small world for mapping demos: a floor 150 mm below the cameras, a wall 700 mm ahead, two

@@ -17,6 +17,10 @@
 #include <opencv2/core.hpp>
 
 #include <cstdint>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <utility>
 
 namespace moire_pcl {
 
@@ -47,6 +51,11 @@ struct CameraGroundTruth {
   cv::Mat projector_column;  ///< CV_64F, projector column at the point (NaN outside / behind)
 };
 
+/// A VirtualRig renders a fixed scene from a fixed rig: the noise-free image of each camera and
+/// pattern step (rays, shadows, shading, blur, pixel integration) is computed once, on first use,
+/// and every frame after that only draws its noise, so a static scene renders live. A moving rig
+/// or scene is a new VirtualRig per pose (SimulatedSource does that). Copies share the cache;
+/// render() may be called from several threads.
 class VirtualRig {
  public:
   VirtualRig(const StereoMoireRig& rig, const Scene& scene, const ImagingParams& params = {});
@@ -74,13 +83,23 @@ class VirtualRig {
 
  private:
   cv::Mat renderFloat(CameraId camera, int step, double uniform) const;
-  cv::Mat finish(const cv::Mat& radiance, std::uint64_t seed) const;
+  /// Camera blur and pixel integration of a supersampled radiance image: the noise-free image.
+  cv::Mat integrate(const cv::Mat& radiance) const;
+  /// Shot and read noise, quantisation: the image a frame with noise `seed` shows.
+  cv::Mat quantize(const cv::Mat& noise_free, std::uint64_t seed) const;
+  /// integrate(renderFloat(camera, step, -1)), computed once per camera and step.
+  const cv::Mat& noiseFree(CameraId camera, int step) const;
   double radiance(const Hit& hit, int object, int step, double uniform) const;
 
   StereoMoireRig rig_;
   Scene scene_;
   ImagingParams params_;
   double r_ref_ = 550;
+  struct Cache {
+    std::mutex mutex;
+    std::map<std::pair<int, int>, cv::Mat> images;  // (camera, step) -> noise-free image
+  };
+  std::shared_ptr<Cache> cache_ = std::make_shared<Cache>();
 };
 
 }  // namespace moire_pcl
