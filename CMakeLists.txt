@@ -1,6 +1,7 @@
 cmake_minimum_required(VERSION 3.16)
-# C is needed: PCL's config pulls VTK, whose MPI target wants MPI::MPI_C.
-project(moire_pcl VERSION 0.1.0 LANGUAGES C CXX)
+# CXX only: PCL is found without VTK (cmake/moire_pclFindPCL.cmake), so VTK's MPI::MPI_C, which
+# needs C, is never configured; a consumer's `project(X CXX)` works the same way.
+project(moire_pcl VERSION 0.1.0 LANGUAGES CXX)
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -16,8 +17,10 @@ option(MOIRE_PCL_BUILD_APPS "Build the moire_* command-line apps" ON)
 option(MOIRE_PCL_BUILD_BENCH "Build the Google Benchmark programs" ON)
 option(MOIRE_PCL_BUILD_EXAMPLES "Build the example programs" ON)
 
-find_package(PCL 1.12 REQUIRED COMPONENTS common io filters sample_consensus segmentation features search kdtree registration)
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d videoio)
+include(cmake/moire_pclFindPCL.cmake)  # only the PCL components used, without VTK/OpenNI
+moire_pcl_find_pcl(REQUIRED)
+set(MOIRE_PCL_OPENCV_COMPONENTS core imgproc imgcodecs calib3d videoio)
+find_package(OpenCV 4 REQUIRED COMPONENTS ${MOIRE_PCL_OPENCV_COMPONENTS})
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(Boost REQUIRED COMPONENTS program_options)
 
@@ -71,10 +74,12 @@ add_library(moire_pcl::moire_pcl ALIAS moire_pcl)
 target_include_directories(moire_pcl PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:include>)
-target_include_directories(moire_pcl SYSTEM PUBLIC ${PCL_INCLUDE_DIRS})
-target_compile_definitions(moire_pcl PUBLIC ${PCL_DEFINITIONS})
+# Only the PCL components the library uses (their include directories and definitions come with
+# the targets): not ${PCL_LIBRARIES}, which adds VTK, Qt and OpenNI to every program. PUBLIC:
+# the headers include PCL's io, filters and common headers, and the templates' impl/*.hpp
+# (PCL_NO_PRECOMPILE) those of sample_consensus, segmentation, features and search.
 target_link_libraries(moire_pcl PUBLIC
-  ${PCL_LIBRARIES} ${OpenCV_LIBS} Eigen3::Eigen)
+  ${MOIRE_PCL_PCL_TARGETS} ${OpenCV_LIBS} Eigen3::Eigen)
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
   target_compile_options(moire_pcl PRIVATE -Wall -Wextra -Wno-unused-parameter)
 endif()
@@ -117,4 +122,5 @@ configure_package_config_file(cmake/moire_pclConfig.cmake.in
 write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/moire_pclConfigVersion.cmake
   COMPATIBILITY SameMajorVersion)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/moire_pclConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/moire_pclConfigVersion.cmake
+  cmake/moire_pclFindPCL.cmake
   DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/moire_pcl)
