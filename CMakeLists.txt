@@ -11,7 +11,16 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+include(GNUInstallDirs)
 
+# The library is static by default; -DBUILD_SHARED_LIBS=ON builds libmoire_pcl.so (all code is
+# position-independent either way, so the static library links into shared objects too).
+option(BUILD_SHARED_LIBS "Build moire_pcl as a shared library" OFF)
+if(BUILD_SHARED_LIBS)
+  # Installed apps find the installed libmoire_pcl.so next to them, wherever the prefix is.
+  file(RELATIVE_PATH _moire_pcl_bin_to_lib /${CMAKE_INSTALL_BINDIR} /${CMAKE_INSTALL_LIBDIR})
+  set(CMAKE_INSTALL_RPATH "$ORIGIN/${_moire_pcl_bin_to_lib}")
+endif()
 option(MOIRE_PCL_BUILD_TESTS "Build the unit and end-to-end tests" ON)
 option(MOIRE_PCL_BUILD_APPS "Build the moire_* command-line apps" ON)
 option(MOIRE_PCL_BUILD_BENCH "Build the Google Benchmark programs" ON)
@@ -71,9 +80,15 @@ set(MOIRE_PCL_SOURCES
 )
 add_library(moire_pcl ${MOIRE_PCL_SOURCES})
 add_library(moire_pcl::moire_pcl ALIAS moire_pcl)
+set_target_properties(moire_pcl PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR})
+# moire_pcl/version.h, generated from the project version.
+configure_file(cmake/version.h.in ${CMAKE_CURRENT_BINARY_DIR}/include/moire_pcl/version.h @ONLY)
 target_include_directories(moire_pcl PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
-  $<INSTALL_INTERFACE:include>)
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+# The public headers use C++17 (std::optional, structured bindings): users are raised to it too.
+target_compile_features(moire_pcl PUBLIC cxx_std_17)
 # Only the PCL components the library uses (their include directories and definitions come with
 # the targets): not ${PCL_LIBRARIES}, which adds VTK, Qt and OpenNI to every program. PUBLIC:
 # the headers include PCL's io, filters and common headers, and the templates' impl/*.hpp
@@ -109,18 +124,21 @@ if(MOIRE_PCL_BUILD_BENCH)
 endif()
 
 # ---------------------------------------------------------------------------------------------
-# Install and export (find_package(moire_pcl) for downstream projects)
-include(GNUInstallDirs)
+# Install and export (find_package(moire_pcl) for downstream projects; README "Use it from your
+# project"; tested by the package.consumer test)
 include(CMakePackageConfigHelpers)
+set(MOIRE_PCL_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/moire_pcl)
 install(TARGETS moire_pcl EXPORT moire_pclTargets
-  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(DIRECTORY include/moire_pcl DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-install(EXPORT moire_pclTargets NAMESPACE moire_pcl:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/moire_pcl)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/include/moire_pcl/version.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/moire_pcl)
+install(EXPORT moire_pclTargets NAMESPACE moire_pcl:: DESTINATION ${MOIRE_PCL_CMAKE_DIR})
 configure_package_config_file(cmake/moire_pclConfig.cmake.in
   ${CMAKE_CURRENT_BINARY_DIR}/moire_pclConfig.cmake
-  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/moire_pcl)
+  INSTALL_DESTINATION ${MOIRE_PCL_CMAKE_DIR})
 write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/moire_pclConfigVersion.cmake
   COMPATIBILITY SameMajorVersion)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/moire_pclConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/moire_pclConfigVersion.cmake
   cmake/moire_pclFindPCL.cmake
-  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/moire_pcl)
+  DESTINATION ${MOIRE_PCL_CMAKE_DIR})
