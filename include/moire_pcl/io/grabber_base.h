@@ -17,6 +17,8 @@ namespace moire_pcl {
 
 class GrabberBase : public pcl::Grabber {
  public:
+  using Ptr = std::shared_ptr<GrabberBase>;
+  using ConstPtr = std::shared_ptr<const GrabberBase>;
   /// The error that ended a run, typed (std::rethrow_exception; the library's are
   /// moire_pcl::Error subclasses, common/exceptions.h). Signalled once, on the run's thread.
   using sig_cb_moire_exception = void(const std::exception_ptr&);

@@ -25,6 +25,8 @@ namespace moire_pcl {
 /// instead. There is no string error signal: it would be the file-name signal's type.
 class StereoMoireFileGrabberBase : public GrabberBase {
  public:
+  using Ptr = std::shared_ptr<StereoMoireFileGrabberBase>;
+  using ConstPtr = std::shared_ptr<const StereoMoireFileGrabberBase>;
   using sig_cb_moire_file_name = void(const std::string&);  ///< left image of the frame published
 
   StereoMoireFileGrabberBase(const std::string& dataset_dir, float frames_per_second, bool repeat,

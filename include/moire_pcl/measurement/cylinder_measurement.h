@@ -23,6 +23,7 @@
 #include <Eigen/Core>
 
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <string>
 
@@ -99,6 +100,8 @@ bool cross_section_circle = true;
 template <typename PointT>
 class CylinderMeasurement : public pcl::PCLBase<PointT> {
  public:
+  using Ptr = std::shared_ptr<CylinderMeasurement<PointT>>;
+  using ConstPtr = std::shared_ptr<const CylinderMeasurement<PointT>>;
   using Params = CylinderMeasurementParams;
 
   CylinderMeasurement();

@@ -17,6 +17,7 @@
 #include <Eigen/Core>
 
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -84,8 +85,9 @@ struct PlaneMeasurementParams {
 template <typename PointT>
 class PlaneMeasurement : public pcl::PCLBase<PointT> {
  public:
+  using Ptr = std::shared_ptr<PlaneMeasurement<PointT>>;
+  using ConstPtr = std::shared_ptr<const PlaneMeasurement<PointT>>;
   using Params = PlaneMeasurementParams;
-
 
   PlaneMeasurement();
   explicit PlaneMeasurement(const Params& params);

@@ -13,6 +13,7 @@
 
 #include <pcl/pcl_base.h>
 
+#include <memory>
 #include <optional>
 
 namespace moire_pcl {
@@ -47,6 +48,8 @@ struct ShapeMeasurementParams {
 template <typename PointT>
 class ShapeMeasurement : public pcl::PCLBase<PointT> {
  public:
+  using Ptr = std::shared_ptr<ShapeMeasurement<PointT>>;
+  using ConstPtr = std::shared_ptr<const ShapeMeasurement<PointT>>;
   using Params = ShapeMeasurementParams;
 
   ShapeMeasurement();

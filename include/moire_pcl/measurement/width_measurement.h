@@ -23,6 +23,7 @@
 
 #include <Eigen/Core>
 
+#include <memory>
 #include <string>
 
 namespace moire_pcl {
@@ -63,6 +64,8 @@ struct WidthMeasurementParams {
 template <typename PointT>
 class WidthMeasurement : public pcl::PCLBase<PointT> {
  public:
+  using Ptr = std::shared_ptr<WidthMeasurement<PointT>>;
+  using ConstPtr = std::shared_ptr<const WidthMeasurement<PointT>>;
   using Params = WidthMeasurementParams;
 
   WidthMeasurement();
