@@ -3,9 +3,9 @@
 
 #include <pcl/point_types.h>
 
-#ifndef MOIRE_PCL_NO_PRECOMPILE
+// Always compiled, as the other modules' instantiations: a user built without
+// (MOIRE_)PCL_NO_PRECOMPILE links these whatever defines the library was built with.
 MOIRE_PCL_INSTANTIATE_ReferencePlaneFilter(pcl::PointXYZ)
 MOIRE_PCL_INSTANTIATE_ReferencePlaneFilter(pcl::PointXYZI)
 MOIRE_PCL_INSTANTIATE_FringeOrderFilter(pcl::PointXYZ)
 MOIRE_PCL_INSTANTIATE_FringeOrderFilter(pcl::PointXYZI)
-#endif

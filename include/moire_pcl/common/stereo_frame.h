@@ -2,6 +2,9 @@
 /// \file One frame of the rig: the images of both cameras (one per pattern step), with its
 /// time stamp, sequence number and, when known, the sensor pose in a fixed world frame.
 #include "moire_pcl/common/exceptions.h"
+// Not used here: reconstruction/stereo_reconstructor.h (toCloud<PointT>) tests
+// MOIRE_PCL_NO_PRECOMPILE and includes this header first, so PCL_NO_PRECOMPILE reaches it this way.
+#include "moire_pcl/common/precompile.h"
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>

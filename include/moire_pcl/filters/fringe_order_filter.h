@@ -5,6 +5,7 @@
 /// rows above and below (same column within a few pixels). A point whose inverse depth differs
 /// from their median by more than `tolerance` of one fringe-order step is removed.
 /// A pcl::FilterIndices (negative, keep-organized, removed indices as in PCL).
+#include "moire_pcl/common/precompile.h"  // PCL_NO_PRECOMPILE -> MOIRE_PCL_NO_PRECOMPILE
 #include "moire_pcl/geometry/stereo_moire_rig.h"
 
 #include <pcl/filters/filter_indices.h>
@@ -54,6 +55,6 @@ class FringeOrderFilter : public pcl::FilterIndices<PointT> {
 
 }  // namespace moire_pcl
 
-#ifdef MOIRE_PCL_NO_PRECOMPILE
+#ifdef MOIRE_PCL_NO_PRECOMPILE  // or PCL_NO_PRECOMPILE: common/precompile.h
 #include "moire_pcl/filters/impl/fringe_order_filter.hpp"
 #endif

@@ -2,6 +2,7 @@
 /// \file Keeps (or, negative, removes) the points within a distance of a plane: by default the
 /// rig's reference plane, so `setNegative(true)` leaves the objects standing in front of it.
 /// A pcl::FilterIndices: keep-organized, removed indices, in-place filtering all work as PCL's.
+#include "moire_pcl/common/precompile.h"  // PCL_NO_PRECOMPILE -> MOIRE_PCL_NO_PRECOMPILE
 #include "moire_pcl/geometry/stereo_moire_rig.h"
 
 #include <pcl/filters/filter_indices.h>
@@ -46,6 +47,6 @@ class ReferencePlaneFilter : public pcl::FilterIndices<PointT> {
 
 }  // namespace moire_pcl
 
-#ifdef MOIRE_PCL_NO_PRECOMPILE
+#ifdef MOIRE_PCL_NO_PRECOMPILE  // or PCL_NO_PRECOMPILE: common/precompile.h
 #include "moire_pcl/filters/impl/reference_plane_filter.hpp"
 #endif

@@ -4,6 +4,7 @@
 /// (folder, frames_per_second = 0, repeat = false); fps == 0 is trigger mode, where start() and
 /// trigger() each publish the next frame synchronously; fps > 0 plays back on a thread. Slots may
 /// be connected at any time from any thread (GrabberBase::registerCallback).
+#include "moire_pcl/common/precompile.h"  // PCL_NO_PRECOMPILE -> MOIRE_PCL_NO_PRECOMPILE
 #include "moire_pcl/io/dataset.h"
 #include "moire_pcl/io/grabber_base.h"
 #include "moire_pcl/reconstruction/stereo_reconstructor.h"
@@ -115,6 +116,6 @@ class StereoMoireFileGrabber : public StereoMoireFileGrabberBase, public pcl::Fi
 
 }  // namespace moire_pcl
 
-#ifdef MOIRE_PCL_NO_PRECOMPILE
+#ifdef MOIRE_PCL_NO_PRECOMPILE  // or PCL_NO_PRECOMPILE: common/precompile.h
 #include "moire_pcl/io/impl/stereo_moire_file_grabber.hpp"
 #endif

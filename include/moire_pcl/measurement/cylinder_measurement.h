@@ -15,6 +15,7 @@
 /// such a fit is reported as not found rather than as a number.
 ///
 /// Units are the cloud's (metres). NaN points are skipped. Deterministic (see PlaneMeasurement).
+#include "moire_pcl/common/precompile.h"  // PCL_NO_PRECOMPILE -> MOIRE_PCL_NO_PRECOMPILE
 #include "moire_pcl/measurement/measurement_common.h"
 
 #include <pcl/pcl_base.h>
@@ -123,6 +124,6 @@ class CylinderMeasurement : public pcl::PCLBase<PointT> {
 
 }  // namespace moire_pcl
 
-#ifdef MOIRE_PCL_NO_PRECOMPILE
+#ifdef MOIRE_PCL_NO_PRECOMPILE  // or PCL_NO_PRECOMPILE: common/precompile.h
 #include "moire_pcl/measurement/impl/cylinder_measurement.hpp"
 #endif

@@ -9,6 +9,7 @@
 /// with a fixed value, and `Params::seed` selects another repeatable run. When nothing fits the
 /// result says so (`success == false`, `reason`), its numbers are NaN, and nothing is thrown;
 /// exceptions (ParameterError) are kept for invalid parameters.
+#include "moire_pcl/common/precompile.h"  // PCL_NO_PRECOMPILE -> MOIRE_PCL_NO_PRECOMPILE
 #include "moire_pcl/measurement/measurement_common.h"
 
 #include <pcl/pcl_base.h>
@@ -123,6 +124,6 @@ class PlaneMeasurement : public pcl::PCLBase<PointT> {
 
 }  // namespace moire_pcl
 
-#ifdef MOIRE_PCL_NO_PRECOMPILE
+#ifdef MOIRE_PCL_NO_PRECOMPILE  // or PCL_NO_PRECOMPILE: common/precompile.h
 #include "moire_pcl/measurement/impl/plane_measurement.hpp"
 #endif

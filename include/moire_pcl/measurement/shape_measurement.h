@@ -9,6 +9,7 @@
 ///   - width:     the object's width across the cloud's x axis projected onto the reference
 ///                plane (Table II), with its stripe-sampling bounds.
 /// Each part that finds nothing says why in its own result; the others still run.
+#include "moire_pcl/common/precompile.h"  // PCL_NO_PRECOMPILE -> MOIRE_PCL_NO_PRECOMPILE
 #include "moire_pcl/measurement/shape_report.h"
 
 #include <pcl/pcl_base.h>
@@ -70,6 +71,6 @@ class ShapeMeasurement : public pcl::PCLBase<PointT> {
 
 }  // namespace moire_pcl
 
-#ifdef MOIRE_PCL_NO_PRECOMPILE
+#ifdef MOIRE_PCL_NO_PRECOMPILE  // or PCL_NO_PRECOMPILE: common/precompile.h
 #include "moire_pcl/measurement/impl/shape_measurement.hpp"
 #endif

@@ -16,6 +16,7 @@
 /// than `max_gap_intervals` intervals (another object, a stray edge) are left out and counted.
 /// Parts of the object that the projector does not light
 /// (the shadowed side of a cylinder) hold no samples at all, which no sampling correction fixes.
+#include "moire_pcl/common/precompile.h"  // PCL_NO_PRECOMPILE -> MOIRE_PCL_NO_PRECOMPILE
 #include "moire_pcl/measurement/measurement_common.h"
 
 #include <pcl/pcl_base.h>
@@ -87,6 +88,6 @@ class WidthMeasurement : public pcl::PCLBase<PointT> {
 
 }  // namespace moire_pcl
 
-#ifdef MOIRE_PCL_NO_PRECOMPILE
+#ifdef MOIRE_PCL_NO_PRECOMPILE  // or PCL_NO_PRECOMPILE: common/precompile.h
 #include "moire_pcl/measurement/impl/width_measurement.hpp"
 #endif
