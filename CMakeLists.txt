@@ -142,3 +142,11 @@ write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/moire_pclConfigVers
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/moire_pclConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/moire_pclConfigVersion.cmake
   cmake/moire_pclFindPCL.cmake
   DESTINATION ${MOIRE_PCL_CMAKE_DIR})
+# Data and documentation: the dataset layouts (moire_dataset --layout), the rig-file reference and
+# the other docs, the README, and the examples' sources (examples/CMakeLists.txt also builds them
+# against the installed package: cmake -S <prefix>/share/doc/moire_pcl/examples).
+install(DIRECTORY data/layouts DESTINATION ${CMAKE_INSTALL_DATADIR}/moire_pcl)
+install(DIRECTORY docs/ DESTINATION ${CMAKE_INSTALL_DOCDIR})
+install(FILES README.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
+install(FILES examples/CMakeLists.txt examples/grabber_lambda.cpp examples/moire_mapping.cpp
+  DESTINATION ${CMAKE_INSTALL_DOCDIR}/examples)
