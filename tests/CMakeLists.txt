@@ -176,3 +176,15 @@ add_custom_target(sanitize_asan_targets)
 add_dependencies(sanitize_asan_targets ${MOIRE_ASAN_TESTS} moire_scan moire_measure moire_dataset moire_grab make_hostile_inputs)
 string(REPLACE ";" "\n" _asan_tests "${MOIRE_ASAN_TESTS}")
 file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/asan_tests.txt "${_asan_tests}\n")
+
+# The installed package as a downstream project uses it (issue 13, packaging): cmake --install
+# into a scratch prefix, a CXX-only consumer (tests/package_consumer) configured, built and run
+# against it. package_consumer.cmake says what is checked. RUN_SERIAL: it builds with two jobs.
+add_test(NAME package.consumer COMMAND ${CMAKE_COMMAND}
+  -DBUILD_DIR=${CMAKE_BINARY_DIR} -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/package_consumer
+  -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/package_consumer -DCXX_COMPILER=${CMAKE_CXX_COMPILER}
+  -DGENERATOR=${CMAKE_GENERATOR} -DVERSION=${PROJECT_VERSION}
+  -DINCLUDEDIR=${CMAKE_INSTALL_INCLUDEDIR} -DLIBDIR=${CMAKE_INSTALL_LIBDIR}
+  -DDATADIR=${CMAKE_INSTALL_DATADIR} -DDOCDIR=${CMAKE_INSTALL_DOCDIR}
+  -P ${CMAKE_CURRENT_SOURCE_DIR}/package_consumer.cmake)
+set_tests_properties(package.consumer PROPERTIES TIMEOUT 300 RUN_SERIAL ON)
