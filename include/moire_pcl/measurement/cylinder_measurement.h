@@ -15,6 +15,7 @@
 /// such a fit is reported as not found rather than as a number.
 ///
 /// Units are the cloud's (metres). NaN points are skipped. Deterministic (see PlaneMeasurement).
+#include "moire_pcl/common/precompile.h"  // PCL_NO_PRECOMPILE -> MOIRE_PCL_NO_PRECOMPILE
 #include "moire_pcl/measurement/measurement_common.h"
 
 #include <pcl/pcl_base.h>
@@ -23,6 +24,7 @@
 #include <Eigen/Core>
 
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <string>
 
@@ -99,6 +101,8 @@ bool cross_section_circle = true;
 template <typename PointT>
 class CylinderMeasurement : public pcl::PCLBase<PointT> {
  public:
+  using Ptr = std::shared_ptr<CylinderMeasurement<PointT>>;
+  using ConstPtr = std::shared_ptr<const CylinderMeasurement<PointT>>;
   using Params = CylinderMeasurementParams;
 
   CylinderMeasurement();
@@ -120,6 +124,6 @@ class CylinderMeasurement : public pcl::PCLBase<PointT> {
 
 }  // namespace moire_pcl
 
-#ifdef MOIRE_PCL_NO_PRECOMPILE
+#ifdef MOIRE_PCL_NO_PRECOMPILE  // or PCL_NO_PRECOMPILE: common/precompile.h
 #include "moire_pcl/measurement/impl/cylinder_measurement.hpp"
 #endif

@@ -9,6 +9,7 @@
 /// with a fixed value, and `Params::seed` selects another repeatable run. When nothing fits the
 /// result says so (`success == false`, `reason`), its numbers are NaN, and nothing is thrown;
 /// exceptions (ParameterError) are kept for invalid parameters.
+#include "moire_pcl/common/precompile.h"  // PCL_NO_PRECOMPILE -> MOIRE_PCL_NO_PRECOMPILE
 #include "moire_pcl/measurement/measurement_common.h"
 
 #include <pcl/pcl_base.h>
@@ -17,6 +18,7 @@
 #include <Eigen/Core>
 
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -84,8 +86,9 @@ struct PlaneMeasurementParams {
 template <typename PointT>
 class PlaneMeasurement : public pcl::PCLBase<PointT> {
  public:
+  using Ptr = std::shared_ptr<PlaneMeasurement<PointT>>;
+  using ConstPtr = std::shared_ptr<const PlaneMeasurement<PointT>>;
   using Params = PlaneMeasurementParams;
-
 
   PlaneMeasurement();
   explicit PlaneMeasurement(const Params& params);
@@ -121,6 +124,6 @@ class PlaneMeasurement : public pcl::PCLBase<PointT> {
 
 }  // namespace moire_pcl
 
-#ifdef MOIRE_PCL_NO_PRECOMPILE
+#ifdef MOIRE_PCL_NO_PRECOMPILE  // or PCL_NO_PRECOMPILE: common/precompile.h
 #include "moire_pcl/measurement/impl/plane_measurement.hpp"
 #endif

@@ -16,6 +16,7 @@
 /// than `max_gap_intervals` intervals (another object, a stray edge) are left out and counted.
 /// Parts of the object that the projector does not light
 /// (the shadowed side of a cylinder) hold no samples at all, which no sampling correction fixes.
+#include "moire_pcl/common/precompile.h"  // PCL_NO_PRECOMPILE -> MOIRE_PCL_NO_PRECOMPILE
 #include "moire_pcl/measurement/measurement_common.h"
 
 #include <pcl/pcl_base.h>
@@ -23,6 +24,7 @@
 
 #include <Eigen/Core>
 
+#include <memory>
 #include <string>
 
 namespace moire_pcl {
@@ -63,6 +65,8 @@ struct WidthMeasurementParams {
 template <typename PointT>
 class WidthMeasurement : public pcl::PCLBase<PointT> {
  public:
+  using Ptr = std::shared_ptr<WidthMeasurement<PointT>>;
+  using ConstPtr = std::shared_ptr<const WidthMeasurement<PointT>>;
   using Params = WidthMeasurementParams;
 
   WidthMeasurement();
@@ -84,6 +88,6 @@ class WidthMeasurement : public pcl::PCLBase<PointT> {
 
 }  // namespace moire_pcl
 
-#ifdef MOIRE_PCL_NO_PRECOMPILE
+#ifdef MOIRE_PCL_NO_PRECOMPILE  // or PCL_NO_PRECOMPILE: common/precompile.h
 #include "moire_pcl/measurement/impl/width_measurement.hpp"
 #endif
