@@ -7,9 +7,10 @@
 // Names are what a reader greps for: BM_<method>/<width>x<height>[/<fringe mm>].
 //   ./build/bin/bench_reconstruction                       # all, one run each
 //   bash scripts/benchmarks.sh                             # medians of 5, writes docs/benchmarks.md
-// BM_Stripes2Cores is the one meant to run unpinned (the script does so).
+// BM_Stripes2Cores and BM_Grabber are meant to run unpinned (the script does so).
 #include "moire_pcl/evaluation/ground_truth_evaluator.h"
 #include "moire_pcl/fringe/stripe_edge_detector.h"
+#include "moire_pcl/io/stereo_moire_grabber.h"
 #include "moire_pcl/reconstruction/stereo_reconstructor.h"
 #include "moire_pcl/simulation/paper_scenes.h"
 #include "moire_pcl/simulation/random_scenes.h"
@@ -21,6 +22,10 @@
 
 #include <pcl/point_types.h>
 
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -202,6 +207,74 @@ void BM_OpenCV_StereoSGBM(benchmark::State& state, int w, int h) {
 }
 
 
+// The grabber end to end: frames from memory (a recorded source: none dropped, the capture thread
+// waits for the reconstruction) -> clouds delivered to a slot. Latency: from the source handing
+// out a frame to the slot receiving its cloud. Run unpinned (capture and reconstruction threads).
+class MemorySource : public FrameSource {
+ public:
+  MemorySource(const Scene& s, std::size_t frames) : s_(s), frames_(frames), handed_(frames) {}
+  bool grab(StereoFrame& frame) override {
+    if (next_ >= frames_) return false;
+    frame.left = s_.frame.left;  // shares the pixels, as a driver's buffer would
+    frame.right = s_.frame.right;
+    frame.seq = static_cast<std::uint32_t>(next_);
+    handed_[next_++] = std::chrono::steady_clock::now();
+    return true;
+  }
+  const StereoMoireRig& rig() const override { return s_.setup.rig; }
+  std::string name() const override { return "memory"; }
+  std::size_t size() const override { return frames_; }
+  bool isRecorded() const override { return true; }
+  std::chrono::steady_clock::time_point handed(std::uint32_t seq) const { return handed_[seq]; }
+
+ private:
+  const Scene& s_;
+  std::size_t frames_, next_ = 0;
+  std::vector<std::chrono::steady_clock::time_point> handed_;
+};
+
+void BM_Grabber(benchmark::State& state, int w, int h) {
+  const Scene& s = scene(w, h);
+  constexpr std::size_t kFrames = 300;
+  std::vector<double> latency_ms;
+  double clouds = 0, seconds = 0, dropped = 0;
+  for (auto _ : state) {
+    auto source = std::make_shared<MemorySource>(s, kFrames);
+    StereoMoireGrabber grabber(source);
+    std::mutex m;
+    std::condition_variable done;
+    std::size_t n = 0;
+    std::vector<double> lat;
+    lat.reserve(kFrames);
+    grabber.connect<StereoMoireGrabber::sig_cb_moire_point_cloud_i>(
+        [&](const pcl::PointCloud<pcl::PointXYZI>::ConstPtr& c) {
+          const auto now = std::chrono::steady_clock::now();
+          std::lock_guard<std::mutex> lock(m);
+          lat.push_back(std::chrono::duration<double, std::milli>(now - source->handed(c->header.seq)).count());
+          if (++n == kFrames) done.notify_one();
+        });
+    const auto t0 = std::chrono::steady_clock::now();
+    grabber.start();
+    {
+      std::unique_lock<std::mutex> lock(m);
+      done.wait_for(lock, std::chrono::seconds(60), [&] { return n == kFrames; });
+    }
+    const auto t1 = std::chrono::steady_clock::now();
+    grabber.stop();
+    clouds += static_cast<double>(n);
+    seconds += std::chrono::duration<double>(t1 - t0).count();
+    dropped += static_cast<double>(grabber.getDroppedFrameCount());
+    latency_ms.insert(latency_ms.end(), lat.begin(), lat.end());
+  }
+  std::sort(latency_ms.begin(), latency_ms.end());
+  auto q = [&](double f) { return latency_ms.empty() ? 0.0 : latency_ms[static_cast<size_t>(f * (latency_ms.size() - 1))]; };
+  state.counters["clouds_per_s"] = clouds / seconds;
+  state.counters["latency_p50_ms"] = q(0.5);
+  state.counters["latency_p99_ms"] = q(0.99);
+  state.counters["dropped"] = dropped;
+  setLabel(state, s);
+}
+
 // The virtual rig rendering one stereo frame of a static scene: after the first frame only the
 // noise is drawn (VirtualRig caches the noise-free images).
 void BM_VirtualRigRender(benchmark::State& state, int w, int h) {
@@ -232,6 +305,7 @@ int main(int argc, char** argv) {
         ->Unit(benchmark::kMicrosecond);
   }
   RegisterBenchmark("BM_Stripes2Cores/640x480", BM_Stripes2Cores, 640, 480)->Unit(benchmark::kMicrosecond);
+  RegisterBenchmark("BM_Grabber/640x480", BM_Grabber, 640, 480)->Unit(benchmark::kMillisecond)->Iterations(1);
   for (int mm : {35, 70, 140})
     RegisterBenchmark(("BM_StripesFringe/640x480/" + std::to_string(mm) + "mm").c_str(), BM_StripesFringe, mm)
         ->Unit(benchmark::kMicrosecond);

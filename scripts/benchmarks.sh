@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Runs bench_reconstruction (medians of 5 repetitions; one core pinned, except the two-core
-# benchmark) and writes docs/benchmarks.md from the results. Needs a Release build in build/
+# stripes and the grabber) and writes docs/benchmarks.md from the results. Needs a Release build in build/
 # (bash scripts/setup.sh) and python3. Usage: bash scripts/benchmarks.sh [build-dir]
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -10,8 +10,8 @@ bin="$build/bin/bench_reconstruction"
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
 args=(--benchmark_repetitions=5 --benchmark_report_aggregates_only=true --benchmark_format=json)
-taskset -c 0 "$bin" "${args[@]}" --benchmark_filter='-BM_Stripes2Cores' >"$out/one.json"
-"$bin" "${args[@]}" --benchmark_filter='BM_Stripes2Cores' >"$out/two.json"
+taskset -c 0 "$bin" "${args[@]}" --benchmark_filter='-BM_Stripes2Cores|BM_Grabber' >"$out/one.json"
+"$bin" "${args[@]}" --benchmark_filter='BM_Stripes2Cores|BM_Grabber' >"$out/two.json"
 python3 scripts/benchmarks_report.py "$out/one.json" "$out/two.json" "$build/CMakeCache.txt" >"$out/benchmarks.md"
 mv "$out/benchmarks.md" docs/benchmarks.md
 echo "benchmarks: wrote docs/benchmarks.md"

@@ -26,6 +26,10 @@ def load(path):
             "correct": b.get("correct"),
             "edges": b.get("edges"),
             "gbps": b.get("bytes_per_second"),
+            "clouds_per_s": b.get("clouds_per_s"),
+            "p50": b.get("latency_p50_ms"),
+            "p99": b.get("latency_p99_ms"),
+            "dropped": b.get("dropped"),
         }
     return data.get("context", {}), rows
 
@@ -73,7 +77,8 @@ def main():
     w("(box 140 mm before the reference plane at 550 mm, 70 mm fringes) on the virtual rig; the focal length")
     w("scales with the width, so the stripe count stays. *Correct* is the share of a method's correspondences")
     w("the ground truth confirms (`GroundTruthEvaluator::correspondenceOf`, the family's judge); the dense")
-    w("matchers are judged on every 4th pixel of every 4th row.")
+    w("matchers are judged on every 4th pixel of every 4th row. Compare ratios within one run: on a")
+    w("shared virtual machine the absolute times of two runs minutes apart can differ by tens of percent.")
     w("")
     w("Machine: %s, %s logical CPUs, %s; %s." % (cpu_model(), ctx.get("num_cpus", "?"), platform.system(),
                                                  ctx.get("date", "")))
@@ -84,6 +89,8 @@ def main():
     w("| benchmark | median | frames/s | points | correct |")
     w("|---|---|---|---|---|")
     for name, r in rows.items():
+        if r["clouds_per_s"] is not None:
+            continue  # the grabber has its own table
         pts = "%d" % r["points"] if r["points"] is not None else ("%d edges" % r["edges"] if r["edges"] else "")
         cor = "%.2f %%" % (100 * r["correct"]) if r["correct"] is not None else ""
         w("| `%s` | %s | %.0f | %s | %s |" % (name, fmt_ms(r["ms"]), 1e3 / r["ms"], pts, cor))
@@ -96,6 +103,16 @@ def main():
     c640 = t("BM_StripesCamerasOnly/640x480")
     sgbm, bm = t("BM_OpenCV_StereoSGBM/640x480"), t("BM_OpenCV_StereoBM/640x480")
     floor = t("BM_ReadImages/640x480")
+    g = rows.get("BM_Grabber/640x480/iterations:1")
+    if g:
+        w("The grabber end to end (`BM_Grabber/640x480`: 300 frames from memory, a recorded source, so")
+        w("none is dropped and the capture thread waits; two threads, unpinned; latency from the source")
+        w("handing out a frame to the slot receiving its cloud):")
+        w("")
+        w("| clouds/s | latency median | latency p99 | dropped |")
+        w("|---|---|---|---|")
+        w("| %.0f | %.2f ms | %.2f ms | %d |" % (g["clouds_per_s"], g["p50"], g["p99"], g["dropped"]))
+        w("")
     w("## Ratios")
     w("")
     w("- StereoSGBM (3-way, 64 disparities) / stripes, 640x480: **%.1fx**; StereoBM / stripes: %.1fx." % (
@@ -116,14 +133,17 @@ def main():
         ("cameras-only, 640x480: >= 1500 frames/s", 1e3 / c640, 1500),
         ("2 cores >= 1.7x one", s640 / t("BM_Stripes2Cores/640x480"), 1.7),
         (">= 50x faster than StereoSGBM", sgbm / s640, 50),
+        ("grabber end to end, 640x480 from memory: >= 1000 clouds/s", g["clouds_per_s"] if g else float("nan"), 1000),
+        ("grabber p99 latency <= 5 ms", g["p99"] if g else float("nan"), -5),
         ("virtual rig, static scene, 640x480: >= 30 frames/s (one core here)", 1e3 / t("BM_VirtualRigRender/640x480"), 30),
         ("virtual rig, moving pose, 640x480: >= 5 frames/s (one core here)",
          1e3 / t("BM_VirtualRigRenderMoving/640x480/iterations:3"), 5),
     ]
     for text, value, goal in targets:
-        w("| %s | %.1f | %s |" % (text, value, "yes" if value >= goal else "**no**"))
+        met = value <= -goal if goal < 0 else value >= goal  # negative goal: at most -goal
+        w("| %s | %.3g | %s |" % (text, value, "yes" if met else "**no**"))
     w("")
-    w("Not benchmarked yet (issue 12): phase shift (no dense mode yet), the grabber end to end. PCL's")
+    w("Not benchmarked yet (issue 12): phase shift (there is no dense mode yet). PCL's")
     w("`pcl::BlockBasedStereoMatching` is not a peer: in Debian's PCL 1.13 its `compute()` dies with")
     w("SIGSEGV inside libpcl_stereo on this pair.")
     sys.stdout.write("\n".join(out) + "\n")

@@ -15,6 +15,7 @@
 /// Nothing outside this class switches on the method: callers use compute(), toCloud() and the
 /// accessors below. Processing is const and re-entrant; nothing is allocated per frame once a
 /// workspace has seen one frame of the size.
+#include "moire_pcl/common/precompile.h"
 #include "moire_pcl/common/stereo_frame.h"
 #include "moire_pcl/fringe/stripe_edge_detector.h"
 #include "moire_pcl/geometry/rectification.h"
