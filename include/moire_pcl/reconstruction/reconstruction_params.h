@@ -92,13 +92,6 @@ struct StereoMoireParams {
 /// Cameras-only stripe stereo only.
 struct StripeStereoParams {
   int max_candidates = 8;        ///< more same-type candidates than this: ambiguous at once
-  /// Row runs (EdgeRuns): a gap belongs to a run when within this ratio of a same-parity
-  /// neighbour gap. A candidate pairing must keep every pair of both runs inside the disparity
-  /// window, widened by `window_tolerance_px` for edge noise.
-  double max_gap_ratio = 1.6;
-  double window_tolerance_px = 1.0;
-  double sheet_ratio = 2.0;
-  int min_sheet_pairs = 20;
   /// A right curve takes a left curve when it beats the runner-up (another left curve, or
   /// none) by this many rows and by `margin_fraction` of its supporting rows. Periodic stripes
   /// make near-ties common; on the random family (seeds 1-30) 0.15 gave 51.6 % coverage with

@@ -30,21 +30,6 @@
 
 namespace moire_pcl {
 
-/// Regular runs of one image's rows: maximal sequences of edges whose types alternate and whose
-/// gaps match their same-parity neighours', so that no stripe can hide inside a run. Indices in
-/// the row; storage reused frame after frame.
-class EdgeRuns {
- public:
-  void find(const StripeEdges& edges, double max_gap_ratio);
-  /// First and last edge index of the run of each edge of row `v`.
-  const int* first(int v) const { return first_.data() + static_cast<size_t>(v) * cap_; }
-  const int* last(int v) const { return last_.data() + static_cast<size_t>(v) * cap_; }
-
- private:
-  std::vector<int> first_, last_;
-  int rows_ = 0, cap_ = 0;
-};
-
 class StripeStereoReconstructor : public StereoReconstructor {
  public:
   /// The common params and stripe stereo's own (reconstruction_params.h).
@@ -67,8 +52,6 @@ class StripeStereoReconstructor : public StereoReconstructor {
     const StripeEdges* to = nullptr;
     const EdgeCurves* from_curves = nullptr;
     const EdgeCurves* to_curves = nullptr;
-    const EdgeRuns* from_runs = nullptr;
-    const EdgeRuns* to_runs = nullptr;
     double lo = 0, hi = 0;            // partner window: x_to - x_from in [lo, hi]
     std::vector<int> cands;           // per edge x Workspace::kMax partner indices
     std::vector<int> ncand;           // -1: more than max_candidates
@@ -88,10 +71,8 @@ class StripeStereoReconstructor : public StereoReconstructor {
     friend class StripeStereoReconstructor;
     static constexpr int kMax = 16;
     EdgeCurves left_curves_, right_curves_;
-    EdgeRuns left_runs_, right_runs_;
     Side side_[2];  // [0] right edges looking for left partners, [1] the reverse
     std::vector<int> chain_;
-    std::vector<int> sheet_parent_, sheet_size_, sheet_best_left_;
     struct Vote {
       int curve, n;
     };
@@ -136,11 +117,6 @@ class StripeStereoReconstructor : public StereoReconstructor {
 
  private:
   void candidatesOfRow(int v, Side& side) const;
-  /// Whether pairing edge j of row v with edge i keeps their runs' pairs in the window.
-  bool rowConsistent(int v, int j, int i, const Side& side) const;
-  /// Whether the gaps after edge j and after edge i (same row, both images) agree.
-  bool similarGaps(int v, int j, int i, const Side& side) const;
-  void decideSheets(Workspace& ws) const;
   /// Curve-to-curve decisions over every curve's undecided edges; returns the decided count.
   size_t decideCurves(Side& side, Workspace& ws) const;
   void decideRun(Side& side, Workspace& ws, const int* edges, int n, size_t& decided) const;
