@@ -283,12 +283,16 @@ void BM_VirtualRigRender(benchmark::State& state, int w, int h) {
   for (auto _ : state) benchmark::DoNotOptimize(s.vr->render(k++).left[0].data);
 }
 
-// A moving rig: every pose is a new scene for the renderer (rays, shadows, shading, blur).
-void BM_VirtualRigRenderMoving(benchmark::State& state, int w, int h) {
+// A moving rig: every pose is a new scene for the renderer (rays, shadows, shading, blur); with
+// full supersampling, and adaptive (ImagingParams::adaptive_tolerance_gl 0.25, as the mapping
+// demo renders).
+void BM_VirtualRigRenderMoving(benchmark::State& state, int w, int h, double tolerance_gl) {
   const Scene& s = scene(w, h);
+  ImagingParams imaging = s.setup.imaging;
+  imaging.adaptive_tolerance_gl = tolerance_gl;
   std::uint64_t k = 1;
   for (auto _ : state)
-    benchmark::DoNotOptimize(VirtualRig(s.setup.rig, s.setup.scene, s.setup.imaging).render(k++).left[0].data);
+    benchmark::DoNotOptimize(VirtualRig(s.setup.rig, s.setup.scene, imaging).render(k++).left[0].data);
 }
 
 }  // namespace
@@ -312,9 +316,12 @@ int main(int argc, char** argv) {
   RegisterBenchmark("BM_OpenCV_StereoBM/640x480", BM_OpenCV_StereoBM, 640, 480)->Unit(benchmark::kMicrosecond);
   RegisterBenchmark("BM_OpenCV_StereoSGBM/640x480", BM_OpenCV_StereoSGBM, 640, 480)->Unit(benchmark::kMillisecond);
   RegisterBenchmark("BM_VirtualRigRender/640x480", BM_VirtualRigRender, 640, 480)->Unit(benchmark::kMillisecond);
-  RegisterBenchmark("BM_VirtualRigRenderMoving/640x480", BM_VirtualRigRenderMoving, 640, 480)
+  RegisterBenchmark("BM_VirtualRigRenderMoving/640x480", BM_VirtualRigRenderMoving, 640, 480, 0.0)
       ->Unit(benchmark::kMillisecond)
       ->Iterations(3);
+  RegisterBenchmark("BM_VirtualRigRenderMovingAdaptive/640x480", BM_VirtualRigRenderMoving, 640, 480, 0.25)
+      ->Unit(benchmark::kMillisecond)
+      ->Iterations(5);
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
   benchmark::RunSpecifiedBenchmarks();

@@ -136,8 +136,8 @@ def main():
         ("grabber end to end, 640x480 from memory: >= 1000 clouds/s", g["clouds_per_s"] if g else float("nan"), 1000),
         ("grabber p99 latency <= 5 ms", g["p99"] if g else float("nan"), -5),
         ("virtual rig, static scene, 640x480: >= 30 frames/s (one core here)", 1e3 / t("BM_VirtualRigRender/640x480"), 30),
-        ("virtual rig, moving pose, 640x480: >= 5 frames/s (one core here)",
-         1e3 / t("BM_VirtualRigRenderMoving/640x480/iterations:3"), 5),
+        ("virtual rig, moving pose, adaptive supersampling, 640x480: >= 5 frames/s (one core here)",
+         1e3 / t("BM_VirtualRigRenderMovingAdaptive/640x480/iterations:5"), 5),
     ]
     for text, value, goal in targets:
         met = value <= -goal if goal < 0 else value >= goal  # negative goal: at most -goal

@@ -177,6 +177,29 @@ TEST(VirtualRig, StaticSceneIsRenderedOnceThenEachFrameOnlyDrawsItsNoise) {
   EXPECT_NEAR(sd[0] / std::sqrt(2.0), s.imaging.read_noise_gl, 0.25);
 }
 
+TEST(VirtualRig, AdaptiveSupersamplingStaysWithinItsTolerance) {
+  PaperSceneParams p;
+  p.imaging.supersampling = 3;
+  p.imaging.read_noise_gl = 0;
+  p.imaging.bit_depth = 16;  // 1/257 gl steps: the difference is measurable
+  const SimulatedSetup s = makePaperScene("paper-env2", p);
+  ImagingParams adaptive = s.imaging;
+  adaptive.adaptive_tolerance_gl = 0.25;
+  const StereoFrame full = VirtualRig(s.rig, s.scene, s.imaging).render(0);
+  const StereoFrame fast = VirtualRig(s.rig, s.scene, adaptive).render(0);
+  for (int c = 0; c < 2; ++c) {
+    const cv::Mat& a = c == 0 ? full.left[0] : full.right[0];
+    const cv::Mat& b = c == 0 ? fast.left[0] : fast.right[0];
+    cv::Mat d;
+    cv::absdiff(a, b, d);
+    double mx;
+    cv::minMaxLoc(d, nullptr, &mx);
+    EXPECT_LE(mx / 257.0, 0.25) << (c == 0 ? "left" : "right");
+  }
+  adaptive.adaptive_tolerance_gl = -1;
+  EXPECT_THROW(VirtualRig(s.rig, s.scene, adaptive), ParameterError);
+}
+
 TEST(VirtualRig, SixteenBitAndBlurredEdges) {
   PaperSceneParams p;
   p.imaging.bit_depth = 16;

@@ -79,6 +79,8 @@ MappingDemo makeMappingDemo(std::size_t frames) {
     return T;
   };
   d.imaging.supersampling = 3;
+  // Every frame of the demo is a new pose: supersample only where the image is not smooth.
+  d.imaging.adaptive_tolerance_gl = 0.25;
   return d;
 }
 

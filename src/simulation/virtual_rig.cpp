@@ -5,6 +5,7 @@
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <mutex>
@@ -23,8 +24,9 @@ VirtualRig::VirtualRig(const StereoMoireRig& rig, const Scene& scene, const Imag
     throw ParameterError("bit_depth must be 8 or 16, got " + std::to_string(params_.bit_depth));
   // Written as !(x >= 0) so that NaN (from a command line "nan") is refused as well.
   if (!(params_.camera_blur_px >= 0) || !(params_.projector_blur_px >= 0) || !(params_.read_noise_gl >= 0) ||
-      !(params_.electrons_per_gl >= 0) || !(params_.ambient_level_gl >= 0) || !(params_.projector_level_gl >= 0))
-    throw ParameterError("imaging parameters (blur, noise, levels) must be non-negative");
+      !(params_.electrons_per_gl >= 0) || !(params_.ambient_level_gl >= 0) || !(params_.projector_level_gl >= 0) ||
+      !(params_.adaptive_tolerance_gl >= 0))
+    throw ParameterError("imaging parameters (blur, noise, levels, adaptive tolerance) must be non-negative");
   if (rig_.left().width() <= 0) throw ParameterError("the virtual rig needs cameras with an image size");
   r_ref_ = params_.reference_distance_mm;
   if (!(r_ref_ > 0) && rig_.hasProjector()) {
@@ -66,9 +68,10 @@ bool VirtualRig::castPixel(CameraId camera, const Eigen::Vector2d& pixel, Hit& h
   return scene_.intersect(ray, 1e-6, std::numeric_limits<double>::infinity(), hit);
 }
 
-double VirtualRig::radiance(const Hit& hit, int object, int step, double uniform) const {
+double VirtualRig::radiance(const Hit& hit, int object, int step, double uniform, bool* lit) const {
   const double albedo = scene_.objects()[object].albedo.value(hit.point);
   double e = params_.ambient_level_gl;
+  if (lit) *lit = false;
   if (rig_.hasProjector()) {
     const ProjectorModel& p = rig_.projector();
     Eigen::Vector2d uv;
@@ -79,6 +82,7 @@ double VirtualRig::radiance(const Hit& hit, int object, int step, double uniform
       if (cosi > 0 && !scene_.occluded(hit.point, p.centre())) {
         const double pattern = uniform >= 0 ? uniform : p.pattern().value(uv.x(), params_.projector_blur_px, step);
         e += params_.projector_level_gl * pattern * cosi * (r_ref_ * r_ref_) / (r * r);
+        if (lit) *lit = true;
       }
     }
   }
@@ -86,6 +90,7 @@ double VirtualRig::radiance(const Hit& hit, int object, int step, double uniform
 }
 
 cv::Mat VirtualRig::renderFloat(CameraId camera, int step, double uniform) const {
+  if (params_.adaptive_tolerance_gl > 0 && params_.supersampling > 1) return renderAdaptive(camera, step, uniform);
   const bool left = camera == CameraId::Left;
   const CameraModel& cam = left ? rig_.left() : rig_.right();
   const int s = params_.supersampling, W = cam.width() * s, H = cam.height() * s;
@@ -108,6 +113,76 @@ cv::Mat VirtualRig::renderFloat(CameraId camera, int step, double uniform) const
                      : 0.0f;
       }
     }
+  });
+  return img;
+}
+
+cv::Mat VirtualRig::renderAdaptive(CameraId camera, int step, double uniform) const {
+  const bool left = camera == CameraId::Left;
+  const CameraModel& cam = left ? rig_.left() : rig_.right();
+  const int s = params_.supersampling, w = cam.width(), h = cam.height();
+  const Eigen::Vector3d origin = left ? Eigen::Vector3d::Zero() : rig_.rightCentre();
+  const Eigen::Matrix3d Rt = left ? Eigen::Matrix3d::Identity() : Eigen::Matrix3d(rig_.R().transpose());
+  // One sample: radiance, and what must agree for a pixel to be smooth (object, lit or not).
+  auto sample = [&](double x, double y, int* key) {
+    Hit hit;
+    int object = -1;
+    const Ray ray{origin, Rt * cam.backproject(Eigen::Vector2d(x, y))};
+    if (!scene_.intersect(ray, 1e-6, std::numeric_limits<double>::infinity(), hit, &object)) {
+      *key = -1;
+      return 0.0f;
+    }
+    bool lit = false;
+    const float r = static_cast<float>(radiance(hit, object, step, uniform, &lit));
+    *key = 2 * object + (lit ? 1 : 0);
+    return r;
+  };
+  // Pixel corners (u - 0.5, v - 0.5), u = 0..w, v = 0..h.
+  cv::Mat corner(h + 1, w + 1, CV_32F), key(h + 1, w + 1, CV_32S);
+  cv::parallel_for_(cv::Range(0, h + 1), [&](const cv::Range& range) {
+    for (int v = range.start; v < range.end; ++v)
+      for (int u = 0; u <= w; ++u) corner.at<float>(v, u) = sample(u - 0.5, v - 0.5, &key.at<int>(v, u));
+  });
+  // Bilinear interpolation is exact for linear shading; its error is bounded by the curvature,
+  // which the corners' second differences measure (a step between two corners makes them large).
+  cv::Mat curvature(h + 1, w + 1, CV_32F);
+  for (int v = 0; v <= h; ++v)
+    for (int u = 0; u <= w; ++u) {
+      const float c = corner.at<float>(v, u);
+      float d = 0;
+      if (u > 0 && u < w) d = std::abs(corner.at<float>(v, u - 1) - 2 * c + corner.at<float>(v, u + 1));
+      else d = std::abs(corner.at<float>(v, u == 0 ? 1 : w - 1) - c);  // border: the step itself
+      if (v > 0 && v < h) d = std::max(d, std::abs(corner.at<float>(v - 1, u) - 2 * c + corner.at<float>(v + 1, u)));
+      else d = std::max(d, std::abs(corner.at<float>(v == 0 ? 1 : h - 1, u) - c));
+      curvature.at<float>(v, u) = d;
+    }
+  const float tol = static_cast<float>(params_.adaptive_tolerance_gl);
+  cv::Mat img(h * s, w * s, CV_32F);
+  cv::parallel_for_(cv::Range(0, h), [&](const cv::Range& range) {
+    for (int v = range.start; v < range.end; ++v)
+      for (int u = 0; u < w; ++u) {
+        const float c00 = corner.at<float>(v, u), c01 = corner.at<float>(v, u + 1);
+        const float c10 = corner.at<float>(v + 1, u), c11 = corner.at<float>(v + 1, u + 1);
+        const int k = key.at<int>(v, u);
+        const bool same = k == key.at<int>(v, u + 1) && k == key.at<int>(v + 1, u) && k == key.at<int>(v + 1, u + 1);
+        const float bend = std::max({curvature.at<float>(v, u), curvature.at<float>(v, u + 1),
+                                     curvature.at<float>(v + 1, u), curvature.at<float>(v + 1, u + 1)});
+        const bool smooth = same && bend <= tol;
+        // Sub-samples at the same positions as the full render: (U + 0.5) / s - 0.5.
+        for (int i = 0; i < s; ++i) {
+          float* row = img.ptr<float>(v * s + i) + u * s;
+          const double ty = (i + 0.5) / s;
+          for (int j = 0; j < s; ++j) {
+            const double tx = (j + 0.5) / s;
+            if (smooth) {
+              row[j] = static_cast<float>((1 - ty) * ((1 - tx) * c00 + tx * c01) + ty * ((1 - tx) * c10 + tx * c11));
+            } else {
+              int unused;
+              row[j] = sample(u - 0.5 + tx, v - 0.5 + ty, &unused);
+            }
+          }
+        }
+      }
   });
   return img;
 }

@@ -4,6 +4,7 @@
 ///
 /// Image formation, per camera pixel (all physically motivated, each switchable):
 ///   - s x s supersampled rays from the camera centre (with the rig's lens distortion);
+///     optionally only where the image is not smooth (ImagingParams::adaptive_tolerance_gl);
 ///   - first hit = camera occlusion; a shadow ray to the projector centre = projector shadows;
 ///   - irradiance = albedo * (ambient + level * pattern(u_p) * cos(incidence) * (r_ref / r)^2),
 ///     the pattern blurred by the projector's defocus (Gaussian, projector pixels);
@@ -35,6 +36,13 @@ struct ImagingParams {
   double electrons_per_gl = 0;      ///< shot noise: photo-electrons per grey level (0 = off)
   int bit_depth = 8;                ///< 8 or 16
   std::uint64_t seed = 1;           ///< noise seed (frame i uses seed + i)
+  /// Adaptive supersampling (0 = off: every pixel gets s x s rays). When > 0, one ray per pixel
+  /// corner first; a pixel whose four corners see the same object, equally lit or shadowed, with
+  /// radiances within this many grey levels, is interpolated from them (bilinear, exact to
+  /// second order on smooth shading), and only the others (stripe edges, silhouettes, shadow
+  /// boundaries) get their s x s rays. For moving scenes rendered live; the image differs from
+  /// full supersampling by about this tolerance at most.
+  double adaptive_tolerance_gl = 0;
   /// Distance at which `projector_level_gl` holds; 0 = distance from the projector to the point
   /// where the left optical axis meets the reference plane (or 550 mm).
   double reference_distance_mm = 0;
@@ -89,7 +97,9 @@ class VirtualRig {
   cv::Mat quantize(const cv::Mat& noise_free, std::uint64_t seed) const;
   /// integrate(renderFloat(camera, step, -1)), computed once per camera and step.
   const cv::Mat& noiseFree(CameraId camera, int step) const;
-  double radiance(const Hit& hit, int object, int step, double uniform) const;
+  /// Radiance at a hit; `lit` (optional) tells whether the projector's light reaches it.
+  double radiance(const Hit& hit, int object, int step, double uniform, bool* lit = nullptr) const;
+  cv::Mat renderAdaptive(CameraId camera, int step, double uniform) const;
 
   StereoMoireRig rig_;
   Scene scene_;
