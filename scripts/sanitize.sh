@@ -1,5 +1,7 @@
 #!/usr/bin/env bash
-# Sanitizer checks (issue 13); not yet run by .ci/run (its ASan list is not timed end to end):
+# Sanitizer checks (issue 13); not run by .ci/run: on this 2-core machine the whole script took
+# 22.4 min (ASan+UBSan build 311 s, its tests 791 s, TSan build 179 s, its tests 61 s; clean), and
+# with the 12 min of CI that is over its 30 min budget:
 #   asan  AddressSanitizer + UndefinedBehaviorSanitizer: the library, the unit tests of the code
 #         that reads files, reconstructs and runs threads, and the apps the hostile-input battery
 #         runs; then those tests and that battery.
