@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
-# Sanitizer checks (issue 13); not run by .ci/run: on this 2-core machine the whole script took
-# 22.4 min (ASan+UBSan build 311 s, its tests 791 s, TSan build 179 s, its tests 61 s; clean), and
-# with the 12 min of CI that is over its 30 min budget:
+# Sanitizer checks (issue 13). On this 2-core machine `all` took 22.4 min (ASan+UBSan build 311 s,
+# its tests 791 s, TSan build 179 s, its tests 61 s; clean), too long beside the rest of CI;
+# .ci/run runs `ci`: the ASan list's file, rig and cloud tests and the CLI battery, then TSan.
 #   asan  AddressSanitizer + UndefinedBehaviorSanitizer: the library, the unit tests of the code
 #         that reads files, reconstructs and runs threads, and the apps the hostile-input battery
 #         runs; then those tests and that battery.
@@ -10,7 +10,7 @@
 # does with the same instrumentation: 19 s against 35 s of CPU for src/io/stereo_moire_grabber.cpp
 # at -O1 with ASan+UBSan), at -O1 with line tables only (-g1), and only the targets the checks
 # need, so that the whole CI stays within its time limit on two cores. Any report fails the run.
-#   bash scripts/sanitize.sh [asan|tsan|all]        (default: all)
+#   bash scripts/sanitize.sh [asan|tsan|all|ci]     (default: all)
 #   JOBS=2 ASAN_DIR=build-asan TSAN_DIR=build-tsan  (the defaults)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -37,7 +37,10 @@ elapsed() { echo "[sanitize] $1: $(( $(date +%s) - $2 )) s"; }
 # The unit tests (tests/CMakeLists.txt, MOIRE_ASAN_TESTS; target sanitize_asan_targets builds
 # them and the apps the battery runs) run as whole binaries, one process each rendering its scenes
 # once, not case by case through CTest.
-asan_tests() { cat "$ASAN_DIR/tests/asan_tests.txt"; }
+# ci: the part of the list .ci/run affords (tests/CMakeLists.txt, MOIRE_ASAN_CI_TESTS).
+ASAN_TARGET=sanitize_asan_targets
+ASAN_LIST=asan_tests.txt
+asan_tests() { cat "$ASAN_DIR/tests/$ASAN_LIST"; }
 
 run_asan() {
   local t0=$(date +%s)
@@ -48,7 +51,7 @@ run_asan() {
   export LSAN_OPTIONS=suppressions=$PWD/scripts/lsan.supp:print_suppressions=0
   export UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1
   configure "$ASAN_DIR" "-fsanitize=address,undefined -fno-sanitize-recover=undefined"
-  cmake --build "$ASAN_DIR" -j"$JOBS" --target sanitize_asan_targets
+  cmake --build "$ASAN_DIR" -j"$JOBS" --target "$ASAN_TARGET"
   elapsed "ASan+UBSan build" "$t0"
   t0=$(date +%s)
   for t in $(asan_tests); do
@@ -77,5 +80,11 @@ case "$what" in
   asan) run_asan ;;
   tsan) run_tsan ;;
   all) run_asan; run_tsan ;;
-  *) echo "usage: $0 [asan|tsan|all]" >&2; exit 2 ;;
+  ci)
+    ASAN_TARGET=sanitize_asan_ci_targets
+    ASAN_LIST=asan_ci_tests.txt
+    run_asan
+    run_tsan
+    ;;
+  *) echo "usage: $0 [asan|tsan|all|ci]" >&2; exit 2 ;;
 esac

@@ -176,6 +176,16 @@ add_custom_target(sanitize_asan_targets)
 add_dependencies(sanitize_asan_targets ${MOIRE_ASAN_TESTS} moire_scan moire_measure moire_dataset moire_grab make_hostile_inputs)
 string(REPLACE ";" "\n" _asan_tests "${MOIRE_ASAN_TESTS}")
 file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/asan_tests.txt "${_asan_tests}\n")
+# The part CI runs (scripts/sanitize.sh ci): the code that reads files and rig numbers and
+# measures clouds, whose bad input the CLI battery also feeds the apps: 32 s under ASan here,
+# where test_stripe_edge_detector, test_virtual_rig, test_stripe_stereo and test_grabber take
+# 1-4 min each (their threads are TSan's part of the CI run).
+set(MOIRE_ASAN_CI_TESTS test_geometry test_rig_file test_io_robustness test_filters test_measurement)
+add_custom_target(sanitize_asan_ci_targets)
+add_dependencies(sanitize_asan_ci_targets ${MOIRE_ASAN_CI_TESTS} moire_scan moire_measure moire_dataset moire_grab
+                 make_hostile_inputs)
+string(REPLACE ";" "\n" _asan_ci_tests "${MOIRE_ASAN_CI_TESTS}")
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/asan_ci_tests.txt "${_asan_ci_tests}\n")
 
 # The installed package as a downstream project uses it (issue 13, packaging): cmake --install
 # into a scratch prefix, a CXX-only consumer (tests/package_consumer) configured, built and run
