@@ -128,19 +128,19 @@ def main():
     w("| target | measured | met |")
     w("|---|---|---|")
     targets = [
-        ("stripes, calibrated, 640x480: >= 2000 frames/s", 1e3 / s640, 2000),
-        ("stripes, calibrated, 1280x1024: >= 500 frames/s", 1e3 / s1280, 500),
-        ("cameras-only, 640x480: >= 1500 frames/s", 1e3 / c640, 1500),
-        ("2 cores >= 1.7x one", s640 / t("BM_Stripes2Cores/640x480"), 1.7),
-        (">= 50x faster than StereoSGBM", sgbm / s640, 50),
-        ("grabber end to end, 640x480 from memory: >= 1000 clouds/s", g["clouds_per_s"] if g else float("nan"), 1000),
-        ("grabber p99 latency <= 5 ms", g["p99"] if g else float("nan"), -5),
-        ("virtual rig, static scene, 640x480: >= 30 frames/s (one core here)", 1e3 / t("BM_VirtualRigRender/640x480"), 30),
+        ("stripes, calibrated, 640x480: >= 2000 frames/s", 1e3 / s640, ">=", 2000),
+        ("stripes, calibrated, 1280x1024: >= 500 frames/s", 1e3 / s1280, ">=", 500),
+        ("cameras-only, 640x480: >= 1500 frames/s", 1e3 / c640, ">=", 1500),
+        ("2 cores >= 1.7x one", s640 / t("BM_Stripes2Cores/640x480"), ">=", 1.7),
+        (">= 50x faster than StereoSGBM", sgbm / s640, ">=", 50),
+        ("grabber end to end, 640x480 from memory: >= 1000 clouds/s", g["clouds_per_s"] if g else float("nan"), ">=", 1000),
+        ("grabber p99 latency <= 5 ms", g["p99"] if g else float("nan"), "<=", 5),
+        ("virtual rig, static scene, 640x480: >= 30 frames/s (one core here)", 1e3 / t("BM_VirtualRigRender/640x480"), ">=", 30),
         ("virtual rig, moving pose, adaptive supersampling, 640x480: >= 5 frames/s (one core here)",
-         1e3 / t("BM_VirtualRigRenderMovingAdaptive/640x480/iterations:5"), 5),
+         1e3 / t("BM_VirtualRigRenderMovingAdaptive/640x480/iterations:5"), ">=", 5),
     ]
-    for text, value, goal in targets:
-        met = value <= -goal if goal < 0 else value >= goal  # negative goal: at most -goal
+    for text, value, op, goal in targets:
+        met = value >= goal if op == ">=" else value <= goal
         w("| %s | %.3g | %s |" % (text, value, "yes" if met else "**no**"))
     w("")
     w("Not benchmarked yet (issue 12): phase shift (there is no dense mode yet). PCL's")

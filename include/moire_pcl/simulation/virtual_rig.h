@@ -37,11 +37,11 @@ struct ImagingParams {
   int bit_depth = 8;                ///< 8 or 16
   std::uint64_t seed = 1;           ///< noise seed (frame i uses seed + i)
   /// Adaptive supersampling (0 = off: every pixel gets s x s rays). When > 0, one ray per pixel
-  /// corner first; a pixel whose four corners see the same object, equally lit or shadowed, with
-  /// radiances within this many grey levels, is interpolated from them (bilinear, exact to
-  /// second order on smooth shading), and only the others (stripe edges, silhouettes, shadow
-  /// boundaries) get their s x s rays. For moving scenes rendered live; the image differs from
-  /// full supersampling by about this tolerance at most.
+  /// corner first; a pixel whose four corners see the same object, equally lit or shadowed, and
+  /// whose corners' radiance second differences (the curvature bilinear interpolation misses)
+  /// are within this many grey levels, is interpolated from them; only the others (stripe
+  /// edges, silhouettes, shadow boundaries) get their s x s rays. For moving scenes rendered
+  /// live; the image differs from full supersampling by well under this tolerance.
   double adaptive_tolerance_gl = 0;
   /// Distance at which `projector_level_gl` holds; 0 = distance from the projector to the point
   /// where the left optical axis meets the reference plane (or 550 mm).
