@@ -41,6 +41,8 @@ set(MOIRE_PCL_SOURCES
   src/geometry/stereo_moire_rig.cpp
   src/geometry/rectification.cpp
   src/fringe/stripe_edge_detector.cpp
+  src/fringe/phase_shift_decoder.cpp
+  src/reconstruction/phase_stereo_reconstructor.cpp
   src/reconstruction/stereo_moire_reconstructor.cpp
   src/reconstruction/moire_profilometry.cpp
   src/reconstruction/stripe_stereo_reconstructor.cpp

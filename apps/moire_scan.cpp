@@ -30,6 +30,7 @@ struct Options {
   std::string rig, left, right, out, simulate, method = "stereo-moire", depth = "fused";
   std::string reference, moire_camera = "left", depth_png, preview, save_images, point_type = "xyzi";
   std::string white, black;  // "L.png,R.png"
+  std::string pattern = "stripes";
   bool ascii = false, unorganized = false, quiet = false;
   double min_depth = 150, max_depth = 3000, gate_sigmas = 4.0;
   long long seed = 1;  // signed: see option_checks.h
@@ -40,7 +41,7 @@ void printSummary(const std::string& what, const std::vector<EdgeMatch>& matches
   std::cout << what << ": " << matches.size() << " points in " << ms << " ms\n";
 }
 
-int run(const Options& o) {
+int run(Options o) {
   const bool sim = !o.simulate.empty();
   if (o.out.empty()) throw ParameterError("--out CLOUD.pcd is required");
   cloudFormatFor(o.out);  // .pcd or .ply, refused before any work is done
@@ -53,6 +54,11 @@ int run(const Options& o) {
   if (o.unorganized && (!o.depth_png.empty() || !o.preview.empty()))  // before any work is done
     throw ParameterError("--depth-png and --preview need an organized cloud (drop --unorganized)");
   const bool moire = o.method == "moire";
+  if (sim) {
+    o.scene.rig.pattern = patternTypeFromString(o.pattern);
+    if (moire && o.scene.rig.pattern == PatternType::Sinusoid)
+      throw ParameterError("--method moire reads one stripe image; use --pattern stripes");
+  }
   const bool use_right = o.moire_camera == "right";
   OutputFiles outputs;  // all or none: a failure anywhere below removes what this run wrote
 
@@ -83,8 +89,15 @@ int run(const Options& o) {
         writeImageAtomic((d / name).string(), img);
         outputs.add((d / name).string());
       };
-      image("left.png", frame.left.front());
-      image("right.png", frame.right.front());
+      if (frame.left.size() == 1) {
+        image("left.png", frame.left.front());
+        image("right.png", frame.right.front());
+      } else {  // phase steps: left_0.png, left_1.png, ...
+        for (size_t k = 0; k < frame.left.size(); ++k) {
+          image(("left_" + std::to_string(k) + ".png").c_str(), frame.left[k]);
+          image(("right_" + std::to_string(k) + ".png").c_str(), frame.right[k]);
+        }
+      }
       VirtualRig ref_rig(setup->rig, setup->reference_scene, setup->imaging);
       image("reference_left.png", ref_rig.renderImage(CameraId::Left, 0, setup->imaging.seed + 1000));
       image("reference_right.png", ref_rig.renderImage(CameraId::Right, 0, setup->imaging.seed + 1001));
@@ -136,6 +149,7 @@ int run(const Options& o) {
     p.organized = !o.unorganized;
     p.stereo_moire.depth = depthModeFromString(o.depth);
     p.stereo_moire.gate_sigmas = o.gate_sigmas;
+    p.phase.depth = p.stereo_moire.depth;
     const auto rec = StereoReconstructor::create(rig, p);
     const auto ws = rec->createWorkspace();
     if (o.point_type == "xyzi") rec->reconstruct(frame, cloud_i, *ws);
@@ -152,7 +166,17 @@ int run(const Options& o) {
   const std::string what = moire ? "plain moire" : method_name;
   if (!o.quiet) printSummary(what, matches, ms);
 
-  if (sim && !o.quiet && vr->rig().hasProjector()) {
+  const bool phase = rig.hasProjector() && rig.projector().pattern().type == PatternType::Sinusoid;
+  if (sim && !o.quiet && phase) {
+    // Dense: a point per pixel, judged by the projector column of the surface its pixel sees.
+    GroundTruthEvaluator ev(*vr, *rect);
+    const DenseReport r = ev.evaluateDense(matches);
+    std::printf("vs ground truth: distance to the true surface RMS %.3f mm, median %.3f mm, p99 %.3f mm, "
+                "max %.3f mm; wrong fringe order %zu (%.3f %%; within 3 px of depth edges %.2f %%); coverage of "
+                "pixels both cameras see lit %.1f %% (%zu of %zu)\n",
+                r.rms_mm, r.median_mm, r.p99_mm, r.max_mm, r.wrong_order, 100.0 * r.wrongOrderRatio(),
+                100.0 * r.nearEdgeWrongRatio(), 100.0 * r.coverage(), r.found, r.eligible);
+  } else if (sim && !o.quiet && vr->rig().hasProjector()) {
     GroundTruthEvaluator ev(*vr, *rect);
     const AccuracyReport r = ev.evaluate(matches);
     std::printf("vs ground truth: distance to the true surface RMS %.3f mm, median %.3f mm, p99 %.3f mm, "
@@ -213,6 +237,8 @@ int main(int argc, char** argv) {
   po::options_description simo("Virtual rig (--simulate)");
   auto& s = o.scene;
   simo.add_options()
+      ("pattern", po::value(&o.pattern)->default_value(o.pattern), "stripes (single shot) | sinusoid (phase shifting)")
+      ("steps", po::value(&s.rig.steps)->default_value(s.rig.steps)->notifier(moire_cli::atLeast<int>("steps", 3)), "phase steps N (--pattern sinusoid)")
       ("baseline", po::value(&s.rig.baseline_mm)->default_value(s.rig.baseline_mm), "camera distance, mm")
       ("fringe-width", po::value(&s.rig.fringe_width_mm)->default_value(s.rig.fringe_width_mm), "fringe period on the reference plane, mm")
       ("reference-distance", po::value(&s.rig.reference_distance_mm)->default_value(s.rig.reference_distance_mm), "reference plane distance, mm")

@@ -5,6 +5,7 @@
 #include "moire_pcl/reconstruction/moire_profilometry.h"
 #include "moire_pcl/reconstruction/stereo_reconstructor.h"
 #include "moire_pcl/reconstruction/stripe_stereo_reconstructor.h"
+#include "moire_pcl/reconstruction/phase_stereo_reconstructor.h"
 #include "moire_pcl/reconstruction/stereo_moire_reconstructor.h"
 #include "test_util.h"
 
@@ -434,20 +435,21 @@ TEST(StereoReconstructor, CreatePicksTheMethodFromTheRig) {
   // projector ignores the projector.
   EXPECT_THROW(StereoMoireReconstructor{cams}, RigError);
   EXPECT_GT(StripeStereoReconstructor(s.setup.rig).maxDisparity(), 0.0);
-  // A sinusoid projector has no stripe edges: refused, naming the key.
+  // A sinusoid projector: the dense phase-shift method; the stripe methods refuse it by key.
   StereoMoireRig sine = s.setup.rig;
   ProjectorModel proj = sine.projector();
   FringePattern pattern = proj.pattern();
   pattern.type = PatternType::Sinusoid;
   proj.setPattern(pattern);
   sine.setProjector(proj);
+  EXPECT_NE(dynamic_cast<PhaseStereoReconstructor*>(StereoReconstructor::create(sine).get()), nullptr);
   try {
-    StereoReconstructor::create(sine);
-    ADD_FAILURE() << "a sinusoid rig was accepted";
+    StereoMoireReconstructor{sine};
+    ADD_FAILURE() << "stereo-moire accepted a sinusoid rig";
   } catch (const RigError& e) {
     EXPECT_EQ(e.key(), "pattern_type");
-    EXPECT_NE(std::string(e.what()).find("phase-shift frames are not reconstructed yet"), std::string::npos);
   }
+  EXPECT_THROW(PhaseStereoReconstructor{s.setup.rig}, RigError);
   EXPECT_THROW(StereoMoireReconstructor{sine}, RigError);
 }
 

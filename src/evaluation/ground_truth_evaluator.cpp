@@ -201,4 +201,93 @@ CorrespondenceReport GroundTruthEvaluator::evaluateCorrespondence(const std::vec
   return r;
 }
 
+DenseReport GroundTruthEvaluator::evaluateDense(const std::vector<EdgeMatch>& matches, const cv::Mat& left_mask,
+                                               const cv::Mat& right_mask) const {
+  DenseReport r;
+  if (!vr_.rig().hasProjector()) return r;
+  const cv::Size size = rect_.imageSize();
+  const double period = vr_.rig().projector().pattern().period_px;
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  // Truth per rectified left pixel: the projector column and surface of its first hit, NaN
+  // where the projector does not light it or the right camera does not see it.
+  cv::Mat column(size, CV_64F, cv::Scalar(nan)), surface(size, CV_32S, cv::Scalar(-1));
+  cv::Mat eligible(size, CV_8U, cv::Scalar(0));
+  const Eigen::Matrix3d R1t = rect_.rotation().transpose();
+  cv::parallel_for_(cv::Range(0, size.height), [&](const cv::Range& range) {
+    for (int v = range.start; v < range.end; ++v)
+      for (int x = 0; x < size.width; ++x) {
+        const Eigen::Vector3d dr((x - rect_.cxLeft()) / rect_.fx(), (v - rect_.cy()) / rect_.fy(), 1.0);
+        Ray ray{Eigen::Vector3d::Zero(), R1t * dr};
+        Hit hit;
+        if (!vr_.scene().intersect(ray, 1e-6, std::numeric_limits<double>::infinity(), hit)) continue;
+        surface.at<int>(v, x) = hit.surface;
+        // The column of the surface point even where it is shadowed: a pixel on a shadow
+        // boundary, partly lit, gives a point of that surface, right if at the right depth.
+        Eigen::Vector2d uv;
+        if (!vr_.rig().projector().project(hit.point, uv)) continue;
+        column.at<double>(v, x) = uv.x();
+        if (!vr_.isLit(hit.point) || !vr_.isVisible(CameraId::Right, hit.point)) continue;
+        bool ok = left_mask.empty() || left_mask.at<std::uint8_t>(v, x);
+        if (ok && !right_mask.empty()) {
+          // Where the right rectified image shows the point: same row, column from eq. (4).
+          const Eigen::Vector3d Xr = rect_.rotation() * hit.point;
+          const double xr = rect_.fx() * (Xr.x() - rect_.baseline()) / Xr.z() + rect_.cxRight();
+          const long xi = std::lround(xr);
+          ok = xi >= 0 && xi < size.width && right_mask.at<std::uint8_t>(v, static_cast<int>(xi));
+        }
+        eligible.at<std::uint8_t>(v, x) = ok ? 1 : 0;
+      }
+  });
+  auto nearEdge = [&](int v, int x) {
+    const int s0 = surface.at<int>(v, x);
+    for (int dv = -3; dv <= 3; ++dv)
+      for (int dx = -3; dx <= 3; ++dx) {
+        const int a = v + dv, b = x + dx;
+        if (a >= 0 && b >= 0 && a < size.height && b < size.width && surface.at<int>(a, b) != s0) return true;
+      }
+    return false;
+  };
+  std::vector<double> dist;
+  dist.reserve(matches.size());
+  double sum2 = 0;
+  const ProjectorModel& proj = vr_.rig().projector();
+  for (const EdgeMatch& m : matches) {
+    const long gi = detail::gridIndex(m, size);
+    if (gi < 0) continue;
+    const int x = static_cast<int>(gi % size.width), v = m.row;
+    ++r.points;
+    const bool near = nearEdge(v, x);
+    r.near_edge_points += near;
+    Eigen::Vector2d uv, uq;
+    double truth = column.at<double>(v, x);
+    if (!std::isfinite(truth)) {
+      // The pixel centre's ray misses everything, but the pixel may still cover an object's
+      // rim: judge the point by the column of the surface point nearest to it.
+      Eigen::Vector3d Q;
+      vr_.scene().distance(m.point_mm.cast<double>(), nullptr, &Q);
+      if (proj.project(Q, uq)) truth = uq.x();
+    }
+    const bool wrong = !std::isfinite(truth) || !proj.project(m.point_mm.cast<double>(), uv) ||
+                       std::abs(uv.x() - truth) > 0.5 * period;
+    if (wrong) {
+      ++r.wrong_order;
+      r.near_edge_wrong += near;
+      continue;
+    }
+    if (eligible.at<std::uint8_t>(v, x)) ++r.found;
+    const double d = vr_.scene().distance(m.point_mm.cast<double>());
+    dist.push_back(d);
+    sum2 += d * d;
+  }
+  r.eligible = static_cast<size_t>(cv::countNonZero(eligible));
+  if (!dist.empty()) {
+    std::sort(dist.begin(), dist.end());
+    r.rms_mm = std::sqrt(sum2 / dist.size());
+    r.median_mm = dist[dist.size() / 2];
+    r.p99_mm = dist[std::min(dist.size() - 1, static_cast<size_t>(0.99 * dist.size()))];
+    r.max_mm = dist.back();
+  }
+  return r;
+}
+
 }  // namespace moire_pcl

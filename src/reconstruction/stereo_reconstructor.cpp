@@ -2,6 +2,7 @@
 
 #include "moire_pcl/common/exceptions.h"
 #include "moire_pcl/reconstruction/impl/stereo_reconstructor.hpp"
+#include "moire_pcl/reconstruction/phase_stereo_reconstructor.h"
 #include "moire_pcl/reconstruction/stereo_moire_reconstructor.h"
 #include "moire_pcl/reconstruction/stripe_stereo_reconstructor.h"
 
@@ -46,10 +47,11 @@ void StereoReconstructor::requireStripePattern(const StereoMoireRig& rig) {
 }
 
 StereoReconstructor::Ptr StereoReconstructor::create(const StereoMoireRig& rig, const Params& params) {
-  // A sinusoid projector has light planes of no use and no edges: stripe stereo on its images
-  // would report garbage, so it is refused here rather than handed to either method.
-  requireStripePattern(rig);
+  // A sinusoid projector: dense phase-shift stereo (stripe stereo on its images would report
+  // garbage).
   const ReconstructionParams& common = params;
+  if (rig.hasProjector() && rig.projector().pattern().type == PatternType::Sinusoid)
+    return std::make_shared<PhaseStereoReconstructor>(rig, PhaseStereoReconstructor::Params(common, params.phase));
   if (rig.lightPlanes().empty())
     return std::make_shared<StripeStereoReconstructor>(rig, StripeStereoReconstructor::Params(common, params.stripe_stereo));
   return std::make_shared<StereoMoireReconstructor>(rig, StereoMoireReconstructor::Params(common, params.stereo_moire));

@@ -63,6 +63,26 @@ struct CorrespondenceReport {
   double coverage() const { return truth_edges ? double(truth_found) / truth_edges : 0.0; }
 };
 
+/// Dense (phase-shift) results against the truth of every rectified left pixel.
+struct DenseReport {
+  size_t points = 0;
+  /// Point-to-surface distance statistics over the points of a right order, mm.
+  double rms_mm = 0, median_mm = 0, p99_mm = 0, max_mm = 0;
+  /// Wrong fringe order: the projector column of the point is more than half a period from the
+  /// column of the surface point the left pixel sees, lit or shadowed, or, where the pixel
+  /// centre's ray misses everything (a pixel on an object's rim), of the surface point nearest
+  /// to the point (a point in the wrong order is a whole period off).
+  size_t wrong_order = 0;
+  size_t near_edge_points = 0, near_edge_wrong = 0;  ///< points within 3 px of a depth edge, and of those wrong
+  /// Pixels whose surface the projector lights and the right camera sees, well modulated in
+  /// both images (when masks are given): the coverage denominator; of those, with a point of
+  /// the right order.
+  size_t eligible = 0, found = 0;
+  double wrongOrderRatio() const { return points ? double(wrong_order) / points : 0.0; }
+  double nearEdgeWrongRatio() const { return near_edge_points ? double(near_edge_wrong) / near_edge_points : 0.0; }
+  double coverage() const { return eligible ? double(found) / eligible : 0.0; }
+};
+
 /// A true light-plane edge crossing of a rectified left-image row.
 struct TruthEdge {
   int row = 0;
@@ -92,6 +112,12 @@ class GroundTruthEvaluator {
   CorrespondenceTruth correspondenceOf(const EdgeMatch& m) const;
   /// correspondenceOf() over the matches, and coverage by any match (no plane needed).
   CorrespondenceReport evaluateCorrespondence(const std::vector<EdgeMatch>& matches) const;
+  /// Dense matches (one per rectified left pixel) against the truth of each pixel. `left_mask`
+  /// and `right_mask` (rectified, CV_8U, optional) say which pixels are well modulated: an
+  /// eligible pixel is so in the left mask and, where its surface point shows in the right
+  /// image, in the right mask.
+  DenseReport evaluateDense(const std::vector<EdgeMatch>& matches, const cv::Mat& left_mask = cv::Mat(),
+                            const cv::Mat& right_mask = cv::Mat()) const;
   /// All true light-plane edges seen lit by both cameras (computed once, lazily).
   const std::vector<TruthEdge>& truthEdges() const;
 

@@ -6,6 +6,7 @@
 /// its own (StereoMoireReconstructor::Params, StripeStereoReconstructor::Params), and
 /// StereoReconstructor::Params carries the common part once plus every method's own part, so
 /// create() can pick the method from the rig.
+#include "moire_pcl/fringe/phase_shift_decoder.h"
 #include "moire_pcl/fringe/stripe_edge_detector.h"
 #include "moire_pcl/geometry/rectification.h"
 #include "moire_pcl/reconstruction/edge_curves.h"
@@ -106,6 +107,48 @@ struct StripeStereoParams {
   /// Throws ParameterError for values outside the documented domains (max_candidates up to
   /// `max_candidates_limit`).
   void validate(int max_candidates_limit) const;
+};
+
+/// N-step phase shifting with the fringe order resolved by stereo (PhaseStereoReconstructor).
+struct PhaseStereoParams {
+  DepthMode depth = DepthMode::Fused;
+  PhaseShiftDecoder::Params decoder;
+  /// A candidate order supports a pixel when the other image's phase at its prediction is
+  /// within gate_sigmas of the pair's phase uncertainty (noise of both pixels and a model
+  /// error of `model_sigma_rad`: calibration, blur across the fringe, sampling); beyond, it
+  /// counts as much as no evidence (truncated Gaussian).
+  double gate_sigmas = 4.0;
+  double model_sigma_rad = 0.03;
+  /// Phase regions (the same fringe order up to the unwrapped count): neighbours join when their
+  /// phase step is below `max_phase_step_rad` and differs from the step before it by less than
+  /// `max_phase_curvature_rad` (a surface is smooth where its phase is locally linear; a depth
+  /// or shadow edge breaks the line).
+  double max_phase_step_rad = 1.2;
+  double max_phase_curvature_rad = 0.35;
+  int min_region_px = 40;        ///< smaller regions are left out
+  /// A region takes its best order when that beats the runner-up by `margin_fraction` of its
+  /// support and by at least `min_margin_px` pixels' worth of evidence, and supports at least
+  /// `min_support_fraction` of the region's scored pixels (an order no one explains is none).
+  double margin_fraction = 0.3;
+  double min_margin_px = 8.0;
+  double min_support_fraction = 0.5;
+  /// At most this many pixels of a region are scored (evenly spread); the decided order is then
+  /// checked at every pixel.
+  int max_scored_px = 3000;
+  /// A pixel of a decided region keeps its order only when its own check could reject the next
+  /// order: the right phase moves between the two orders' predictions by at least this many
+  /// gates (gate_sigmas of its sigma).
+  double order_separation_gates = 0.5;
+  /// Pixels a decided region does not explain form new regions, decided again, this often.
+  int passes = 3;
+  bool enforce_ordering = true;  ///< C2/C3 along rows: a pixel that maps behind a nearer one is occluded
+  /// Leave out pixels beside a phase discontinuity (they mix two surfaces; see the .cpp).
+  /// A pixel whose fringe contrast B / A is below this fraction of its neighbours' (two pixels
+  /// away) sees two surfaces and is left out (0 disables).
+  double mixed_contrast_ratio = 0.8;
+  bool drop_boundary_px = true;
+  /// Throws ParameterError for values outside the documented domains.
+  void validate() const;
 };
 
 /// What happened to the edges of one frame, in every method; each method's Stats adds its own

@@ -4,7 +4,7 @@
 ///   - calibrated light planes (a pinhole stripe projector, or `light_planes`): stereo-moire
 ///     (StereoMoireReconstructor);
 ///   - cameras only: cameras-only stripe stereo (StripeStereoReconstructor);
-///   - a sinusoid projector: RigError, phase-shift frames are not reconstructed yet.
+///   - a sinusoid projector: dense N-step phase-shift stereo (PhaseStereoReconstructor).
 ///
 ///   auto rec = moire_pcl::StereoReconstructor::create(rig, params);
 ///   auto ws = rec->createWorkspace();           // one per thread, reused frame after frame
@@ -43,6 +43,7 @@ class StereoReconstructor {
   struct Params : ReconstructionParams {
     StereoMoireParams stereo_moire;
     StripeStereoParams stripe_stereo;
+    PhaseStereoParams phase;
   };
 
   /// Buffers of one reconstruction stream (one per thread; get one from createWorkspace()).
@@ -70,8 +71,7 @@ class StereoReconstructor {
   };
 
   /// The method the rig calls for, with the common params and that method's own. Throws
-  /// RigError for a sinusoid projector (no stripe edges) or a rig the method cannot use,
-  /// ParameterError for bad parameters.
+  /// RigError for a rig the method cannot use, ParameterError for bad parameters.
   static Ptr create(const StereoMoireRig& rig, const Params& params = Params());
 
   virtual ~StereoReconstructor() = default;

@@ -1,0 +1,546 @@
+#include "moire_pcl/reconstruction/phase_stereo_reconstructor.h"
+
+#include "moire_pcl/common/exceptions.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <sstream>
+
+namespace moire_pcl {
+
+void PhaseStereoParams::validate() const {
+  decoder.validate();
+  if (!(gate_sigmas > 0) || !(model_sigma_rad >= 0))
+    throw ParameterError("phase stereo: gate_sigmas must be > 0 and model_sigma_rad >= 0");
+  if (!(max_phase_step_rad > 0 && max_phase_step_rad < M_PI) || !(max_phase_curvature_rad > 0))
+    throw ParameterError("phase stereo: max_phase_step_rad must be in (0, pi) and max_phase_curvature_rad > 0");
+  if (min_region_px < 1 || max_scored_px < 1 || passes < 1)
+    throw ParameterError("phase stereo: min_region_px, max_scored_px and passes must be >= 1");
+  if (!(margin_fraction >= 0 && margin_fraction <= 1) || !(min_margin_px >= 0) ||
+      !(min_support_fraction >= 0 && min_support_fraction <= 1))
+    throw ParameterError("phase stereo: margin_fraction and min_support_fraction must be in [0, 1], min_margin_px >= 0");
+}
+
+namespace {
+constexpr float kTwoPi = static_cast<float>(2 * M_PI);
+constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+inline float wrap(float a) { return a - kTwoPi * std::floor(a / kTwoPi + 0.5f); }
+
+// Pixel states during a frame.
+enum : std::uint8_t {
+  kInvalid = 0,  // masked out by the decoder
+  kFree = 1,     // valid, not yet in a region of this pass
+  kGrowing = 2,  // in the region being grown
+  kMatched = 3,
+  kDone = 4,     // left out for good (small or undecided region)
+  kRetry = 5,    // its region's order does not explain it: free again in the next pass
+};
+}  // namespace
+
+PhaseStereoReconstructor::PhaseStereoReconstructor(const StereoMoireRig& rig)
+    : PhaseStereoReconstructor(rig, Params()) {}
+
+PhaseStereoReconstructor::PhaseStereoReconstructor(const StereoMoireRig& rig, const Params& params)
+    : StereoReconstructor(rig, params), params_(params), decoder_(params.decoder) {
+  params.PhaseStereoParams::validate();
+  if (!rig_.hasProjector() || rig_.projector().pattern().type != PatternType::Sinusoid)
+    throw RigError("pattern_type", "the phase-shift reconstruction needs a pinhole projector with pattern_type: sinusoid");
+  const ProjectorModel& p = rig_.projector();
+  period_ = p.pattern().period_px;
+  offset_ = p.pattern().offset_px;
+  // Orders whose columns fall on the projector image (one spare on either side).
+  k_min_ = static_cast<int>(std::floor((-0.5 - offset_) / period_)) - 1;
+  k_max_ = static_cast<int>(std::ceil((p.width() - 0.5 - offset_) / period_)) + 1;
+  w_min_ = 1.0 / params.max_depth_mm;
+  w_max_ = 1.0 / params.min_depth_mm;
+  dcx_ = tri_.dcx();
+  fb_ = tri_.fb();
+  // Rectified frame -> projector pixels: M = K_p [R_p R1^T | T_p]. On the left ray of rectified
+  // pixel (x, v), X = (xh, yh, 1) / w with xh = (x - cx) / fx, yh = (v - cy) / fy.
+  Eigen::Matrix<double, 3, 4> M;
+  M.leftCols<3>() = p.K() * p.R() * rect_.rotation().transpose();
+  M.col(3) = p.K() * p.T();
+  const double fx = rect_.fx(), fy = rect_.fy(), cx = rect_.cxLeft(), cy = rect_.cy();
+  ax_ = M(0, 0) / fx;
+  ay_ = M(0, 1) / fy;
+  a0_ = M(0, 2) - M(0, 0) * cx / fx - M(0, 1) * cy / fy;
+  n0_ = M(0, 3);
+  gx_ = M(2, 0) / fx;
+  gy_ = M(2, 1) / fy;
+  g0_ = M(2, 2) - M(2, 0) * cx / fx - M(2, 1) * cy / fy;
+  m0_ = M(2, 3);
+}
+
+std::string PhaseStereoReconstructor::methodName() const {
+  return "phase-shift stereo, " + std::to_string(rig_.projector().pattern().steps) + " steps (" +
+         toString(params_.depth) + " depth)";
+}
+
+std::string PhaseStereoReconstructor::searchSummary() const {
+  std::ostringstream s;
+  s << "fringe orders " << k_min_ << ".." << k_max_ << " of " << period_ << " projector px, working range "
+    << params_.min_depth_mm << "-" << params_.max_depth_mm << " mm";
+  return s.str();
+}
+
+std::string PhaseStereoReconstructor::summary(const StereoReconstructor::Workspace& base) const {
+  const Stats& s = dynamic_cast<const Workspace&>(base).stats();
+  std::ostringstream o;
+  o << "pixels: left " << s.left_edges << " / right " << s.right_edges << " usable, " << s.matched << " points; "
+    << s.decided_regions << " of " << s.regions << " regions decided; left out: " << s.ambiguous << " ambiguous, "
+    << s.unexplained_px << " unexplained, " << s.small_regions_px << " in small regions, " << s.occluded_px
+    << " occluded, " << s.mixed_px << " mixed, " << s.seam_px << " on order seams, " << s.boundary_px << " on discontinuities; noise " << s.noise_left_gl << " / " << s.noise_right_gl << " gl";
+  return o.str();
+}
+
+void PhaseStereoReconstructor::orderRange(int x, int v, float phi, int& k_lo, int& k_hi) const {
+  const double alpha = a0_ + ax_ * x + ay_ * v, gamma = g0_ + gx_ * x + gy_ * v;
+  // u_p along the ray is a Moebius function of w, monotonic over the working range (its pole is
+  // the projector's focal plane, behind every point the projector lights).
+  const double u1 = (alpha + n0_ * w_min_) / (gamma + m0_ * w_min_);
+  const double u2 = (alpha + n0_ * w_max_) / (gamma + m0_ * w_max_);
+  const double f = phi / (2 * M_PI);
+  const double t1 = (std::min(u1, u2) - offset_) / period_ - f, t2 = (std::max(u1, u2) - offset_) / period_ - f;
+  k_lo = std::max(k_min_, static_cast<int>(std::ceil(t1)));
+  k_hi = std::min(k_max_, static_cast<int>(std::floor(t2)));
+}
+
+double PhaseStereoReconstructor::orderSpacing(int x, int v, float phi, int k) const {
+  const double alpha = a0_ + ax_ * x + ay_ * v, gamma = g0_ + gx_ * x + gy_ * v;
+  const double u = offset_ + period_ * (phi / (2 * M_PI) + k);
+  const double w0 = (alpha - u * gamma) / (u * m0_ - n0_);
+  const double w1 = (alpha - (u + period_) * gamma) / ((u + period_) * m0_ - n0_);
+  return fb_ * std::abs(w1 - w0);
+}
+
+bool PhaseStereoReconstructor::candidate(const Workspace& ws, int x, int v, float phi, float sigma2_left, int k,
+                                         Candidate& c) const {
+  const double alpha = a0_ + ax_ * x + ay_ * v, gamma = g0_ + gx_ * x + gy_ * v;
+  const double u = offset_ + period_ * (phi / (2 * M_PI) + k);
+  const double w = (alpha - u * gamma) / (u * m0_ - n0_);
+  if (!(w >= w_min_ && w <= w_max_)) return false;
+  const double xr = x + dcx_ - fb_ * w;
+  const WrappedPhase& R = ws.phase_[1];
+  const int x0 = static_cast<int>(std::floor(xr));
+  if (x0 < 0 || x0 + 1 >= R.phase.cols) return false;
+  const std::uint8_t* m = R.mask.ptr<std::uint8_t>(v);
+  if (!m[x0] || !m[x0 + 1]) return false;
+  const float* ph = R.phase.ptr<float>(v);
+  const float* mo = R.modulation.ptr<float>(v);
+  const float t = static_cast<float>(xr - x0);
+  const float slope = wrap(ph[x0 + 1] - ph[x0]);
+  const float s0 = R.phaseSigma(mo[x0]), s1 = R.phaseSigma(mo[x0 + 1]);
+  c.xr = static_cast<float>(xr);
+  c.w = static_cast<float>(w);
+  c.r = wrap(ph[x0] + t * slope - phi);
+  c.slope = slope;
+  const float model = static_cast<float>(params_.model_sigma_rad);
+  c.sigma2 = sigma2_left + (1 - t) * s0 * s0 + t * s1 * s1 + model * model;
+  return true;
+}
+
+void PhaseStereoReconstructor::markMixed(Workspace& ws) const {
+  // A pixel that sees two surfaces (a depth edge, blurred) sums two sinusoids of different
+  // phase: a sinusoid of intermediate phase, a point between the surfaces that both cameras
+  // confirm alike. The sum has less contrast B / A than either part; albedo and shading scale B
+  // and A together and leave it. So a pixel whose contrast falls well below that of a pixel two
+  // steps away on either side is left out.
+  const WrappedPhase& L = ws.phase_[0];
+  const int rows = L.phase.rows, cols = L.phase.cols;
+  const float beta = static_cast<float>(params_.mixed_contrast_ratio);
+  auto contrast = [&](int x, int y) {
+    return L.mask.ptr<std::uint8_t>(y)[x] ? L.modulation.ptr<float>(y)[x] / std::max(1.0f, L.average.ptr<float>(y)[x])
+                                          : 0.0f;
+  };
+  std::vector<int>& mixed = ws.queue_;
+  mixed.clear();
+  for (int y = 0; y < rows; ++y) {
+    const std::uint8_t* st = ws.state_.ptr<std::uint8_t>(y);
+    for (int x = 0; x < cols; ++x) {
+      if (st[x] != kFree) continue;
+      float ref = 0;
+      if (x >= 2) ref = std::max(ref, contrast(x - 2, y));
+      if (x + 2 < cols) ref = std::max(ref, contrast(x + 2, y));
+      if (y >= 2) ref = std::max(ref, contrast(x, y - 2));
+      if (y + 2 < rows) ref = std::max(ref, contrast(x, y + 2));
+      if (contrast(x, y) < beta * ref) mixed.push_back(y * cols + x);
+    }
+  }
+  std::uint8_t* st = ws.state_.ptr<std::uint8_t>(0);
+  for (int p : mixed) st[p] = kDone;
+  ws.stats_.mixed_px = mixed.size();
+}
+
+void PhaseStereoReconstructor::computeLinks(Workspace& ws) const {
+  const WrappedPhase& L = ws.phase_[0];
+  const int rows = L.phase.rows, cols = L.phase.cols;
+  ws.link_.create(rows, cols, CV_8U);
+  ws.link_.setTo(0);
+  const float step_max = static_cast<float>(params_.max_phase_step_rad);
+  const float bend_min = static_cast<float>(params_.max_phase_curvature_rad);
+  const float sqrt6 = std::sqrt(6.0f);
+  // A link joins two pixels whose phase step is small and matches the steps beside it within
+  // their noise (a second difference of three phases: sqrt(6) sigma) or the curvature
+  // allowance, whichever is larger: a smooth surface's phase is locally linear.
+  auto tolerance = [&](float mod_a, float mod_b) {
+    return std::max(bend_min, 4.0f * sqrt6 * L.phaseSigma(std::min(mod_a, mod_b)));
+  };
+  for (int y = 0; y < rows; ++y) {
+    const float* ph = L.phase.ptr<float>(y);
+    const float* mo = L.modulation.ptr<float>(y);
+    const std::uint8_t* m = L.mask.ptr<std::uint8_t>(y);
+    std::uint8_t* lk = ws.link_.ptr<std::uint8_t>(y);
+    for (int x = 0; x + 1 < cols; ++x) {
+      if (!m[x] || !m[x + 1]) continue;
+      const float s = wrap(ph[x + 1] - ph[x]);
+      if (!(std::abs(s) < step_max)) continue;
+      const float tol = tolerance(mo[x], mo[x + 1]);
+      if (x > 0 && m[x - 1] && std::abs(s - wrap(ph[x] - ph[x - 1])) > tol) continue;
+      if (x + 2 < cols && m[x + 2] && std::abs(s - wrap(ph[x + 2] - ph[x + 1])) > tol) continue;
+      lk[x] |= 1;
+    }
+  }
+  // Vertical links: the same tests down the columns (the fringes run vertically, so the phase
+  // barely changes down a column of a smooth surface).
+  const size_t step = L.phase.step1();
+  for (int y = 0; y + 1 < rows; ++y) {
+    const float* ph = L.phase.ptr<float>(y);
+    const float* mo = L.modulation.ptr<float>(y);
+    const std::uint8_t* m = L.mask.ptr<std::uint8_t>(y);
+    const size_t mstep = L.mask.step1();
+    std::uint8_t* lk = ws.link_.ptr<std::uint8_t>(y);
+    for (int x = 0; x < cols; ++x) {
+      if (!m[x] || !m[x + mstep]) continue;
+      const float s = wrap(ph[x + step] - ph[x]);
+      if (!(std::abs(s) < step_max)) continue;
+      const float tol = tolerance(mo[x], mo[x + step]);
+      if (y > 0 && m[x - mstep] && std::abs(s - wrap(ph[x] - ph[x - step])) > tol) continue;
+      if (y + 2 < rows && m[x + 2 * mstep] && std::abs(s - wrap(ph[x + 2 * step] - ph[x + step])) > tol) continue;
+      lk[x] |= 2;
+    }
+  }
+}
+
+void PhaseStereoReconstructor::growRegion(Workspace& ws, int seed) const {
+  const WrappedPhase& L = ws.phase_[0];
+  const int cols = L.phase.cols, rows = L.phase.rows;
+  const float* ph = L.phase.ptr<float>(0);
+  std::uint8_t* st = ws.state_.ptr<std::uint8_t>(0);
+  const std::uint8_t* lk = ws.link_.ptr<std::uint8_t>(0);
+  int* cnt = ws.count_.ptr<int>(0);
+  ws.queue_.clear();
+  ws.queue_.push_back(seed);
+  st[seed] = kGrowing;
+  cnt[seed] = 0;
+  // Breadth first; a pixel's unwrapping count follows from its parent's and the wrapped step.
+  for (size_t h = 0; h < ws.queue_.size(); ++h) {
+    const int p = ws.queue_[h];
+    const int x = p % cols, y = p / cols;
+    auto visit = [&](int q, bool linked) {
+      if (!linked || st[q] != kFree) return;
+      const float s = wrap(ph[q] - ph[p]);
+      cnt[q] = cnt[p] + static_cast<int>(std::lround((ph[p] + s - ph[q]) / kTwoPi));
+      st[q] = kGrowing;
+      ws.queue_.push_back(q);
+    };
+    if (x + 1 < cols) visit(p + 1, lk[p] & 1);
+    if (x > 0) visit(p - 1, lk[p - 1] & 1);
+    if (y + 1 < rows) visit(p + cols, lk[p] & 2);
+    if (y > 0) visit(p - cols, lk[p - cols] & 2);
+  }
+}
+
+bool PhaseStereoReconstructor::decideRegion(Workspace& ws) const {
+  const WrappedPhase& L = ws.phase_[0];
+  const int cols = L.phase.cols;
+  std::uint8_t* st = ws.state_.ptr<std::uint8_t>(0);
+  const int* cnt = ws.count_.ptr<int>(0);
+  const float* ph = L.phase.ptr<float>(0);
+  const float* mo = L.modulation.ptr<float>(0);
+  const std::vector<int>& pix = ws.queue_;
+  const int m = static_cast<int>(pix.size());
+  Stats& stats = ws.stats_;
+  auto finish = [&](std::uint8_t s) {
+    for (int p : pix) st[p] = s;
+  };
+  if (m < params_.min_region_px) {
+    stats.small_regions_px += m;
+    finish(kDone);
+    return false;
+  }
+  ++stats.regions;
+  int n_lo = 0, n_hi = 0;
+  for (int p : pix) {
+    n_lo = std::min(n_lo, cnt[p]);
+    n_hi = std::max(n_hi, cnt[p]);
+  }
+  // Hypothesis h: base order k0 = base + h, pixel order k = k0 + count.
+  const int base = k_min_ - n_hi;
+  const int H = (k_max_ - k_min_) + (n_hi - n_lo) + 1;
+  ws.scores_.assign(H, 0.0f);
+  const int stride = std::max(1, (m + params_.max_scored_px - 1) / params_.max_scored_px);
+  const float g2 = static_cast<float>(params_.gate_sigmas * params_.gate_sigmas);
+  const float gate = static_cast<float>(params_.gate_sigmas);
+  int scored = 0;
+  Candidate c;
+  for (int i = 0; i < m; i += stride) {
+    const int p = pix[i], x = p % cols, v = p / cols;
+    const float sl = L.phaseSigma(mo[p]);
+    int k_lo, k_hi;
+    orderRange(x, v, ph[p], k_lo, k_hi);
+    ++scored;
+    for (int k = k_lo; k <= k_hi; ++k) {
+      if (!candidate(ws, x, v, ph[p], sl * sl, k, c)) continue;
+      const float e = 1.0f - c.r * c.r / (g2 * c.sigma2);
+      if (e > 0) ws.scores_[k - cnt[p] - base] += e;
+    }
+  }
+  int best = -1, second = -1;
+  for (int h = 0; h < H; ++h) {
+    if (best < 0 || ws.scores_[h] > ws.scores_[best]) {
+      second = best;
+      best = h;
+    } else if (second < 0 || ws.scores_[h] > ws.scores_[second]) {
+      second = h;
+    }
+  }
+  const float s1 = best >= 0 ? ws.scores_[best] : 0.0f, s2 = second >= 0 ? ws.scores_[second] : 0.0f;
+  if (!(s1 >= params_.min_support_fraction * scored) || s1 <= 0) {
+    stats.unexplained_px += m;
+    finish(kDone);
+    return false;
+  }
+  if (!(s1 - s2 >= params_.min_margin_px && s1 - s2 >= params_.margin_fraction * s1)) {
+    stats.ambiguous += m;
+    finish(kDone);
+    return false;
+  }
+  ++stats.decided_regions;
+  const int k0 = base + best;
+  float* xr = ws.xr_.ptr<float>(0);
+  float* w = ws.w_.ptr<float>(0);
+  float* res = ws.res_.ptr<float>(0);
+  int* order = ws.order_.ptr<int>(0);
+  for (int p : pix) {
+    const int x = p % cols, v = p / cols, k = k0 + cnt[p];
+    const float sl = L.phaseSigma(mo[p]);
+    // The pixel's own check must be able to tell its order from the next: the right phase
+    // moves by slope x (right-image distance between the orders' predictions), which must
+    // clear the gate. Where the phase barely changes along the row (fringes seen edge-on,
+    // aliased fringes at a terminator) any order looks right, and the region's word alone is
+    // not enough.
+    if (k >= k_min_ && k <= k_max_ && candidate(ws, x, v, ph[p], sl * sl, k, c) && c.r * c.r <= g2 * c.sigma2 &&
+        std::abs(c.slope) * orderSpacing(x, v, ph[p], k) >= params_.order_separation_gates * gate * std::sqrt(c.sigma2)) {
+      xr[p] = c.xr;
+      w[p] = c.w;
+      order[p] = k;
+      res[p] = c.r;
+      ws.slope_.ptr<float>(0)[p] = c.slope;
+      ws.sr2_.ptr<float>(0)[p] = c.sigma2 - sl * sl - static_cast<float>(params_.model_sigma_rad * params_.model_sigma_rad);
+      st[p] = kMatched;
+    } else {
+      st[p] = kRetry;
+    }
+  }
+  return true;
+}
+
+void PhaseStereoReconstructor::occlusionOfRow(Workspace& ws, int v) const {
+  const int cols = ws.state_.cols;
+  std::uint8_t* st = ws.state_.ptr<std::uint8_t>(v);
+  const float* xr = ws.xr_.ptr<float>(v);
+  const float* w = ws.w_.ptr<float>(v);
+  // Right to left, x_R must decrease as x_L does. A pixel that maps at or right of the right
+  // position of a nearer pixel further right is behind it for the right camera (C3).
+  float min_xr = std::numeric_limits<float>::infinity(), w_at_min = 0;
+  for (int x = cols - 1; x >= 0; --x) {
+    if (st[x] != kMatched) continue;
+    if (xr[x] >= min_xr && w[x] < w_at_min) {
+      st[x] = kDone;
+      ++ws.stats_.occluded_px;
+      continue;
+    }
+    if (xr[x] < min_xr) {
+      min_xr = xr[x];
+      w_at_min = w[x];
+    }
+  }
+}
+
+void PhaseStereoReconstructor::dropOrderSeams(Workspace& ws) const {
+  // Two linked neighbours (their phase continues smoothly) whose fringe orders differ by a whole
+  // period: the seam where a region reached across a depth edge whose phase step happened to be
+  // a multiple of 2 pi. Pixels away from the seam were checked against the right image; the
+  // seam's own pixels mix both surfaces, so both cameras confirm either order alike.
+  const int rows = ws.state_.rows, cols = ws.state_.cols;
+  const std::uint8_t* lk = ws.link_.ptr<std::uint8_t>(0);
+  const float* ph = ws.phase_[0].phase.ptr<float>(0);
+  const int* order = ws.order_.ptr<int>(0);
+  std::uint8_t* st = ws.state_.ptr<std::uint8_t>(0);
+  std::vector<int>& drop = ws.queue_;
+  drop.clear();
+  auto seam = [&](int p, int q) {
+    // Orders in periods: k + phi / 2 pi; linked neighbours are well under half a period apart.
+    const float a = order[p] + ph[p] / kTwoPi, b = order[q] + ph[q] / kTwoPi;
+    if (std::abs(a - b) > 0.5f) {
+      drop.push_back(p);
+      drop.push_back(q);
+    }
+  };
+  for (int y = 0; y < rows; ++y)
+    for (int x = 0; x < cols; ++x) {
+      const int p = y * cols + x;
+      if (st[p] != kMatched) continue;
+      if (x + 1 < cols && (lk[p] & 1) && st[p + 1] == kMatched) seam(p, p + 1);
+      if (y + 1 < rows && (lk[p] & 2) && st[p + cols] == kMatched) seam(p, p + cols);
+    }
+  for (int p : drop) {
+    ws.stats_.seam_px += st[p] == kMatched;
+    st[p] = kDone;
+  }
+}
+
+void PhaseStereoReconstructor::dropBoundary(Workspace& ws) const {
+  // A pixel on a depth edge mixes two surfaces, and both cameras see nearly the same mixture
+  // (the short baseline), so the phase check cannot catch the wrong depth it gives. Such a pixel
+  // is one whose smooth-phase link to a neighbour the camera sees well is broken.
+  const int rows = ws.state_.rows, cols = ws.state_.cols;
+  const std::uint8_t* lk = ws.link_.ptr<std::uint8_t>(0);
+  const std::uint8_t* m = ws.phase_[0].mask.ptr<std::uint8_t>(0);
+  std::uint8_t* st = ws.state_.ptr<std::uint8_t>(0);
+  std::vector<int>& drop = ws.queue_;
+  drop.clear();
+  for (int y = 0; y < rows; ++y)
+    for (int x = 0; x < cols; ++x) {
+      const int p = y * cols + x;
+      if (st[p] != kMatched) continue;
+      const bool broken = (x + 1 < cols && m[p + 1] && !(lk[p] & 1)) || (x > 0 && m[p - 1] && !(lk[p - 1] & 1)) ||
+                          (y + 1 < rows && m[p + cols] && !(lk[p] & 2)) || (y > 0 && m[p - cols] && !(lk[p - cols] & 2));
+      if (broken) drop.push_back(p);
+    }
+  for (int p : drop) st[p] = kDone;
+  ws.stats_.boundary_px += drop.size();
+}
+
+void PhaseStereoReconstructor::emitMatches(Workspace& ws) const {
+  const WrappedPhase& L = ws.phase_[0];
+  const int rows = L.phase.rows, cols = L.phase.cols;
+  const double model2 = params_.model_sigma_rad * params_.model_sigma_rad;
+  ws.matches_.clear();
+  for (int v = 0; v < rows; ++v) {
+    const std::uint8_t* st = ws.state_.ptr<std::uint8_t>(v);
+    const float* xr = ws.xr_.ptr<float>(v);
+    const float* w = ws.w_.ptr<float>(v);
+    const float* res = ws.res_.ptr<float>(v);
+    const float* slope = ws.slope_.ptr<float>(v);
+    const float* sr2 = ws.sr2_.ptr<float>(v);
+    const float* mo = L.modulation.ptr<float>(v);
+    const float* av = L.average.ptr<float>(v);
+    for (int x = 0; x < cols; ++x) {
+      if (st[x] != kMatched) continue;
+      const double alpha = a0_ + ax_ * x + ay_ * v, gamma = g0_ + gx_ * x + gy_ * v;
+      const double w0 = w[x];
+      const double u = (alpha + n0_ * w0) / (gamma + m0_ * w0);
+      // dw/du on the left ray, and the phase a point on it has, per unit of w (a); the right
+      // phase at the point's prediction, per unit of w (b: x_R = x + dcx - f B w).
+      const double dwdu = (gamma * n0_ - alpha * m0_) / ((u * m0_ - n0_) * (u * m0_ - n0_));
+      const double a = 2 * M_PI / (period_ * dwdu), b = -slope[x] * fb_;
+      const double sl2 = std::pow(L.phaseSigma(mo[x]), 2), sR2 = sr2[x] + model2;
+      // Right position where the right phase equals the left's (eq. 4 depth).
+      const double xr_match = xr[x] - res[x] / slope[x];
+      double wz = w0;
+      if (params_.depth == DepthMode::Stereo) {
+        wz = tri_.disparityInverseDepth(x - xr_match);
+      } else if (params_.depth == DepthMode::Fused) {
+        // Both cameras measure the phase of the one surface point: the left at its pixel, the
+        // right where the point shows. The w on the left ray that best explains both (linear
+        // about w0, where the right phase differs from the left's by r): least squares of
+        // a dw against the left and (a - b) dw - r against the right.
+        wz = w0 + res[x] * (a - b) / sR2 / (a * a / sl2 + (a - b) * (a - b) / sR2);
+      }
+      if (!(wz > 0)) continue;
+      EdgeMatch e;
+      e.x_left = static_cast<float>(x);
+      e.x_right = static_cast<float>(xr_match);
+      e.row = v;
+      e.plane = -1;
+      e.residual_px = res[x] / slope[x];
+      e.tolerance_px = static_cast<float>(params_.gate_sigmas * std::sqrt(sl2 + sR2) / std::abs(slope[x]));
+      e.order_spacing_px = static_cast<float>(fb_ * std::abs(dwdu) * period_);
+      e.intensity = av[x];
+      e.point_mm = tri_.pointOnLeftRay(x, v, wz).cast<float>();
+      ws.matches_.push_back(e);
+    }
+  }
+}
+
+void PhaseStereoReconstructor::computeFrame(const StereoFrame& frame, StereoReconstructor::Workspace& base) const {
+  Workspace& ws = own<Workspace>(base, "phase-shift reconstruction");
+  const int n = rig_.projector().pattern().steps;
+  if (static_cast<int>(frame.left.size()) != n || static_cast<int>(frame.right.size()) != n)
+    throw ImageError("the phase-shift reconstruction needs " + std::to_string(n) + " images per camera (pattern_steps); " +
+                     "the frame has " + std::to_string(frame.left.size()) + " left and " +
+                     std::to_string(frame.right.size()) + " right");
+  for (int k = 0; k < n; ++k) rect_.checkPair(frame.left[k], frame.right[k]);
+  for (int c = 0; c < 2; ++c) ws.rect_[c].resize(n);
+  for (int k = 0; k < n; ++k) {
+    rect_.rectifyLeft(frame.left[k], ws.rect_[0][k]);
+    rect_.rectifyRight(frame.right[k], ws.rect_[1][k]);
+  }
+  ws.left_ = ws.rect_[0][0];
+  ws.right_ = ws.rect_[1][0];
+  decoder_.decode(ws.rect_[0], ws.phase_[0]);
+  decoder_.decode(ws.rect_[1], ws.phase_[1]);
+  Stats& stats = ws.stats_;
+  stats = Stats();
+  stats.left_edges = ws.phase_[0].valid;
+  stats.right_edges = ws.phase_[1].valid;
+  stats.noise_left_gl = ws.phase_[0].noise_sigma_gl;
+  stats.noise_right_gl = ws.phase_[1].noise_sigma_gl;
+
+  const cv::Mat& mask = ws.phase_[0].mask;
+  const int rows = mask.rows, cols = mask.cols;
+  ws.state_.create(rows, cols, CV_8U);
+  ws.count_.create(rows, cols, CV_32S);
+  ws.xr_.create(rows, cols, CV_32F);
+  ws.w_.create(rows, cols, CV_32F);
+  ws.res_.create(rows, cols, CV_32F);
+  ws.order_.create(rows, cols, CV_32S);
+  ws.slope_.create(rows, cols, CV_32F);
+  ws.sr2_.create(rows, cols, CV_32F);
+  for (int y = 0; y < rows; ++y) {
+    const std::uint8_t* m = mask.ptr<std::uint8_t>(y);
+    std::uint8_t* st = ws.state_.ptr<std::uint8_t>(y);
+    for (int x = 0; x < cols; ++x) st[x] = m[x] ? kFree : kInvalid;
+  }
+  ws.xr_.setTo(kNaN);
+  if (params_.mixed_contrast_ratio > 0) markMixed(ws);
+  computeLinks(ws);
+  std::uint8_t* st = ws.state_.ptr<std::uint8_t>(0);
+  const int total = rows * cols;
+  for (int pass = 0; pass < params_.passes; ++pass) {
+    size_t retry = 0;
+    for (int p = 0; p < total; ++p) {
+      if (st[p] != kFree) continue;
+      growRegion(ws, p);
+      decideRegion(ws);
+    }
+    for (int p = 0; p < total; ++p)
+      if (st[p] == kRetry) {
+        st[p] = pass + 1 < params_.passes ? kFree : kDone;
+        ++retry;
+      }
+    if (pass + 1 == params_.passes) stats.unexplained_px += retry;
+    if (retry == 0) break;
+  }
+  if (params_.enforce_ordering)
+    for (int v = 0; v < rows; ++v) occlusionOfRow(ws, v);
+  dropOrderSeams(ws);
+  if (params_.drop_boundary_px) dropBoundary(ws);
+  emitMatches(ws);
+  stats.matched = ws.matches_.size();
+}
+
+}  // namespace moire_pcl

@@ -1,0 +1,266 @@
+// Dense mode: the N-step phase decoder on synthetic images, and phase-shift stereo on the virtual
+// rig against its ground truth (issue 11's scenes: at least 20 fringe periods across the view,
+// noise sigma 2).
+#include "moire_pcl/common/exceptions.h"
+#include "moire_pcl/evaluation/ground_truth_evaluator.h"
+#include "moire_pcl/fringe/phase_shift_decoder.h"
+#include "moire_pcl/reconstruction/phase_stereo_reconstructor.h"
+#include "moire_pcl/simulation/paper_scenes.h"
+#include "moire_pcl/simulation/virtual_rig.h"
+
+#include <gtest/gtest.h>
+#include <opencv2/core.hpp>
+#include <opencv2/phase_unwrapping.hpp>
+
+#include <cmath>
+#include <map>
+#include <memory>
+
+using namespace moire_pcl;
+
+namespace {
+
+// N images of A + B cos(phi - 2 pi k / N) with phi = a ramp along x plus a slow term along y.
+std::vector<cv::Mat> synthetic(int n, int depth, double noise, cv::Mat& truth, double A = 110, double B = 70) {
+  const int w = 160, h = 120;
+  truth.create(h, w, CV_64F);
+  cv::RNG rng(7);
+  std::vector<cv::Mat> out(n);
+  const double scale = depth == CV_16U ? 257.0 : 1.0, maxv = depth == CV_16U ? 65535 : 255;
+  for (int k = 0; k < n; ++k) out[k].create(h, w, depth);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const double phi = 0.37 * x + 0.5 * std::sin(0.05 * y) - 3.0;
+      truth.at<double>(y, x) = std::remainder(phi, 2 * M_PI);
+      for (int k = 0; k < n; ++k) {
+        double I = A + B * std::cos(phi - 2 * M_PI * k / n) + (noise > 0 ? rng.gaussian(noise) : 0.0);
+        I = std::clamp(std::round(I * scale), 0.0, maxv);
+        if (depth == CV_16U) out[k].at<std::uint16_t>(y, x) = static_cast<std::uint16_t>(I);
+        else out[k].at<std::uint8_t>(y, x) = static_cast<std::uint8_t>(I);
+      }
+    }
+  return out;
+}
+
+double maxPhaseError(const WrappedPhase& p, const cv::Mat& truth) {
+  double e = 0;
+  for (int y = 0; y < truth.rows; ++y)
+    for (int x = 0; x < truth.cols; ++x)
+      e = std::max(e, std::abs(std::remainder(p.phase.at<float>(y, x) - truth.at<double>(y, x), 2 * M_PI)));
+  return e;
+}
+
+}  // namespace
+
+// Noise-free 8- and 16-bit images, 3, 4 and 7 steps: phase within the quantisation error,
+// modulation and average as drawn.
+TEST(PhaseShiftDecoder, RecoversPhaseModulationAndAverage) {
+  PhaseShiftDecoder dec;
+  for (int n : {3, 4, 7})
+    for (int depth : {CV_8U, CV_16U}) {
+      cv::Mat truth;
+      const auto imgs = synthetic(n, depth, 0.0, truth);
+      WrappedPhase p;
+      dec.decode(imgs, p);
+      // 8 bits: rounding to 0.5 gl of B = 70 moves the phase by at most ~0.5/70 rad.
+      EXPECT_LT(maxPhaseError(p, truth), depth == CV_8U ? 0.012 : 1e-4) << n << " steps";
+      EXPECT_NEAR(p.modulation.at<float>(60, 80), 70.0, depth == CV_8U ? 0.6 : 0.01);
+      EXPECT_NEAR(p.average.at<float>(60, 80), 110.0, depth == CV_8U ? 0.5 : 0.01);
+      EXPECT_EQ(p.valid, static_cast<size_t>(truth.total()));
+    }
+}
+
+// The noise measured from the fit residuals (N >= 4) is the noise drawn, and the phase error
+// it predicts is the phase error seen.
+TEST(PhaseShiftDecoder, MeasuresNoiseAndPredictsThePhaseError) {
+  for (int n : {4, 6}) {
+    cv::Mat truth;
+    const auto imgs = synthetic(n, CV_16U, 3.0, truth);
+    WrappedPhase p;
+    PhaseShiftDecoder().decode(imgs, p);
+    EXPECT_NEAR(p.noise_sigma_gl, 3.0, 0.3) << n << " steps";
+    double s2 = 0;
+    for (int y = 0; y < truth.rows; ++y)
+      for (int x = 0; x < truth.cols; ++x)
+        s2 += std::pow(std::remainder(p.phase.at<float>(y, x) - truth.at<double>(y, x), 2 * M_PI), 2);
+    const double rms = std::sqrt(s2 / truth.total());
+    EXPECT_NEAR(rms / p.phaseSigma(70.0f), 1.0, 0.1) << n << " steps";
+  }
+}
+
+// Shadows (modulation near the noise) and clipped pixels are masked; bad inputs are refused.
+TEST(PhaseShiftDecoder, MasksShadowsAndSaturationAndRefusesBadInput) {
+  cv::Mat truth;
+  auto imgs = synthetic(4, CV_8U, 0.0, truth);
+  for (auto& m : imgs) {
+    m(cv::Rect(0, 0, 20, 20)).setTo(30);   // a shadow: ambient light only
+    m(cv::Rect(40, 0, 20, 20)) += 150;     // overexposed: clipped at 255
+  }
+  WrappedPhase p;
+  PhaseShiftDecoder().decode(imgs, p);
+  EXPECT_EQ(cv::countNonZero(p.mask(cv::Rect(0, 0, 20, 20))), 0);
+  EXPECT_EQ(cv::countNonZero(p.mask(cv::Rect(40, 0, 20, 20))), 0);
+  EXPECT_EQ(cv::countNonZero(p.mask(cv::Rect(80, 40, 40, 40))), 1600);
+  EXPECT_EQ(p.saturated, 400u);
+  EXPECT_GE(p.low_modulation, 400u);
+  EXPECT_THROW(PhaseShiftDecoder().decode({imgs[0], imgs[1]}, p), ImageError);
+  auto mixed = imgs;
+  mixed[2] = cv::Mat(10, 10, CV_8U, cv::Scalar(0));
+  EXPECT_THROW(PhaseShiftDecoder().decode(mixed, p), ImageError);
+  PhaseShiftDecoder::Params bad;
+  bad.min_modulation_sigmas = -1;
+  EXPECT_THROW(PhaseShiftDecoder{bad}, ParameterError);
+}
+
+namespace {
+
+// Issue 11's scene: box and sphere before a plane at 550 mm, the seed rig with 20 mm fringes
+// (22 periods across the view), noise sigma 2.
+struct DenseScene {
+  StereoMoireRig rig;
+  Scene scene;
+  ImagingParams imaging;
+};
+DenseScene boxAndSphere(int steps, double fringe_mm = 20) {
+  SeedRigParams rp;
+  rp.pattern = PatternType::Sinusoid;
+  rp.steps = steps;
+  rp.fringe_width_mm = fringe_mm;
+  DenseScene d;
+  d.rig = makeSeedRig(rp);
+  d.scene.add("plane", std::make_shared<PlaneShape>(Eigen::Vector4d(0, 0, -1, 550)), 0.8);
+  d.scene.add("box", std::make_shared<BoxShape>(Eigen::Vector3d(-60, 0, 480), Eigen::Vector3d(100, 120, 60)), 0.7);
+  d.scene.add("sphere", std::make_shared<SphereShape>(Eigen::Vector3d(90, 20, 470), 50), 0.7);
+  d.imaging.read_noise_gl = 2;
+  return d;
+}
+
+struct DenseResult {
+  DenseReport report;
+  std::size_t matched = 0;
+};
+DenseResult runDense(const DenseScene& d, PhaseStereoReconstructor::Params p = {}) {
+  VirtualRig vr(d.rig, d.scene, d.imaging);
+  p.min_depth_mm = 350;
+  p.max_depth_mm = 900;
+  PhaseStereoReconstructor rec(d.rig, p);
+  auto ws = rec.createWorkspace();
+  rec.compute(vr.render(0), *ws);
+  const auto& pw = dynamic_cast<const PhaseStereoReconstructor::Workspace&>(*ws);
+  GroundTruthEvaluator ev(vr, rec.rectification());
+  return {ev.evaluateDense(ws->matches(), pw.leftPhase().mask, pw.rightPhase().mask), ws->stats().matched};
+}
+
+}  // namespace
+
+// Issue 11's first target, 4 steps: RMS <= 0.2 mm, wrong orders <= 0.05 % of the points
+// (<= 1 % within 3 px of depth edges), >= 97 % of the pixels both cameras see lit and well
+// modulated reconstructed.
+TEST(PhaseStereo, BoxAndSphereFourSteps) {
+  const DenseResult r = runDense(boxAndSphere(4));
+  const DenseReport& d = r.report;
+  EXPECT_GT(d.points, 200000u);
+  EXPECT_LE(d.rms_mm, 0.2);
+  EXPECT_LE(d.wrongOrderRatio(), 0.0005) << d.wrong_order << " of " << d.points;
+  EXPECT_LE(d.nearEdgeWrongRatio(), 0.01) << d.near_edge_wrong << " of " << d.near_edge_points;
+  EXPECT_GE(d.coverage(), 0.97) << d.found << " of " << d.eligible;
+}
+
+// Three steps (no residual to measure the noise from: the decoder's default is used).
+TEST(PhaseStereo, BoxAndSphereThreeSteps) {
+  const DenseResult r = runDense(boxAndSphere(3));
+  const DenseReport& d = r.report;
+  EXPECT_LE(d.rms_mm, 0.25);
+  EXPECT_LE(d.wrongOrderRatio(), 0.0005) << d.wrong_order << " of " << d.points;
+  EXPECT_GE(d.coverage(), 0.97) << d.found << " of " << d.eligible;
+}
+
+// The depth modes: projector (the long projector baseline) is precise, eq. (4) from the 13 mm
+// camera baseline is not; fused, which takes both cameras' phase of the point, beats projector
+// (two independent phase measurements: 1/sqrt(2) of the noise, less the common model error).
+TEST(PhaseStereo, DepthModes) {
+  const DenseScene d = boxAndSphere(4);
+  std::map<DepthMode, double> rms;
+  for (DepthMode m : {DepthMode::Projector, DepthMode::Stereo, DepthMode::Fused}) {
+    PhaseStereoReconstructor::Params p;
+    p.depth = m;
+    rms[m] = runDense(d, p).report.rms_mm;
+  }
+  EXPECT_LT(rms[DepthMode::Projector], 0.2);
+  EXPECT_GT(rms[DepthMode::Stereo], 3 * rms[DepthMode::Projector]);
+  EXPECT_LE(rms[DepthMode::Fused], 0.9 * rms[DepthMode::Projector]);
+}
+
+// Isolated objects more than a fringe order apart in depth, nothing behind them: spatial
+// unwrapping (OpenCV's HistogramPhaseUnwrapping) joins nothing across the gap and cannot know
+// the orders between them; stereo decides each object's order on its own.
+TEST(PhaseStereo, IsolatedObjectsGetTheirOrdersWhereSpatialUnwrappingCannot) {
+  SeedRigParams rp;
+  rp.pattern = PatternType::Sinusoid;
+  rp.fringe_width_mm = 20;
+  DenseScene d;
+  d.rig = makeSeedRig(rp);
+  // One fringe order is 1/z step 20 / (550 * 262) = 1.4e-4 per mm: 420 and 640 mm are 5.7 apart.
+  d.scene.add("near box", std::make_shared<BoxShape>(Eigen::Vector3d(-70, 0, 420), Eigen::Vector3d(90, 120, 40)), 0.7);
+  d.scene.add("far sphere", std::make_shared<SphereShape>(Eigen::Vector3d(120, 0, 640), 70), 0.7);
+  d.imaging.read_noise_gl = 2;
+  VirtualRig vr(d.rig, d.scene, d.imaging);
+  PhaseStereoReconstructor::Params p;
+  p.min_depth_mm = 350;
+  p.max_depth_mm = 900;
+  PhaseStereoReconstructor rec(d.rig, p);
+  auto ws = rec.createWorkspace();
+  rec.compute(vr.render(0), *ws);
+  const auto& pw = dynamic_cast<const PhaseStereoReconstructor::Workspace&>(*ws);
+  GroundTruthEvaluator ev(vr, rec.rectification());
+  const DenseReport r = ev.evaluateDense(ws->matches(), pw.leftPhase().mask, pw.rightPhase().mask);
+  EXPECT_EQ(r.wrong_order, 0u);
+  EXPECT_GE(r.coverage(), 0.95);
+
+  // Spatial unwrapping of the same left phase: the unwrapped difference between a pixel on each
+  // object against the truth (projector columns in periods). Each object is one connected
+  // region, so their relative order is whatever the unwrapper's path gives.
+  const WrappedPhase& L = pw.leftPhase();
+  cv::phase_unwrapping::HistogramPhaseUnwrapping::Params up;
+  up.width = L.phase.cols;
+  up.height = L.phase.rows;
+  auto unwrapper = cv::phase_unwrapping::HistogramPhaseUnwrapping::create(up);
+  cv::Mat unwrapped;
+  unwrapper->unwrapPhaseMap(L.phase, unwrapped, L.mask);
+  const CameraGroundTruth gt = vr.groundTruth(CameraId::Left);
+  Eigen::Vector2d a, b;
+  d.rig.left().project(Eigen::Vector3d(-70, 0, 400), a);
+  d.rig.left().project(Eigen::Vector3d(120, 0, 570), b);
+  const cv::Point pa(static_cast<int>(a.x()), static_cast<int>(a.y())), pb(static_cast<int>(b.x()), static_cast<int>(b.y()));
+  ASSERT_TRUE(L.mask.at<std::uint8_t>(pa) && L.mask.at<std::uint8_t>(pb));
+  const double period = d.rig.projector().pattern().period_px;
+  const double truth_periods = (gt.projector_column.at<double>(pb) - gt.projector_column.at<double>(pa)) / period;
+  const double spatial_periods = (unwrapped.at<float>(pb) - unwrapped.at<float>(pa)) / (2 * M_PI);
+  EXPECT_GT(std::abs(spatial_periods - truth_periods), 0.5)
+      << "spatial unwrapping got the orders between the objects right by chance";
+  // Stereo: the points at those pixels lie on the objects.
+  pcl::PointCloud<pcl::PointXYZ> cloud;
+  rec.toCloud(*ws, cloud);
+  for (const cv::Point& q : {pa, pb}) {
+    const pcl::PointXYZ& pt = cloud.at(q.x, q.y);
+    ASSERT_TRUE(std::isfinite(pt.z));
+    EXPECT_NEAR(pt.z * 1e3, gt.depth.at<double>(q), 1.0);
+  }
+}
+
+// A frame of the wrong number of images is refused with the count the rig asks for.
+TEST(PhaseStereo, RefusesAFrameOfTheWrongImageCount) {
+  const DenseScene d = boxAndSphere(4);
+  VirtualRig vr(d.rig, d.scene, d.imaging);
+  StereoFrame f = vr.render(0);
+  f.left.pop_back();
+  f.right.pop_back();
+  const auto rec = StereoReconstructor::create(d.rig);
+  auto ws = rec->createWorkspace();
+  try {
+    rec->compute(f, *ws);
+    ADD_FAILURE() << "a 3-image frame was accepted for a 4-step rig";
+  } catch (const ImageError& e) {
+    EXPECT_NE(std::string(e.what()).find("needs 4 images"), std::string::npos) << e.what();
+  }
+}
