@@ -48,11 +48,12 @@ struct Scene {
   std::unique_ptr<GroundTruthEvaluator> truth;
 };
 
-const Scene& scene(int width, int height, double fringe_mm = 70.0) {
-  static std::map<std::tuple<int, int, double>, std::unique_ptr<Scene>> cache;
+// steps > 0: the sinusoid form (N-step phase shifting) of the same scene.
+const Scene& scene(int width, int height, double fringe_mm = 70.0, int steps = 0) {
+  static std::map<std::tuple<int, int, double, int>, std::unique_ptr<Scene>> cache;
   static std::mutex m;
   std::lock_guard<std::mutex> lock(m);
-  auto& s = cache[{width, height, fringe_mm}];
+  auto& s = cache[{width, height, fringe_mm, steps}];
   if (s) return *s;
   cv::setNumThreads(1);  // one core for everyone
   s = std::make_unique<Scene>();
@@ -61,6 +62,10 @@ const Scene& scene(int width, int height, double fringe_mm = 70.0) {
   p.rig.image_height = height;
   p.rig.focal_px = 800.0 * width / 640.0;
   p.rig.fringe_width_mm = fringe_mm;
+  if (steps > 0) {
+    p.rig.pattern = PatternType::Sinusoid;
+    p.rig.steps = steps;
+  }
   s->setup = makePaperScene("paper-env2", p);
   s->vr = std::make_unique<VirtualRig>(s->setup.rig, s->setup.scene, s->setup.imaging);
   s->frame = s->vr->render(0);
@@ -168,6 +173,29 @@ void BM_Stripes2Cores(benchmark::State& state, int w, int h) {
 void BM_StripesFringe(benchmark::State& state, int fringe_mm) {
   const Scene& s = scene(640, 480, fringe_mm);
   runStripes(state, s, s.setup.rig);
+}
+
+// Dense: N phase-shift images per camera -> organized XYZI cloud, a point per pixel. The paper's
+// environment 2 with 20 mm fringes (22 periods across the view), working range 350-900 mm (the
+// box and the plane with room to spare). Accuracy: wrong fringe orders and RMS against the truth.
+void BM_PhaseShift(benchmark::State& state, int w, int h, int steps) {
+  const Scene& s = scene(w, h, 20.0, steps);
+  StereoReconstructor::Params p;
+  p.min_depth_mm = 350;
+  p.max_depth_mm = 900;
+  const auto rec = StereoReconstructor::create(s.setup.rig, p);
+  const auto ws = rec->createWorkspace();
+  pcl::PointCloud<pcl::PointXYZI> cloud;
+  rec->reconstruct(s.frame, cloud, *ws);  // sizes the workspace (see runStripes)
+  for (auto _ : state) {
+    rec->reconstruct(s.frame, cloud, *ws);
+    benchmark::DoNotOptimize(cloud.points.data());
+  }
+  const DenseReport r = s.truth->evaluateDense(ws->matches());
+  state.counters["points"] = static_cast<double>(r.points);
+  state.counters["correct"] = r.points ? 1.0 - r.wrongOrderRatio() : 0.0;
+  state.counters["rms_mm"] = r.rms_mm;
+  setLabel(state, s);
 }
 
 // PCL's pcl::BlockBasedStereoMatching is not a peer here: in Debian's PCL 1.13 its compute()
@@ -308,6 +336,11 @@ int main(int argc, char** argv) {
     RegisterBenchmark(("BM_StripesCamerasOnly" + r).c_str(), BM_StripesCamerasOnly, w, h)
         ->Unit(benchmark::kMicrosecond);
   }
+  for (int steps : {3, 4})
+    for (auto [w, h] : {std::pair{640, 480}, std::pair{1280, 1024}}) {
+      const std::string name = "BM_PhaseShift" + std::to_string(steps) + "/" + std::to_string(w) + "x" + std::to_string(h);
+      RegisterBenchmark(name.c_str(), BM_PhaseShift, w, h, steps)->Unit(benchmark::kMillisecond);
+    }
   RegisterBenchmark("BM_Stripes2Cores/640x480", BM_Stripes2Cores, 640, 480)->Unit(benchmark::kMicrosecond);
   RegisterBenchmark("BM_Grabber/640x480", BM_Grabber, 640, 480)->Unit(benchmark::kMillisecond)->Iterations(1);
   for (int mm : {35, 70, 140})

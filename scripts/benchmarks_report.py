@@ -133,6 +133,8 @@ def main():
         ("cameras-only, 640x480: >= 1500 frames/s", 1e3 / c640, ">=", 1500),
         ("2 cores >= 1.7x one", s640 / t("BM_Stripes2Cores/640x480"), ">=", 1.7),
         (">= 50x faster than StereoSGBM", sgbm / s640, ">=", 50),
+        ("phase shift 3 steps, 640x480: >= 300 frames/s", 1e3 / t("BM_PhaseShift3/640x480"), ">=", 300),
+        ("phase shift 3 steps, 1280x1024: >= 60 frames/s", 1e3 / t("BM_PhaseShift3/1280x1024"), ">=", 60),
         ("grabber end to end, 640x480 from memory: >= 1000 clouds/s", g["clouds_per_s"] if g else float("nan"), ">=", 1000),
         ("grabber p99 latency <= 5 ms", g["p99"] if g else float("nan"), "<=", 5),
         ("virtual rig, static scene, 640x480: >= 30 frames/s (one core here)", 1e3 / t("BM_VirtualRigRender/640x480"), ">=", 30),
@@ -143,7 +145,9 @@ def main():
         met = value >= goal if op == ">=" else value <= goal
         w("| %s | %.3g | %s |" % (text, value, "yes" if met else "**no**"))
     w("")
-    w("Not benchmarked yet (issue 12): phase shift (there is no dense mode yet). PCL's")
+    w("Phase shift (`BM_PhaseShift3/4`): paper-env2 with 20 mm fringes, 350-900 mm, a point per pixel;")
+    w("its `correct` column is the share of points in the right fringe order (the dense judge), not")
+    w("the edge judge of the stripe rows. PCL's")
     w("`pcl::BlockBasedStereoMatching` is not a peer: in Debian's PCL 1.13 its `compute()` dies with")
     w("SIGSEGV inside libpcl_stereo on this pair.")
     sys.stdout.write("\n".join(out) + "\n")

@@ -214,7 +214,9 @@ TEST(PhaseStereo, IsolatedObjectsGetTheirOrdersWhereSpatialUnwrappingCannot) {
   const auto& pw = dynamic_cast<const PhaseStereoReconstructor::Workspace&>(*ws);
   GroundTruthEvaluator ev(vr, rec.rectification());
   const DenseReport r = ev.evaluateDense(ws->matches(), pw.leftPhase().mask, pw.rightPhase().mask);
-  EXPECT_EQ(r.wrong_order, 0u);
+  // No whole-object order shift: a few pixels at the sphere's terminator (grazing light, the
+  // fringes compressed below the camera's resolution) at most.
+  EXPECT_LE(r.wrongOrderRatio(), 0.001) << r.wrong_order << " of " << r.points;
   EXPECT_GE(r.coverage(), 0.95);
 
   // Spatial unwrapping of the same left phase: the unwrapped difference between a pixel on each

@@ -22,34 +22,61 @@ void PhaseShiftDecoder::Params::validate() const {
 PhaseShiftDecoder::PhaseShiftDecoder(const Params& params) : params_(params) { params_.validate(); }
 
 namespace {
+constexpr int kMaxImages = 64;  // rig_limits::kMaxSteps
+
+// atan2 to ~1e-5 rad (a minimax polynomial on [0, 1], then the octant), branch-light so the
+// row loop vectorizes; the phase noise of a good pixel is ~1e-2 rad, libm's atan2f is a third of
+// the decode's time.
+inline float fastAtan2(float y, float x) {
+  const float ax = std::abs(x), ay = std::abs(y);
+  const float mx = std::max(ax, ay), mn = std::min(ax, ay);
+  const float a = mx > 0 ? mn / mx : 0.0f;
+  const float s = a * a;
+  float r = ((((-0.0117212f * s + 0.05265332f) * s - 0.11643287f) * s + 0.19354346f) * s - 0.33262347f) * s + 0.99997726f;
+  r *= a;
+  r = ay > ax ? 1.57079637f - r : r;
+  r = x < 0 ? 3.14159274f - r : r;
+  return y < 0 ? -r : r;
+}
+// One row: the sums over the steps, image by image (contiguous, vectorizable), accumulated in
+// the output rows themselves, then turned into phase, modulation, average and residual.
 template <typename T>
-void sumsOfRow(const std::vector<const T*>& in, int n, int cols, const float* cs, const float* sn, float scale,
+void sumsOfRow(const T* const* in, int n, int cols, const float* cs, const float* sn, float scale,
                float sat, float* phase, float* mod, float* avg, float* res2, std::uint8_t* saturated) {
-  for (int x = 0; x < cols; ++x) {
-    float S = 0, C = 0, sum = 0, sum2 = 0;
-    bool clip = false;
-    for (int k = 0; k < n; ++k) {
-      const float I = in[k][x] * scale;
-      S += I * sn[k];
-      C += I * cs[k];
-      sum += I;
-      sum2 += I * I;
-      clip |= I >= sat;
+  float* S = phase;
+  float* C = mod;
+  float* sum = avg;
+  float* sum2 = res2;
+  for (int x = 0; x < cols; ++x) S[x] = C[x] = sum[x] = sum2[x] = 0.0f, saturated[x] = 0;
+  for (int k = 0; k < n; ++k) {
+    const T* p = in[k];
+    const float c = cs[k], s = sn[k];
+    for (int x = 0; x < cols; ++x) {
+      const float I = p[x] * scale;
+      S[x] += I * s;
+      C[x] += I * c;
+      sum[x] += I;
+      sum2[x] += I * I;
+      saturated[x] |= static_cast<std::uint8_t>(I >= sat);
     }
-    const float A = sum / n, B2 = 4.0f * (S * S + C * C) / (float(n) * n);
-    phase[x] = std::atan2(S, C);
+  }
+  const float inv_n = 1.0f / n, b_scale = 4.0f / (float(n) * n);
+  for (int x = 0; x < cols; ++x) {
+    const float A = sum[x] * inv_n, B2 = b_scale * (S[x] * S[x] + C[x] * C[x]);
+    // The fit's residual sum of squares: sum (I_k - A)^2 minus the sinusoid's share, N B^2 / 2.
+    res2[x] = std::max(0.0f, sum2[x] - n * A * A - 0.5f * n * B2);
+    phase[x] = fastAtan2(S[x], C[x]);
     mod[x] = std::sqrt(B2);
     avg[x] = A;
-    // The fit's residual sum of squares: sum (I_k - A)^2 minus the sinusoid's share, N B^2 / 2.
-    res2[x] = std::max(0.0f, sum2 - n * A * A - 0.5f * n * B2);
-    saturated[x] = clip ? 1 : 0;
   }
 }
 }  // namespace
 
 void PhaseShiftDecoder::decode(const std::vector<cv::Mat>& images, WrappedPhase& out) const {
   const int n = static_cast<int>(images.size());
-  if (n < 3) throw ImageError("phase shifting needs at least 3 images per camera, got " + std::to_string(n));
+  if (n < 3 || n > kMaxImages)
+    throw ImageError("phase shifting needs 3 to " + std::to_string(kMaxImages) + " images per camera, got " +
+                     std::to_string(n));
   const cv::Mat& first = images[0];
   if (first.empty() || first.channels() != 1 || (first.depth() != CV_8U && first.depth() != CV_16U))
     throw ImageError("phase-shift images must be 8- or 16-bit grayscale");
@@ -63,7 +90,10 @@ void PhaseShiftDecoder::decode(const std::vector<cv::Mat>& images, WrappedPhase&
   out.mask.create(rows, cols, CV_8U);
   out.steps = n;
   out.phase_gain_ = std::sqrt(2.0f / n);
-  cv::Mat res2(rows, cols, CV_32F), sat(rows, cols, CV_8U);
+  out.residual2_.create(rows, cols, CV_32F);
+  out.saturated_.create(rows, cols, CV_8U);
+  cv::Mat& res2 = out.residual2_;
+  cv::Mat& sat = out.saturated_;
   std::vector<float> cs(n), sn(n);
   for (int k = 0; k < n; ++k) {
     cs[k] = static_cast<float>(std::cos(2 * M_PI * k / n));
@@ -78,37 +108,43 @@ void PhaseShiftDecoder::decode(const std::vector<cv::Mat>& images, WrappedPhase&
       float* mo = out.modulation.ptr<float>(y);
       float* av = out.average.ptr<float>(y);
       if (deep) {
-        std::vector<const std::uint16_t*> in(n);
+        const std::uint16_t* in[kMaxImages];
         for (int k = 0; k < n; ++k) in[k] = images[k].ptr<std::uint16_t>(y);
         sumsOfRow(in, n, cols, cs.data(), sn.data(), scale, saturation, ph, mo, av, res2.ptr<float>(y),
                   sat.ptr<std::uint8_t>(y));
       } else {
-        std::vector<const std::uint8_t*> in(n);
+        const std::uint8_t* in[kMaxImages];
         for (int k = 0; k < n; ++k) in[k] = images[k].ptr<std::uint8_t>(y);
         sumsOfRow(in, n, cols, cs.data(), sn.data(), scale, saturation, ph, mo, av, res2.ptr<float>(y),
                   sat.ptr<std::uint8_t>(y));
       }
     }
   });
-  // Noise: the median residual variance (N - 3 degrees of freedom) over well-lit pixels; the
-  // median, because pixels that mix two surfaces or see a clipped sinusoid fit badly.
+  // Noise: the mean residual variance (N - 3 degrees of freedom) over well-lit, unclipped
+  // pixels, the top 1 % left out (pixels that see an edge move between the steps, or defects).
+  // Not the median: on 8-bit images the residual takes few values (N = 4: a quarter of an
+  // integer's square), and the median jumps between them.
   float sigma = static_cast<float>(params_.noise_sigma_gl > 0 ? params_.noise_sigma_gl : params_.default_noise_sigma_gl);
   if (params_.noise_sigma_gl <= 0 && n >= 4) {
-    std::vector<float> v;
-    v.reserve(static_cast<size_t>(rows / 3 + 1) * (cols / 3 + 1));
-    for (int y = 0; y < rows; y += 3) {
+    std::vector<float>& v = out.scratch_;
+    v.clear();
+    for (int y = 0; y < rows; y += 2) {
       const float* e = res2.ptr<float>(y);
       const float* mo = out.modulation.ptr<float>(y);
       const std::uint8_t* s = sat.ptr<std::uint8_t>(y);
-      for (int x = 0; x < cols; x += 3)
+      for (int x = 0; x < cols; x += 2)
         if (!s[x] && mo[x] > 10.0f) v.push_back(e[x] / (n - 3));
     }
     if (v.size() > 100) {
-      std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
-      // The median of a chi-square with N - 3 dof lies below its mean; this ratio corrects it.
+      const size_t keep = v.size() - v.size() / 100;
+      std::nth_element(v.begin(), v.begin() + keep, v.end());
+      double sum = 0;
+      for (size_t i = 0; i < keep; ++i) sum += v[i];
+      // The share of a chi-square's mean above its 99th percentile: 8.5 % for 1 degree of
+      // freedom, 5.6 % for 2, about 4 % beyond.
       const int dof = n - 3;
-      const float median_over_mean = dof == 1 ? 0.455f : dof == 2 ? 0.693f : std::pow(1.0f - 2.0f / (9.0f * dof), 3.0f);
-      sigma = std::max(0.3f, std::sqrt(v[v.size() / 2] / median_over_mean));
+      const double tail = dof == 1 ? 0.085 : dof == 2 ? 0.056 : 0.04;
+      sigma = static_cast<float>(std::max(0.3, std::sqrt(sum / keep / (1.0 - tail))));
     }
   }
   out.noise_sigma_gl = sigma;

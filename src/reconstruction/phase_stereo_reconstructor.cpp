@@ -18,9 +18,10 @@ void PhaseStereoParams::validate() const {
     throw ParameterError("phase stereo: max_phase_step_rad must be in (0, pi) and max_phase_curvature_rad > 0");
   if (min_region_px < 1 || max_scored_px < 1 || passes < 1)
     throw ParameterError("phase stereo: min_region_px, max_scored_px and passes must be >= 1");
-  if (!(margin_fraction >= 0 && margin_fraction <= 1) || !(min_margin_px >= 0) ||
-      !(min_support_fraction >= 0 && min_support_fraction <= 1))
-    throw ParameterError("phase stereo: margin_fraction and min_support_fraction must be in [0, 1], min_margin_px >= 0");
+  if (!(margin_chi2_per_px >= 0) || !(min_margin_chi2 >= 0) || !(min_support_fraction >= 0 && min_support_fraction <= 1))
+    throw ParameterError("phase stereo: the margins must be >= 0 and min_support_fraction in [0, 1]");
+  if (!(order_separation_gates >= 0) || !(mixed_contrast_ratio >= 0 && mixed_contrast_ratio < 1))
+    throw ParameterError("phase stereo: order_separation_gates must be >= 0 and mixed_contrast_ratio in [0, 1)");
 }
 
 namespace {
@@ -271,6 +272,13 @@ bool PhaseStereoReconstructor::decideRegion(Workspace& ws) const {
     return false;
   }
   ++stats.regions;
+  const int id = static_cast<int>(ws.regions_.size());
+  ws.regions_.emplace_back();
+  Region& info = ws.regions_.back();
+  info.pixels = m;
+  info.pass = ws.pass_;
+  int* region = ws.region_.ptr<int>(0);
+  for (int p : pix) region[p] = id;
   int n_lo = 0, n_hi = 0;
   for (int p : pix) {
     n_lo = std::min(n_lo, cnt[p]);
@@ -279,7 +287,11 @@ bool PhaseStereoReconstructor::decideRegion(Workspace& ws) const {
   // Hypothesis h: base order k0 = base + h, pixel order k = k0 + count.
   const int base = k_min_ - n_hi;
   const int H = (k_max_ - k_min_) + (n_hi - n_lo) + 1;
+  // Per hypothesis: the evidence gain over "no order" (truncated chi-square: a pixel whose
+  // residual is beyond the gate counts as much as one with no candidate) and how many pixels it
+  // explains.
   ws.scores_.assign(H, 0.0f);
+  ws.support_.assign(H, 0);
   const int stride = std::max(1, (m + params_.max_scored_px - 1) / params_.max_scored_px);
   const float g2 = static_cast<float>(params_.gate_sigmas * params_.gate_sigmas);
   const float gate = static_cast<float>(params_.gate_sigmas);
@@ -293,8 +305,10 @@ bool PhaseStereoReconstructor::decideRegion(Workspace& ws) const {
     ++scored;
     for (int k = k_lo; k <= k_hi; ++k) {
       if (!candidate(ws, x, v, ph[p], sl * sl, k, c)) continue;
-      const float e = 1.0f - c.r * c.r / (g2 * c.sigma2);
-      if (e > 0) ws.scores_[k - cnt[p] - base] += e;
+      const float chi2 = c.r * c.r / c.sigma2;
+      if (chi2 >= g2) continue;
+      ws.scores_[k - cnt[p] - base] += g2 - chi2;
+      ++ws.support_[k - cnt[p] - base];
     }
   }
   int best = -1, second = -1;
@@ -307,17 +321,25 @@ bool PhaseStereoReconstructor::decideRegion(Workspace& ws) const {
     }
   }
   const float s1 = best >= 0 ? ws.scores_[best] : 0.0f, s2 = second >= 0 ? ws.scores_[second] : 0.0f;
-  if (!(s1 >= params_.min_support_fraction * scored) || s1 <= 0) {
+  info.scored = scored;
+  info.gain = s1;
+  info.runner_up_gain = s2;
+  info.support = best >= 0 ? ws.support_[best] : 0;
+  info.order = base + std::max(best, 0);
+  if (best < 0 || !(ws.support_[best] >= params_.min_support_fraction * scored) || s1 <= 0) {
     stats.unexplained_px += m;
     finish(kDone);
     return false;
   }
-  if (!(s1 - s2 >= params_.min_margin_px && s1 - s2 >= params_.margin_fraction * s1)) {
+  // The margin, in chi-square: the runner-up's residuals must be larger by this much per scored
+  // pixel on average (an alias order that fits as well wherever both are seen is ambiguous).
+  if (!(s1 - s2 >= params_.min_margin_chi2 && s1 - s2 >= params_.margin_chi2_per_px * scored)) {
     stats.ambiguous += m;
     finish(kDone);
     return false;
   }
   ++stats.decided_regions;
+  info.decided = true;
   const int k0 = base + best;
   float* xr = ws.xr_.ptr<float>(0);
   float* w = ws.w_.ptr<float>(0);
@@ -516,12 +538,16 @@ void PhaseStereoReconstructor::computeFrame(const StereoFrame& frame, StereoReco
     for (int x = 0; x < cols; ++x) st[x] = m[x] ? kFree : kInvalid;
   }
   ws.xr_.setTo(kNaN);
+  ws.region_.create(rows, cols, CV_32S);
+  ws.region_.setTo(-1);
+  ws.regions_.clear();
   if (params_.mixed_contrast_ratio > 0) markMixed(ws);
   computeLinks(ws);
   std::uint8_t* st = ws.state_.ptr<std::uint8_t>(0);
   const int total = rows * cols;
   for (int pass = 0; pass < params_.passes; ++pass) {
     size_t retry = 0;
+    ws.pass_ = pass;
     for (int p = 0; p < total; ++p) {
       if (st[p] != kFree) continue;
       growRegion(ws, p);

@@ -95,6 +95,7 @@ void RandomFamilyParams::validate() const {
     if (s.width < 16 || s.height < 16) throw ParameterError("random family: image sizes must be at least 16x16");
   for (const cv::Size& s : projector_sizes)
     if (s.width < 16 || s.height < 16) throw ParameterError("random family: projector sizes must be at least 16x16");
+  if (steps < 3) throw ParameterError("random family: steps must be >= 3");
   checkRange(min_focal_px, max_focal_px, "focal");
   checkRange(min_baseline_mm, max_baseline_mm, "baseline");
   checkRange(min_projector_offset_mm, max_projector_offset_mm, "projector offset");
@@ -327,6 +328,9 @@ SimulatedSetup makeRandomScene(std::uint64_t seed, const RandomFamilyParams& p, 
     const double hw = 0.5 * (psize.width - 1), hh = 0.5 * (psize.height - 1);
     sp.projector_focal_px = std::max(std::min(hw / ex, hh / ey) / 1.02, hw / 2.5);
   }
+  // The pattern is not drawn: the stripe and sinusoid forms of a seed are the same scene.
+  sp.pattern = p.pattern;
+  sp.steps = p.steps;
   s.rig = makeSeedRig(sp);
   s.rig.setReferencePlane(background_plane);
   s.rig.validate();

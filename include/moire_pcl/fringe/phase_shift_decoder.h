@@ -13,6 +13,7 @@
 /// reconstruction decides (phase_stereo_reconstructor.h).
 #include <opencv2/core.hpp>
 
+#include <cstddef>
 #include <vector>
 
 namespace moire_pcl {
@@ -36,6 +37,8 @@ struct WrappedPhase {
  private:
   friend class PhaseShiftDecoder;
   float phase_gain_ = 0;  // sqrt(2 / N)
+  cv::Mat residual2_, saturated_;  // per-frame buffers, kept for the next frame
+  std::vector<float> scratch_;
 };
 
 class PhaseShiftDecoder {

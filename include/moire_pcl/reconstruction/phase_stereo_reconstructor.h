@@ -68,9 +68,22 @@ class PhaseStereoReconstructor : public StereoReconstructor {
     float noise_left_gl = 0, noise_right_gl = 0;  ///< measured image noise
   };
 
+  /// One phase region's decision (regions of at least min_region_px, in the order decided).
+  struct Region {
+    int pixels = 0, scored = 0;
+    int pass = 0;              ///< 0 first, 1.. the regions of pixels an earlier order did not explain
+    int order = 0;             ///< base order of the best hypothesis
+    float gain = 0, runner_up_gain = 0;  ///< truncated chi-square evidence of the best two
+    int support = 0;           ///< scored pixels the best explains
+    bool decided = false;
+  };
+
   class Workspace : public StereoReconstructor::Workspace {
    public:
     const Stats& stats() const override { return stats_; }
+    /// Per left pixel, the index into regions() of the last region it was part of (-1: none).
+    const cv::Mat& regionMap() const { return region_; }
+    const std::vector<Region>& regions() const { return regions_; }
     /// The decoded phase of the last frame's rectified images.
     const WrappedPhase& leftPhase() const { return phase_[0]; }
     const WrappedPhase& rightPhase() const { return phase_[1]; }
@@ -88,7 +101,11 @@ class PhaseStereoReconstructor : public StereoReconstructor {
     cv::Mat sr2_;       // CV_32F variance of the right phase there, rad^2
     cv::Mat order_;     // CV_32S fringe order of the match
     std::vector<int> queue_;
+    cv::Mat region_;    // CV_32S
+    std::vector<Region> regions_;
+    int pass_ = 0;
     std::vector<float> scores_;
+    std::vector<int> support_;
     Stats stats_;
   };
 

@@ -126,11 +126,12 @@ struct PhaseStereoParams {
   double max_phase_step_rad = 1.2;
   double max_phase_curvature_rad = 0.35;
   int min_region_px = 40;        ///< smaller regions are left out
-  /// A region takes its best order when that beats the runner-up by `margin_fraction` of its
-  /// support and by at least `min_margin_px` pixels' worth of evidence, and supports at least
-  /// `min_support_fraction` of the region's scored pixels (an order no one explains is none).
-  double margin_fraction = 0.3;
-  double min_margin_px = 8.0;
+  /// A region takes its best order when the runner-up's residuals are larger by at least
+  /// `margin_chi2_per_px` (chi-square, per scored pixel on average) and `min_margin_chi2` in
+  /// all, and the best explains at least `min_support_fraction` of the scored pixels (an order
+  /// no one explains is none).
+  double margin_chi2_per_px = 0.5;
+  double min_margin_chi2 = 25.0;
   double min_support_fraction = 0.5;
   /// At most this many pixels of a region are scored (evenly spread); the decided order is then
   /// checked at every pixel.

@@ -44,6 +44,10 @@ struct RandomFamilyParams {
   /// cameras), drawn log-uniformly so that narrow stripes, the hard case, are not rare.
   double min_period_image_px = 8, max_period_image_px = 100;
   double min_duty = 0.3, max_duty = 0.7;
+  /// Stripes (single shot) or the sinusoid form of the same scene (N-step phase shifting; its
+  /// period is the stripe period drawn above). Not drawn: it changes no other value.
+  PatternType pattern = PatternType::Stripes;
+  int steps = 4;
   /// Projector resolutions, one drawn; its focal length is then chosen so that the projector
   /// image covers every surface point the left camera sees (with 2 % margin).
   std::vector<cv::Size> projector_sizes = {{1024, 768}, {1280, 800}, {1920, 1080}};
