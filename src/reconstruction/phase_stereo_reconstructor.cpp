@@ -374,12 +374,18 @@ void PhaseStereoReconstructor::occlusionOfRow(Workspace& ws, int v) const {
   std::uint8_t* st = ws.state_.ptr<std::uint8_t>(v);
   const float* xr = ws.xr_.ptr<float>(v);
   const float* w = ws.w_.ptr<float>(v);
-  // Right to left, x_R must decrease as x_L does. A pixel that maps at or right of the right
-  // position of a nearer pixel further right is behind it for the right camera (C3).
+  const int* region = ws.region_.ptr<int>(v);
+  auto pass = [&](int x) { return ws.regions_[region[x]].pass; };
+  // Visible points keep their order along the row in both images (C2): x_R rises with x_L. Where
+  // two matches cross, one is wrong. Right to left: a pixel mapping at or right of the right
+  // position of a nearer pixel further right is behind it for the right camera (C3, occlusion);
+  // either way a pixel from a later pass (its region's pixels were what an earlier, larger
+  // decision could not explain, occluded parts among them) yields to an earlier one.
   float min_xr = std::numeric_limits<float>::infinity(), w_at_min = 0;
+  int holder = -1;
   for (int x = cols - 1; x >= 0; --x) {
     if (st[x] != kMatched) continue;
-    if (xr[x] >= min_xr && w[x] < w_at_min) {
+    if (holder >= 0 && xr[x] >= min_xr && (pass(x) > pass(holder) || (pass(x) == pass(holder) && w[x] < w_at_min))) {
       st[x] = kDone;
       ++ws.stats_.occluded_px;
       continue;
@@ -387,6 +393,22 @@ void PhaseStereoReconstructor::occlusionOfRow(Workspace& ws, int v) const {
     if (xr[x] < min_xr) {
       min_xr = xr[x];
       w_at_min = w[x];
+      holder = x;
+    }
+  }
+  // Left to right, for later-pass pixels crossing an earlier pass from the other side.
+  float max_xr = -std::numeric_limits<float>::infinity();
+  holder = -1;
+  for (int x = 0; x < cols; ++x) {
+    if (st[x] != kMatched) continue;
+    if (holder >= 0 && xr[x] <= max_xr && pass(x) > pass(holder)) {
+      st[x] = kDone;
+      ++ws.stats_.occluded_px;
+      continue;
+    }
+    if (xr[x] > max_xr) {
+      max_xr = xr[x];
+      holder = x;
     }
   }
 }
