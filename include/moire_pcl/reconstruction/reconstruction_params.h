@@ -132,7 +132,7 @@ struct PhaseStereoParams {
   /// no one explains is none).
   double margin_chi2_per_px = 0.5;
   double min_margin_chi2 = 25.0;
-  double min_support_fraction = 0.5;
+  double min_support_fraction = 0.3;
   /// At most this many pixels of a region are scored (evenly spread); the decided order is then
   /// checked at every pixel.
   int max_scored_px = 3000;
