@@ -7,9 +7,12 @@
 // targets (median 97 %, <= 0.5 % wrong in every scene), which are not met yet: see
 // docs/architecture.md, "Known limits".
 #include "moire_pcl/evaluation/family_evaluation.h"
+#include "moire_pcl/evaluation/ground_truth_evaluator.h"
+#include "moire_pcl/reconstruction/phase_stereo_reconstructor.h"
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdio>
 
 using namespace moire_pcl;
@@ -46,4 +49,46 @@ TEST(FamilyQuality, QuickSubsetOfTheFamily) {
   EXPECT_GE(ss.median_coverage, 0.50);
   EXPECT_LE(ss.pooled_wrong_ratio, 0.05);
   EXPECT_LE(ss.max_wrong_ratio, 0.13);
+}
+
+// The sinusoid form of the same ten scenes (N-step phase shifting, 4 steps; periods 8-32 px so
+// that at least 20 fringes cross the view): a point per pixel, judged by its fringe order. The
+// bounds guard what was measured when the dense mode landed (median coverage 97.7 % of the
+// pixels both cameras see lit and well modulated, 0.14 % of all points in a wrong order, 1.67 %
+// in the worst scene, seed 5: an 8.4 mm baseline), with a margin. Issue 11's targets over the
+// 200-scene family (median >= 95 %, <= 0.5 % wrong in every scene) are in docs/dense.md.
+TEST(FamilyQuality, SinusoidFormOfTheQuickSubset) {
+  RandomFamilyParams fp = RandomFamilyParams::quick();
+  fp.pattern = PatternType::Sinusoid;
+  fp.steps = 4;
+  fp.max_period_image_px = 32;
+  std::vector<double> coverage;
+  size_t points = 0, wrong = 0;
+  double worst = 0;
+  for (std::uint64_t seed = 1; seed <= 10; ++seed) {
+    const RenderedRandomScene s = renderRandomScene(seed, fp);
+    StereoReconstructor::Params p;  // create() picks the phase method from the sinusoid rig
+    p.min_depth_mm = s.info.stereo_moire.min_depth_mm;
+    p.max_depth_mm = s.info.stereo_moire.max_depth_mm;
+    const auto rec = StereoReconstructor::create(s.setup.rig, p);
+    auto ws = rec->createWorkspace();
+    rec->compute(s.frame, *ws);
+    const auto& pw = dynamic_cast<const PhaseStereoReconstructor::Workspace&>(*ws);
+    const VirtualRig vr(s.setup.rig, s.setup.scene, s.setup.imaging);
+    const GroundTruthEvaluator ev(vr, rec->rectification());
+    const DenseReport d = ev.evaluateDense(ws->matches(), pw.leftPhase().mask, pw.rightPhase().mask);
+    std::printf("seed %2d: coverage %.1f %%, wrong %.3f %% of %zu\n", static_cast<int>(seed), 100 * d.coverage(),
+                100 * d.wrongOrderRatio(), d.points);
+    coverage.push_back(d.coverage());
+    points += d.points;
+    wrong += d.wrong_order;
+    worst = std::max(worst, d.wrongOrderRatio());
+  }
+  std::sort(coverage.begin(), coverage.end());
+  const double median = 0.5 * (coverage[4] + coverage[5]);
+  std::printf("sinusoid form: coverage median %.1f %%; wrong pooled %.3f %%, worst scene %.3f %%\n", 100 * median,
+              100.0 * wrong / points, 100 * worst);
+  EXPECT_GE(median, 0.94);
+  EXPECT_LE(static_cast<double>(wrong) / points, 0.004);
+  EXPECT_LE(worst, 0.025);
 }
