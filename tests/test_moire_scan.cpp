@@ -256,3 +256,37 @@ TEST(MoireScan, UnorganizedWithDepthImageFailsBeforeAnyWork) {
   EXPECT_FALSE(fs::exists(d.file("frame")));
   EXPECT_FALSE(fs::exists(d.file("c.pcd")));
 }
+
+// Phase shifting as a user would run it (CONVENTIONS.md): --save-images writes the N steps of each
+// camera, and --left / --right take them back as comma-separated lists: the same dense cloud.
+// A frame with the wrong number of steps is refused with a clear message and no output.
+TEST(MoireScan, PhaseShiftFramesFromFilesAsAUserWould) {
+  TempDir d;
+  const std::string range = " --min-depth 350 --max-depth 900";
+  CmdResult r = scan("--simulate paper-env2 --pattern sinusoid --steps 4 --fringe-width 20 -q" + range +
+                     " --save-images " + d.file("f") + " --out " + d.file("sim.pcd"));
+  ASSERT_EQ(r.code, 0) << r.output;
+  std::string left, right;
+  for (int k = 0; k < 4; ++k) {
+    left += (k ? "," : "") + d.file("f/left_" + std::to_string(k) + ".png");
+    right += (k ? "," : "") + d.file("f/right_" + std::to_string(k) + ".png");
+  }
+  r = scan("--rig " + d.file("f/rig.yml") + " --left " + left + " --right " + right + range + " --out " +
+           d.file("files.pcd"));
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("phase-shift stereo, 4 steps"), std::string::npos) << r.output;
+  const auto from_files = loadPCD<pcl::PointXYZI>(d.file("files.pcd"));
+  const auto from_sim = loadPCD<pcl::PointXYZI>(d.file("sim.pcd"));
+  ASSERT_EQ(from_files->size(), from_sim->size());
+  size_t valid = 0;
+  for (size_t i = 0; i < from_sim->size(); ++i) {
+    if (!std::isfinite((*from_sim)[i].z)) continue;
+    ++valid;
+    EXPECT_FLOAT_EQ((*from_files)[i].z, (*from_sim)[i].z);
+  }
+  EXPECT_GT(valid, 200000u);  // a point per lit pixel, not per stripe edge
+  EXPECT_LT(rmsToTruth(*from_files), 0.3);
+  expectFailure("--rig " + d.file("f/rig.yml") + " --left " + d.file("f/left_0.png") + " --right " +
+                    d.file("f/right_0.png"),
+                d.file("one.pcd"), "needs 4 images per camera");
+}
