@@ -33,6 +33,8 @@ struct Options {
   bool mapping_demo = false, quiet = false;
   long long frames = 0;  // signed: see option_checks.h
   double fps = 0;
+  double min_depth = 150, max_depth = 3000;
+  std::string pattern = "stripes";
   PaperSceneParams scene;
 };
 
@@ -43,7 +45,9 @@ FrameSource::Ptr makeSource(const Options& o) {
   sp.frames = o.frames ? static_cast<std::size_t>(o.frames) : 10;  // simulated sources are endless otherwise
   if (o.fps > 0) sp.fps = o.fps;
   if (!o.simulate.empty()) {
-    const SimulatedSetup s = makePaperScene(o.simulate, o.scene);
+    PaperSceneParams scene = o.scene;
+    scene.rig.pattern = patternTypeFromString(o.pattern);
+    const SimulatedSetup s = makePaperScene(o.simulate, scene);
     return std::make_shared<SimulatedSource>(s.rig, s.scene, s.imaging, sp);
   }
   if (o.mapping_demo) {
@@ -75,6 +79,8 @@ int run(const Options& o) {
   if (!o.record.empty()) writer = std::make_unique<DatasetWriter>(o.record, source->rig());
 
   StereoMoireGrabber::Params gp;
+  gp.reconstruction.min_depth_mm = o.min_depth;
+  gp.reconstruction.max_depth_mm = o.max_depth;
   gp.drop = StereoMoireGrabber::Params::Drop::Never;  // a recording run keeps every frame
   StereoMoireGrabber grabber(source, gp);
   std::mutex m;
@@ -156,6 +162,11 @@ int main(int argc, char** argv) {
       ("out-dir", po::value(&o.out_dir), "write cloud_NNNNNN.pcd here")
       ("record", po::value(&o.record), "record the frames as a dataset folder")
       ("point-type", po::value(&o.point_type)->default_value(o.point_type), "xyz | xyzi")
+      ("pattern", po::value(&o.pattern)->default_value(o.pattern), "--simulate: stripes | sinusoid (phase shifting, --steps images a frame)")
+      ("steps", po::value(&o.scene.rig.steps)->default_value(o.scene.rig.steps)->notifier(moire_cli::atLeast<int>("steps", 3)), "--simulate: phase steps N")
+      ("fringe-width", po::value(&o.scene.rig.fringe_width_mm)->default_value(o.scene.rig.fringe_width_mm)->notifier(moire_cli::atLeast("fringe-width", 1.0)), "--simulate: fringe period on the reference plane, mm")
+      ("min-depth", po::value(&o.min_depth)->default_value(o.min_depth), "working range, mm")
+      ("max-depth", po::value(&o.max_depth)->default_value(o.max_depth), "working range, mm")
       ("noise", po::value(&o.scene.imaging.read_noise_gl)->default_value(o.scene.imaging.read_noise_gl)->notifier(moire_cli::atLeast("noise", 0.0)), "simulated read noise, grey levels")
       ("quiet,q", po::bool_switch(&o.quiet), "print nothing but errors");
   try {

@@ -108,6 +108,31 @@ TEST(MoireGrab, RecordsADatasetAndReplaysItToTheSameClouds) {
   }
 }
 
+// Phase-shift frames through the grabber: the virtual rig's N images a frame are recorded as a
+// dataset (N files per camera and frame) and replayed to the same dense clouds.
+TEST(MoireGrab, PhaseShiftFramesAreRecordedAndReplayed) {
+  TempDir d;
+  const std::string range = " --min-depth 350 --max-depth 900";
+  const CmdResult a = run("moire_grab --simulate paper-env2 --pattern sinusoid --steps 3 --fringe-width 20 --frames 2" +
+                          range + " --record " + d.file("ds") + " --out-dir " + d.file("live"));
+  ASSERT_EQ(a.code, 0) << a.output;
+  EXPECT_TRUE(fs::exists(d.file("ds/frame_000001_right_2.png")));
+  const CmdResult b = run("moire_grab --dataset " + d.file("ds") + range + " --out-dir " + d.file("replay"));
+  ASSERT_EQ(b.code, 0) << b.output;
+  for (const char* name : {"cloud_000000.pcd", "cloud_000001.pcd"}) {
+    const auto x = loadPCD<pcl::PointXYZI>((fs::path(d.file("live")) / name).string());
+    const auto y = loadPCD<pcl::PointXYZI>((fs::path(d.file("replay")) / name).string());
+    ASSERT_EQ(x->size(), y->size());
+    std::size_t finite = 0;
+    for (std::size_t i = 0; i < x->size(); ++i)
+      if (std::isfinite((*x)[i].z)) {
+        ++finite;
+        EXPECT_EQ((*x)[i].z, (*y)[i].z);
+      }
+    EXPECT_GT(finite, 200000u);  // dense: a point per lit pixel
+  }
+}
+
 TEST(MoireGrab, BadSourcesGiveClearErrors) {
   TempDir d;
   CmdResult r = run("moire_grab --out-dir " + d.file("o"));
