@@ -173,6 +173,28 @@ TEST(RigFile, UnreadableFiles) {
   EXPECT_THROW(makeSeedRig().save("/nonexistent/dir/rig.yml"), IoError);
 }
 
+TEST(RigFile, LoadFromStringReadsWhatLoadReads) {
+  TempDir dir;
+  std::ofstream(dir.file("rig.yml")) << kRig;
+  const StereoMoireRig a = StereoMoireRig::load(dir.file("rig.yml"));
+  const StereoMoireRig b = StereoMoireRig::loadFromString(kRig);
+  EXPECT_EQ(b.left().imageSize(), a.left().imageSize());
+  EXPECT_EQ(b.right().K(), a.right().K());
+  EXPECT_EQ(b.T(), a.T());
+  ASSERT_EQ(b.lightPlanes().size(), a.lightPlanes().size());
+  EXPECT_EQ(b.lightPlanes().back().coefficients, a.lightPlanes().back().coefficients);
+  EXPECT_EQ(b.referencePlane(), a.referencePlane());
+  // The same checks, the same errors.
+  try {
+    StereoMoireRig::loadFromString(withLine(kRig, "pattern_duty", "pattern_duty: 1.5"));
+    FAIL() << "expected a RigError";
+  } catch (const RigError& e) {
+    EXPECT_EQ(e.key(), "pattern_duty");
+  }
+  EXPECT_THROW(StereoMoireRig::loadFromString(""), IoError);
+  EXPECT_THROW(StereoMoireRig::loadFromString("%YAML:1.0\n---\n[[[ not yaml"), IoError);
+}
+
 // ---------------------------------------------------------------------------------------------
 // Rig numbers against physical bounds (issue 13), checked before anything is built from them:
 // `pattern_period: 1e-9` or `projector_width: 2147483647` made load() build light planes until

@@ -378,13 +378,10 @@ void StereoMoireRig::validate() const {
   }
 }
 
-StereoMoireRig StereoMoireRig::load(const std::string& path) {
-  cv::FileStorage fs;
-  try {
-    if (!fs.open(path, cv::FileStorage::READ)) throw IoError("cannot open rig file '" + path + "'");
-  } catch (const cv::Exception& e) {
-    throw IoError("cannot parse rig file '" + path + "': " + e.msg);
-  }
+namespace {
+
+// The rig in an open FileStorage, every number checked before anything is built from it.
+StereoMoireRig readRig(const cv::FileStorage& fs) {
   StereoMoireRig rig;
   const cv::FileNode units = fs["units"];
   if (!units.empty()) {
@@ -466,6 +463,30 @@ StereoMoireRig StereoMoireRig::load(const std::string& path) {
   }
   rig.validate();
   return rig;
+}
+
+}  // namespace
+
+StereoMoireRig StereoMoireRig::load(const std::string& path) {
+  cv::FileStorage fs;
+  try {
+    if (!fs.open(path, cv::FileStorage::READ)) throw IoError("cannot open rig file '" + path + "'");
+  } catch (const cv::Exception& e) {
+    throw IoError("cannot parse rig file '" + path + "': " + e.msg);
+  }
+  return readRig(fs);
+}
+
+StereoMoireRig StereoMoireRig::loadFromString(const std::string& text) {
+  // Said plainly, rather than what FileStorage makes of an empty string.
+  if (text.empty()) throw IoError("cannot parse rig text: it is empty");
+  cv::FileStorage fs;
+  try {
+    if (!fs.open(text, cv::FileStorage::READ | cv::FileStorage::MEMORY)) throw IoError("cannot parse rig text");
+  } catch (const cv::Exception& e) {
+    throw IoError("cannot parse rig text: " + e.msg);
+  }
+  return readRig(fs);
 }
 
 void StereoMoireRig::save(const std::string& path) const {

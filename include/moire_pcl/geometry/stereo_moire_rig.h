@@ -32,6 +32,9 @@ class StereoMoireRig {
   /// size, non-finite value, singular camera matrix, projector behind the cameras, zero period,
   /// a number outside rig_limits...). Every number is checked before anything is built from it.
   static StereoMoireRig load(const std::string& path);
+  /// Reads a rig file's content from memory (YAML, or XML/JSON as OpenCV's FileStorage detects
+  /// it); the same checks and errors as load(), IoError when the text does not parse.
+  static StereoMoireRig loadFromString(const std::string& text);
   /// Writes a rig file (YAML). Throws IoError when the file cannot be written.
   void save(const std::string& path) const;
 
