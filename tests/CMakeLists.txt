@@ -127,6 +127,7 @@ foreach(case_message
     "image_pixels_huge|'image_width': image_width x image_height = 4294967296 pixels"
     "steps_huge|'pattern_steps': phase shifting needs 3 to 64 steps"
     "reference_plane_far|'reference_plane': lies 1e\\+30 mm from the camera"
+    "matrix_claims_gigabytes|'M2': rows x cols = 3 x 1000000000 does not match"
     "reference_plane_behind|'reference_plane': lies behind the cameras")
   string(REPLACE "|" ";" cm "${case_message}")
   list(GET cm 0 case)

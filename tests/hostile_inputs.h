@@ -215,6 +215,16 @@ inline std::vector<HostileRig> hostileRigs() {
        "image_width",
        "pixels"},
       {"offset_huge", {{"pattern_offset", "pattern_offset: 1e300"}}, "pattern_offset", "within"},
+      // Found by fuzz/fuzz_rig_file: OpenCV allocates rows x cols before it counts the data.
+      {"matrix_claims_gigabytes",
+       {{"M2", "M2: !!opencv-matrix\n   rows: 3\n   cols: 1000000000\n   dt: d\n"
+               "   data: [ 800., 0., 319.5, 0., 800., 239.5, 0., 0., 1. ]"}},
+       "M2",
+       "rows x cols = 3 x 1000000000 does not match the 9 values"},
+      {"matrix_cols_missing",
+       {{"M2", "M2: !!opencv-matrix\n   rows: 3\n   dt: d\n   data: [ 800., 0., 319.5, 0., 800., 239.5, 0., 0., 1. ]"}},
+       "M2",
+       "integer rows and cols"},
       {"steps_huge",
        {{"pattern_type", "pattern_type: sinusoid"}, {"pattern_steps", "pattern_steps: 1000000"}},
        "pattern_steps",

@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <limits>
 #include <sstream>
 
@@ -36,6 +37,18 @@ cv::Mat readMatrix(const cv::FileNode& node, const std::string& key) {
     }
     m = cv::Mat(v, true).reshape(1, 1);
   } else {
+    // OpenCV allocates rows x cols before it counts the data: "rows: 1000000000" under three
+    // values asked for gigabytes (found by fuzz/fuzz_rig_file). So the claim is checked first.
+    if (!node.isMap()) throw RigError(key, "expected an opencv-matrix");
+    const cv::FileNode rows = node["rows"], cols = node["cols"], dt = node["dt"], data = node["data"];
+    if (!rows.isInt() || !cols.isInt() || !dt.isString() || !(data.isSeq() || data.empty()))
+      throw RigError(key, "expected an opencv-matrix (integer rows and cols, dt, a list of data)");
+    const long long r = static_cast<int>(rows), c = static_cast<int>(cols);
+    const std::string type = static_cast<std::string>(dt);
+    const long long channels = std::max(1, std::atoi(type.c_str()));  // "3d": 3 channels, "d": 1
+    if (r < 1 || c < 1 || r * c * channels != static_cast<long long>(data.size()))
+      throw RigError(key, "rows x cols = " + std::to_string(r) + " x " + std::to_string(c) + " does not match the " +
+                              std::to_string(data.size()) + " values of its data");
     try {
       node >> m;
     } catch (const cv::Exception&) {
