@@ -14,6 +14,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -153,6 +154,30 @@ bool finiteNumber(const std::string& s) {
   return r.ec == std::errc() && r.ptr == s.data() + s.size() && std::isfinite(v);
 }
 
+// PCL's reader does not stop at DATA: it skips blank and comment lines and reads on any line
+// that starts with a header keyword (a prefix compare: "FIELDSx" is FIELDS), which replaces the
+// fields, sizes or data offset it read before while its buffer keeps the size of the first header.
+// It then read past that buffer (SIGSEGV; found by fuzz/fuzz_pcd). The data must not begin so.
+template <typename Fail>
+void checkNoHeaderAfterData(std::istream& f, const Fail& fail) {
+  static const char* const keywords[] = {"VERSION", "FIELDS", "COLUMNS", "SIZE",   "TYPE", "COUNT",
+                                         "WIDTH",   "HEIGHT", "VIEWPOINT", "POINTS", "DATA"};
+  for (int c; (c = f.get()) != EOF;) {
+    if (std::isspace(c)) continue;  // PCL trims each line and skips empty ones
+    if (c == '#') {                 // ... and comments
+      f.ignore(std::numeric_limits<std::streamsize>::max(), '\n');
+      continue;
+    }
+    char start[10] = {static_cast<char>(c)};
+    f.read(start + 1, 8);
+    const std::string_view line(start, 1 + static_cast<std::size_t>(f.gcount()));
+    for (const char* k : keywords)
+      if (line.substr(0, std::strlen(k)) == k)
+        throw fail(std::string("the data begin with a line PCL reads as header line ") + k + " (after DATA)");
+    return;
+  }
+}
+
 PCDHeader readPCDHeader(const std::string& path, std::istream& f) {
   auto fail = [&](const std::string& why) { return IoError("cannot read cloud '" + path + "': " + why); };
   // The keys in the order the PCD format prescribes; COUNT and VIEWPOINT may be left out.
@@ -237,6 +262,9 @@ PCDHeader readPCDHeader(const std::string& path, std::istream& f) {
           throw fail("header line " + required + " is missing");
       const auto pos = f.tellg();
       h.data_offset = pos < 0 ? std::numeric_limits<std::uint64_t>::max() : static_cast<std::uint64_t>(pos);
+      checkNoHeaderAfterData(f, fail);
+      f.clear();
+      f.seekg(pos);
       for (const auto& fi : h.fields) h.point_step += fi.size * fi.count;
       if (h.point_step > kMaxPointBytes)
         throw fail("one point takes " + std::to_string(h.point_step) + " bytes, more than " +
