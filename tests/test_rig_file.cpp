@@ -171,6 +171,11 @@ TEST(RigFile, UnreadableFiles) {
   std::ofstream(dir.file("bad.yml")) << "%YAML:1.0\n---\n[[[ not yaml";
   EXPECT_THROW(StereoMoireRig::load(dir.file("bad.yml")), Error);
   EXPECT_THROW(makeSeedRig().save("/nonexistent/dir/rig.yml"), IoError);
+  // OpenCV's YAML parser throws std::length_error on this (found by fuzz/fuzz_rig_file).
+  const std::string length_error = "%YAML:1.\n o:3\n :";
+  std::ofstream(dir.file("length_error.yml")) << length_error;
+  EXPECT_THROW(StereoMoireRig::load(dir.file("length_error.yml")), IoError);
+  EXPECT_THROW(StereoMoireRig::loadFromString(length_error), IoError);
 }
 
 TEST(RigFile, LoadFromStringReadsWhatLoadReads) {

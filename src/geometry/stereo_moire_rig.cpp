@@ -480,26 +480,39 @@ StereoMoireRig readRig(const cv::FileStorage& fs) {
 
 }  // namespace
 
-StereoMoireRig StereoMoireRig::load(const std::string& path) {
+namespace {
+
+// Opens `fs` with `open` and reads the rig, `what` naming the source in the messages. OpenCV's
+// parser throws more than cv::Exception: "%YAML:1.\n o:3\n :" makes FileStorage::open throw
+// std::length_error (found by fuzz/fuzz_rig_file). Whatever is not the library's own error
+// becomes an IoError, as the reader promises.
+template <typename Open>
+StereoMoireRig parseRig(const std::string& what, Open open) {
   cv::FileStorage fs;
   try {
-    if (!fs.open(path, cv::FileStorage::READ)) throw IoError("cannot open rig file '" + path + "'");
+    if (!open(fs)) throw IoError("cannot open " + what);
+    return readRig(fs);
+  } catch (const Error&) {
+    throw;
   } catch (const cv::Exception& e) {
-    throw IoError("cannot parse rig file '" + path + "': " + e.msg);
+    throw IoError("cannot parse " + what + ": " + e.msg);
+  } catch (const std::exception& e) {
+    throw IoError("cannot parse " + what + ": " + e.what());
   }
-  return readRig(fs);
+}
+
+}  // namespace
+
+StereoMoireRig StereoMoireRig::load(const std::string& path) {
+  return parseRig("rig file '" + path + "'", [&](cv::FileStorage& fs) { return fs.open(path, cv::FileStorage::READ); });
 }
 
 StereoMoireRig StereoMoireRig::loadFromString(const std::string& text) {
   // Said plainly, rather than what FileStorage makes of an empty string.
   if (text.empty()) throw IoError("cannot parse rig text: it is empty");
-  cv::FileStorage fs;
-  try {
-    if (!fs.open(text, cv::FileStorage::READ | cv::FileStorage::MEMORY)) throw IoError("cannot parse rig text");
-  } catch (const cv::Exception& e) {
-    throw IoError("cannot parse rig text: " + e.msg);
-  }
-  return readRig(fs);
+  return parseRig("rig text", [&](cv::FileStorage& fs) {
+    return fs.open(text, cv::FileStorage::READ | cv::FileStorage::MEMORY);
+  });
 }
 
 void StereoMoireRig::save(const std::string& path) const {
