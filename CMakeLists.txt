@@ -25,6 +25,8 @@ option(MOIRE_PCL_BUILD_TESTS "Build the unit and end-to-end tests" ON)
 option(MOIRE_PCL_BUILD_APPS "Build the moire_* command-line apps" ON)
 option(MOIRE_PCL_BUILD_BENCH "Build the Google Benchmark programs" ON)
 option(MOIRE_PCL_BUILD_EXAMPLES "Build the example programs" ON)
+# libFuzzer targets (clang only; scripts/fuzz.sh configures a build of just those).
+option(MOIRE_PCL_BUILD_FUZZ "Build the libFuzzer targets in fuzz/" OFF)
 
 include(cmake/moire_pclFindPCL.cmake)  # only the PCL components used, without VTK/OpenNI
 moire_pcl_find_pcl(REQUIRED)
@@ -113,6 +115,9 @@ if(MOIRE_PCL_BUILD_TESTS)
   find_package(GTest REQUIRED)
   enable_testing()
   add_subdirectory(tests)
+endif()
+if(MOIRE_PCL_BUILD_FUZZ)
+  add_subdirectory(fuzz)
 endif()
 if(MOIRE_PCL_BUILD_BENCH)
   find_package(benchmark QUIET)
