@@ -108,6 +108,7 @@ foreach(case_message
     "width_height_wrap_to_points|WIDTH x HEIGHT = 65537 x 65536"
     "compressed_sizes_zero|corrupt compressed data"
     "header_line_after_data|the data begin with a line PCL reads as header line COUNT"
+    "header_blank_line|header line 1 holds only blanks"
     "oversize_binary|the file holds 1024"
     "oversize_ascii|cannot fit in 1020 bytes"
     "ascii_junk|'xx' is not a number")

@@ -57,9 +57,12 @@ inline std::vector<HostileInput> hostilePCDs() {
       {"compressed_sizes_zero", xyz + dims("4", "1", "4") + "DATA binary_compressed\n" + std::string(8 + 48, '\0'),
        "compressed"},
       // Found by fuzz/fuzz_pcd: PCL's reader reads on after DATA, takes a line that starts with a
-      // header keyword as one, and then reads past its buffer (SIGSEGV).
+      // header keyword as one, and then reads past its buffer (SIGSEGV); it ends its header at a
+      // line of blanks and reads a cloud of nothing (SIGSEGV).
       {"header_line_after_data", xyz + dims("4", "1", "4") + "DATA binary\nCOUNT 1 1 50000000\n" + std::string(48, '\0'),
        "the data begin with a line PCL reads as header line COUNT"},
+      {"header_blank_line", " \n" + xyz + dims("4", "1", "4") + "DATA binary\n" + std::string(48, '\0'),
+       "header line 1 holds only blanks"},
       {"header_line_after_data_comment",
        xyz + dims("1", "1", "1") + "DATA binary\n\n# a comment\n \tFIELDSx y\n" + std::string(12, '\0'),
        "the data begin with a line PCL reads as header line FIELDS"},

@@ -154,17 +154,20 @@ bool finiteNumber(const std::string& s) {
   return r.ec == std::errc() && r.ptr == s.data() + s.size() && std::isfinite(v);
 }
 
-// PCL's reader does not stop at DATA: it skips blank and comment lines and reads on any line
-// that starts with a header keyword (a prefix compare: "FIELDSx" is FIELDS), which replaces the
-// fields, sizes or data offset it read before while its buffer keeps the size of the first header.
-// It then read past that buffer (SIGSEGV; found by fuzz/fuzz_pcd). The data must not begin so.
+// PCL's reader does not stop at DATA: it skips empty lines and comments and reads on any line
+// that starts, once trimmed, with a header keyword (a prefix compare: "FIELDSx" is FIELDS), which
+// replaces the fields, sizes or data offset it read before while its buffer keeps the size of the
+// first header. It then read past that buffer (SIGSEGV; found by fuzz/fuzz_pcd). The data must not
+// begin so. (A line of blanks or anything else ends its header.)
 template <typename Fail>
 void checkNoHeaderAfterData(std::istream& f, const Fail& fail) {
   static const char* const keywords[] = {"VERSION", "FIELDS", "COLUMNS", "SIZE",   "TYPE", "COUNT",
                                          "WIDTH",   "HEIGHT", "VIEWPOINT", "POINTS", "DATA"};
   for (int c; (c = f.get()) != EOF;) {
-    if (std::isspace(c)) continue;  // PCL trims each line and skips empty ones
-    if (c == '#') {                 // ... and comments
+    if (c == '\n') continue;  // an empty line
+    while (c != EOF && c != '\n' && std::isspace(c)) c = f.get();
+    if (c == EOF || c == '\n') return;  // a line of blanks
+    if (c == '#') {
       f.ignore(std::numeric_limits<std::streamsize>::max(), '\n');
       continue;
     }
@@ -190,6 +193,10 @@ PCDHeader readPCDHeader(const std::string& path, std::istream& f) {
   // The header is a few hundred bytes; a "line" of more than 4 KiB is binary junk.
   for (int n = 0; n < 64 && std::getline(f, line) && line.size() < 4096; ++n) {
     const std::vector<std::string> t = tokens(line);
+    // PCL skips an empty line but ends its header at a line of blanks, then reads a cloud of
+    // nothing (SIGSEGV, found by fuzz/fuzz_pcd).
+    if (t.empty() && !line.empty())
+      throw fail("header line " + std::to_string(n + 1) + " holds only blanks (PCL's reader ends the header there)");
     if (t.empty() || t[0][0] == '#') continue;
     const std::string key = t[0] == "COLUMNS" ? "FIELDS" : t[0];  // COLUMNS: PCD 0.5
     const auto at = std::find(order.begin(), order.end(), key);
