@@ -70,8 +70,10 @@ class ScratchFile {
   std::string path_;
 };
 
-// The reconstruction target's rig: the seed rig (simulation/paper_scenes.cpp, makeSeedRig) scaled
-// down to a 64 x 48 image so that one frame takes about a millisecond. Built here from the
+// The reconstruction target's rig: the seed rig's layout (simulation/paper_scenes.cpp, makeSeedRig)
+// on a 64 x 48 image so that a frame takes milliseconds under the sanitizers, with a 60 mm
+// baseline and 110 mm fringes so that so few pixels still tell the fringe orders apart (with the
+// seed's 13 mm and 70 mm every edge of the seed frames was ambiguous). Built here from the
 // geometry classes because makeSeedRig's file also holds the scene renderer, the slowest code to
 // compile under the sanitizers.
 constexpr int kImageWidth = 64, kImageHeight = 48;

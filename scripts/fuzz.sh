@@ -37,7 +37,7 @@ for t in "${targets[@]}"; do
   [ -d "fuzz/corpus/$t" ] || { echo "[fuzz] no target '$t' (fuzz/corpus/$t)" >&2; exit 2; }
   corpus="$FUZZ_DIR/corpus/$t"
   artifacts="$FUZZ_DIR/artifacts/$t/"
-  rm -rf "$corpus"
+  rm -rf "$corpus" "$artifacts"  # what is left there is this run's
   mkdir -p "$corpus" "$artifacts"
   cp fuzz/corpus/"$t"/* "$corpus"/
   # One process, bounded: -max_total_time for the run, -timeout for one input (a hang is a
