@@ -110,6 +110,8 @@ foreach(case_message
     "width_height_wrap_to_zero_ascii|WIDTH x HEIGHT = 65536 x 65536 = 4294967296, but POINTS is 0"
     "width_height_wrap_to_points|WIDTH x HEIGHT = 65537 x 65536"
     "compressed_sizes_zero|corrupt compressed data"
+    "header_line_after_data|the data begin with a line PCL reads as header line COUNT"
+    "header_blank_line|header line 1 holds only blanks"
     "oversize_binary|the file holds 1024"
     "oversize_ascii|cannot fit in 1020 bytes"
     "ascii_junk|'xx' is not a number")
@@ -130,6 +132,7 @@ foreach(case_message
     "image_pixels_huge|'image_width': image_width x image_height = 4294967296 pixels"
     "steps_huge|'pattern_steps': phase shifting needs 3 to 64 steps"
     "reference_plane_far|'reference_plane': lies 1e\\+30 mm from the camera"
+    "matrix_claims_gigabytes|'M2': rows x cols = 3 x 1000000000 does not match"
     "reference_plane_behind|'reference_plane': lies behind the cameras")
   string(REPLACE "|" ";" cm "${case_message}")
   list(GET cm 0 case)

@@ -56,6 +56,16 @@ inline std::vector<HostileInput> hostilePCDs() {
        "WIDTH x HEIGHT"},
       {"compressed_sizes_zero", xyz + dims("4", "1", "4") + "DATA binary_compressed\n" + std::string(8 + 48, '\0'),
        "compressed"},
+      // Found by fuzz/fuzz_pcd: PCL's reader reads on after DATA, takes a line that starts with a
+      // header keyword as one, and then reads past its buffer (SIGSEGV); it ends its header at a
+      // line of blanks and reads a cloud of nothing (SIGSEGV).
+      {"header_line_after_data", xyz + dims("4", "1", "4") + "DATA binary\nCOUNT 1 1 50000000\n" + std::string(48, '\0'),
+       "the data begin with a line PCL reads as header line COUNT"},
+      {"header_blank_line", " \n" + xyz + dims("4", "1", "4") + "DATA binary\n" + std::string(48, '\0'),
+       "header line 1 holds only blanks"},
+      {"header_line_after_data_comment",
+       xyz + dims("1", "1", "1") + "DATA binary\n\n# a comment\n \tFIELDSx y\n" + std::string(12, '\0'),
+       "the data begin with a line PCL reads as header line FIELDS"},
       // Compressed sizes that cannot be true.
       {"compressed_beyond_the_file", xyz + dims("4", "1", "4") + "DATA binary_compressed\n" + le32(1000) + le32(48) + noise,
        "compressed bytes claimed"},
@@ -215,6 +225,16 @@ inline std::vector<HostileRig> hostileRigs() {
        "image_width",
        "pixels"},
       {"offset_huge", {{"pattern_offset", "pattern_offset: 1e300"}}, "pattern_offset", "within"},
+      // Found by fuzz/fuzz_rig_file: OpenCV allocates rows x cols before it counts the data.
+      {"matrix_claims_gigabytes",
+       {{"M2", "M2: !!opencv-matrix\n   rows: 3\n   cols: 1000000000\n   dt: d\n"
+               "   data: [ 800., 0., 319.5, 0., 800., 239.5, 0., 0., 1. ]"}},
+       "M2",
+       "rows x cols = 3 x 1000000000 does not match the 9 values"},
+      {"matrix_cols_missing",
+       {{"M2", "M2: !!opencv-matrix\n   rows: 3\n   dt: d\n   data: [ 800., 0., 319.5, 0., 800., 239.5, 0., 0., 1. ]"}},
+       "M2",
+       "integer rows and cols"},
       {"steps_huge",
        {{"pattern_type", "pattern_type: sinusoid"}, {"pattern_steps", "pattern_steps: 1000000"}},
        "pattern_steps",

@@ -171,6 +171,33 @@ TEST(RigFile, UnreadableFiles) {
   std::ofstream(dir.file("bad.yml")) << "%YAML:1.0\n---\n[[[ not yaml";
   EXPECT_THROW(StereoMoireRig::load(dir.file("bad.yml")), Error);
   EXPECT_THROW(makeSeedRig().save("/nonexistent/dir/rig.yml"), IoError);
+  // OpenCV's YAML parser throws std::length_error on this (found by fuzz/fuzz_rig_file).
+  const std::string length_error = "%YAML:1.\n o:3\n :";
+  std::ofstream(dir.file("length_error.yml")) << length_error;
+  EXPECT_THROW(StereoMoireRig::load(dir.file("length_error.yml")), IoError);
+  EXPECT_THROW(StereoMoireRig::loadFromString(length_error), IoError);
+}
+
+TEST(RigFile, LoadFromStringReadsWhatLoadReads) {
+  TempDir dir;
+  std::ofstream(dir.file("rig.yml")) << kRig;
+  const StereoMoireRig a = StereoMoireRig::load(dir.file("rig.yml"));
+  const StereoMoireRig b = StereoMoireRig::loadFromString(kRig);
+  EXPECT_EQ(b.left().imageSize(), a.left().imageSize());
+  EXPECT_EQ(b.right().K(), a.right().K());
+  EXPECT_EQ(b.T(), a.T());
+  ASSERT_EQ(b.lightPlanes().size(), a.lightPlanes().size());
+  EXPECT_EQ(b.lightPlanes().back().coefficients, a.lightPlanes().back().coefficients);
+  EXPECT_EQ(b.referencePlane(), a.referencePlane());
+  // The same checks, the same errors.
+  try {
+    StereoMoireRig::loadFromString(withLine(kRig, "pattern_duty", "pattern_duty: 1.5"));
+    FAIL() << "expected a RigError";
+  } catch (const RigError& e) {
+    EXPECT_EQ(e.key(), "pattern_duty");
+  }
+  EXPECT_THROW(StereoMoireRig::loadFromString(""), IoError);
+  EXPECT_THROW(StereoMoireRig::loadFromString("%YAML:1.0\n---\n[[[ not yaml"), IoError);
 }
 
 // ---------------------------------------------------------------------------------------------

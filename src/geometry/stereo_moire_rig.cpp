@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <limits>
 #include <sstream>
 
@@ -36,6 +37,18 @@ cv::Mat readMatrix(const cv::FileNode& node, const std::string& key) {
     }
     m = cv::Mat(v, true).reshape(1, 1);
   } else {
+    // OpenCV allocates rows x cols before it counts the data: "rows: 1000000000" under three
+    // values asked for gigabytes (found by fuzz/fuzz_rig_file). So the claim is checked first.
+    if (!node.isMap()) throw RigError(key, "expected an opencv-matrix");
+    const cv::FileNode rows = node["rows"], cols = node["cols"], dt = node["dt"], data = node["data"];
+    if (!rows.isInt() || !cols.isInt() || !dt.isString() || !(data.isSeq() || data.empty()))
+      throw RigError(key, "expected an opencv-matrix (integer rows and cols, dt, a list of data)");
+    const long long r = static_cast<int>(rows), c = static_cast<int>(cols);
+    const std::string type = static_cast<std::string>(dt);
+    const long long channels = std::max(1, std::atoi(type.c_str()));  // "3d": 3 channels, "d": 1
+    if (r < 1 || c < 1 || r * c * channels != static_cast<long long>(data.size()))
+      throw RigError(key, "rows x cols = " + std::to_string(r) + " x " + std::to_string(c) + " does not match the " +
+                              std::to_string(data.size()) + " values of its data");
     try {
       node >> m;
     } catch (const cv::Exception&) {
@@ -378,13 +391,10 @@ void StereoMoireRig::validate() const {
   }
 }
 
-StereoMoireRig StereoMoireRig::load(const std::string& path) {
-  cv::FileStorage fs;
-  try {
-    if (!fs.open(path, cv::FileStorage::READ)) throw IoError("cannot open rig file '" + path + "'");
-  } catch (const cv::Exception& e) {
-    throw IoError("cannot parse rig file '" + path + "': " + e.msg);
-  }
+namespace {
+
+// The rig in an open FileStorage, every number checked before anything is built from it.
+StereoMoireRig readRig(const cv::FileStorage& fs) {
   StereoMoireRig rig;
   const cv::FileNode units = fs["units"];
   if (!units.empty()) {
@@ -466,6 +476,43 @@ StereoMoireRig StereoMoireRig::load(const std::string& path) {
   }
   rig.validate();
   return rig;
+}
+
+}  // namespace
+
+namespace {
+
+// Opens `fs` with `open` and reads the rig, `what` naming the source in the messages. OpenCV's
+// parser throws more than cv::Exception: "%YAML:1.\n o:3\n :" makes FileStorage::open throw
+// std::length_error (found by fuzz/fuzz_rig_file). Whatever is not the library's own error
+// becomes an IoError, as the reader promises.
+template <typename Open>
+StereoMoireRig parseRig(const std::string& what, Open open) {
+  cv::FileStorage fs;
+  try {
+    if (!open(fs)) throw IoError("cannot open " + what);
+    return readRig(fs);
+  } catch (const Error&) {
+    throw;
+  } catch (const cv::Exception& e) {
+    throw IoError("cannot parse " + what + ": " + e.msg);
+  } catch (const std::exception& e) {
+    throw IoError("cannot parse " + what + ": " + e.what());
+  }
+}
+
+}  // namespace
+
+StereoMoireRig StereoMoireRig::load(const std::string& path) {
+  return parseRig("rig file '" + path + "'", [&](cv::FileStorage& fs) { return fs.open(path, cv::FileStorage::READ); });
+}
+
+StereoMoireRig StereoMoireRig::loadFromString(const std::string& text) {
+  // Said plainly, rather than what FileStorage makes of an empty string.
+  if (text.empty()) throw IoError("cannot parse rig text: it is empty");
+  return parseRig("rig text", [&](cv::FileStorage& fs) {
+    return fs.open(text, cv::FileStorage::READ | cv::FileStorage::MEMORY);
+  });
 }
 
 void StereoMoireRig::save(const std::string& path) const {

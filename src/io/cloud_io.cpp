@@ -14,6 +14,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -153,6 +154,33 @@ bool finiteNumber(const std::string& s) {
   return r.ec == std::errc() && r.ptr == s.data() + s.size() && std::isfinite(v);
 }
 
+// PCL's reader does not stop at DATA: it skips empty lines and comments and reads on any line
+// that starts, once trimmed, with a header keyword (a prefix compare: "FIELDSx" is FIELDS), which
+// replaces the fields, sizes or data offset it read before while its buffer keeps the size of the
+// first header. It then read past that buffer (SIGSEGV; found by fuzz/fuzz_pcd). The data must not
+// begin so. (A line of blanks or anything else ends its header.)
+template <typename Fail>
+void checkNoHeaderAfterData(std::istream& f, const Fail& fail) {
+  static const char* const keywords[] = {"VERSION", "FIELDS", "COLUMNS", "SIZE",   "TYPE", "COUNT",
+                                         "WIDTH",   "HEIGHT", "VIEWPOINT", "POINTS", "DATA"};
+  for (int c; (c = f.get()) != EOF;) {
+    if (c == '\n') continue;  // an empty line
+    while (c != EOF && c != '\n' && std::isspace(c)) c = f.get();
+    if (c == EOF || c == '\n') return;  // a line of blanks
+    if (c == '#') {
+      f.ignore(std::numeric_limits<std::streamsize>::max(), '\n');
+      continue;
+    }
+    char start[10] = {static_cast<char>(c)};
+    f.read(start + 1, 8);
+    const std::string_view line(start, 1 + static_cast<std::size_t>(f.gcount()));
+    for (const char* k : keywords)
+      if (line.substr(0, std::strlen(k)) == k)
+        throw fail(std::string("the data begin with a line PCL reads as header line ") + k + " (after DATA)");
+    return;
+  }
+}
+
 PCDHeader readPCDHeader(const std::string& path, std::istream& f) {
   auto fail = [&](const std::string& why) { return IoError("cannot read cloud '" + path + "': " + why); };
   // The keys in the order the PCD format prescribes; COUNT and VIEWPOINT may be left out.
@@ -165,6 +193,10 @@ PCDHeader readPCDHeader(const std::string& path, std::istream& f) {
   // The header is a few hundred bytes; a "line" of more than 4 KiB is binary junk.
   for (int n = 0; n < 64 && std::getline(f, line) && line.size() < 4096; ++n) {
     const std::vector<std::string> t = tokens(line);
+    // PCL skips an empty line but ends its header at a line of blanks, then reads a cloud of
+    // nothing (SIGSEGV, found by fuzz/fuzz_pcd).
+    if (t.empty() && !line.empty())
+      throw fail("header line " + std::to_string(n + 1) + " holds only blanks (PCL's reader ends the header there)");
     if (t.empty() || t[0][0] == '#') continue;
     const std::string key = t[0] == "COLUMNS" ? "FIELDS" : t[0];  // COLUMNS: PCD 0.5
     const auto at = std::find(order.begin(), order.end(), key);
@@ -237,6 +269,9 @@ PCDHeader readPCDHeader(const std::string& path, std::istream& f) {
           throw fail("header line " + required + " is missing");
       const auto pos = f.tellg();
       h.data_offset = pos < 0 ? std::numeric_limits<std::uint64_t>::max() : static_cast<std::uint64_t>(pos);
+      checkNoHeaderAfterData(f, fail);
+      f.clear();
+      f.seekg(pos);
       for (const auto& fi : h.fields) h.point_step += fi.size * fi.count;
       if (h.point_step > kMaxPointBytes)
         throw fail("one point takes " + std::to_string(h.point_step) + " bytes, more than " +
