@@ -82,6 +82,12 @@ set(MOIRE_PCL_SOURCES
   src/io/stereo_moire_file_grabber.cpp
   src/filters/filters.cpp
 )
+# The phase decoder's row loops vectorize only when sqrt need not set errno and float compares
+# may be turned into selects (no FP exceptions are ever read here); not -ffast-math: NaN and
+# rounding stay IEEE.
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  set_source_files_properties(src/fringe/phase_shift_decoder.cpp PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")
+endif()
 add_library(moire_pcl ${MOIRE_PCL_SOURCES})
 add_library(moire_pcl::moire_pcl ALIAS moire_pcl)
 set_target_properties(moire_pcl PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR})

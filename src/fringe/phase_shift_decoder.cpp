@@ -30,7 +30,7 @@ constexpr int kMaxImages = 64;  // rig_limits::kMaxSteps
 inline float fastAtan2(float y, float x) {
   const float ax = std::abs(x), ay = std::abs(y);
   const float mx = std::max(ax, ay), mn = std::min(ax, ay);
-  const float a = mx > 0 ? mn / mx : 0.0f;
+  const float a = mn / std::max(mx, 1e-30f);
   const float s = a * a;
   float r = ((((-0.0117212f * s + 0.05265332f) * s - 0.11643287f) * s + 0.19354346f) * s - 0.33262347f) * s + 0.99997726f;
   r *= a;
@@ -39,33 +39,32 @@ inline float fastAtan2(float y, float x) {
   return y < 0 ? -r : r;
 }
 // One row: the sums over the steps, image by image (contiguous, vectorizable), accumulated in
-// the output rows themselves, then turned into phase, modulation, average and residual.
+// the output rows themselves (phase holds S, mod C, avg the sum, res2 the sum of squares), then
+// turned into phase, modulation, average and residual in place.
 template <typename T>
 void sumsOfRow(const T* const* in, int n, int cols, const float* cs, const float* sn, float scale,
-               float sat, float* phase, float* mod, float* avg, float* res2, std::uint8_t* saturated) {
-  float* S = phase;
-  float* C = mod;
-  float* sum = avg;
-  float* sum2 = res2;
-  for (int x = 0; x < cols; ++x) S[x] = C[x] = sum[x] = sum2[x] = 0.0f, saturated[x] = 0;
+               float sat, float* __restrict phase, float* __restrict mod, float* __restrict avg,
+               float* __restrict res2, std::uint8_t* __restrict saturated) {
+  for (int x = 0; x < cols; ++x) phase[x] = mod[x] = avg[x] = res2[x] = 0.0f, saturated[x] = 0;
   for (int k = 0; k < n; ++k) {
-    const T* p = in[k];
+    const T* __restrict p = in[k];
     const float c = cs[k], s = sn[k];
     for (int x = 0; x < cols; ++x) {
       const float I = p[x] * scale;
-      S[x] += I * s;
-      C[x] += I * c;
-      sum[x] += I;
-      sum2[x] += I * I;
+      phase[x] += I * s;
+      mod[x] += I * c;
+      avg[x] += I;
+      res2[x] += I * I;
       saturated[x] |= static_cast<std::uint8_t>(I >= sat);
     }
   }
   const float inv_n = 1.0f / n, b_scale = 4.0f / (float(n) * n);
   for (int x = 0; x < cols; ++x) {
-    const float A = sum[x] * inv_n, B2 = b_scale * (S[x] * S[x] + C[x] * C[x]);
+    const float S = phase[x], C = mod[x];
+    const float A = avg[x] * inv_n, B2 = b_scale * (S * S + C * C);
     // The fit's residual sum of squares: sum (I_k - A)^2 minus the sinusoid's share, N B^2 / 2.
-    res2[x] = std::max(0.0f, sum2[x] - n * A * A - 0.5f * n * B2);
-    phase[x] = fastAtan2(S[x], C[x]);
+    res2[x] = std::max(0.0f, res2[x] - n * A * A - 0.5f * n * B2);
+    phase[x] = fastAtan2(S, C);
     mod[x] = std::sqrt(B2);
     avg[x] = A;
   }
