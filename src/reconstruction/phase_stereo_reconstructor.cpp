@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
 #include <limits>
 #include <sstream>
@@ -205,12 +206,12 @@ void PhaseStereoReconstructor::computeLinks(Workspace& ws) const {
   }
   // Vertical links: the same tests down the columns (the fringes run vertically, so the phase
   // barely changes down a column of a smooth surface).
-  const size_t step = L.phase.step1();
+  const std::ptrdiff_t step = static_cast<std::ptrdiff_t>(L.phase.step1());  // signed: x - step below
   for (int y = 0; y + 1 < rows; ++y) {
     const float* ph = L.phase.ptr<float>(y);
     const float* mo = L.modulation.ptr<float>(y);
     const std::uint8_t* m = L.mask.ptr<std::uint8_t>(y);
-    const size_t mstep = L.mask.step1();
+    const std::ptrdiff_t mstep = static_cast<std::ptrdiff_t>(L.mask.step1());
     std::uint8_t* lk = ws.link_.ptr<std::uint8_t>(y);
     for (int x = 0; x < cols; ++x) {
       if (!m[x] || !m[x + mstep]) continue;
