@@ -83,6 +83,29 @@ TEST(MappingExample, OccupiedWhereObjectsAreFreeWhereNot) {
 }
 #endif
 
+namespace {
+
+// cloud_000000.pcd ... of two moire_grab output folders: the same points and stamps, each cloud
+// with more than `min_finite` points.
+void expectSameClouds(const std::string& a, const std::string& b, int frames, std::size_t min_finite) {
+  for (int k = 0; k < frames; ++k) {
+    const std::string name = "cloud_00000" + std::to_string(k) + ".pcd";
+    const auto x = loadPCD<pcl::PointXYZI>((fs::path(a) / name).string());
+    const auto y = loadPCD<pcl::PointXYZI>((fs::path(b) / name).string());
+    ASSERT_EQ(x->size(), y->size()) << name;
+    std::size_t finite = 0;
+    for (std::size_t i = 0; i < x->size(); ++i)
+      if (std::isfinite((*x)[i].z)) {
+        ++finite;
+        EXPECT_EQ((*x)[i].z, (*y)[i].z);
+      }
+    EXPECT_GT(finite, min_finite) << name;
+    EXPECT_EQ(x->header.stamp, y->header.stamp) << name;
+  }
+}
+
+}  // namespace
+
 TEST(MoireGrab, RecordsADatasetAndReplaysItToTheSameClouds) {
   TempDir d;
   const CmdResult a = run("moire_grab --simulate paper-env1 --frames 3 --record " + d.file("ds") + " --out-dir " +
@@ -93,19 +116,7 @@ TEST(MoireGrab, RecordsADatasetAndReplaysItToTheSameClouds) {
   EXPECT_EQ(ImageSequenceSource(d.file("ds")).size(), 3u);
   const CmdResult b = run("moire_grab --dataset " + d.file("ds") + " --out-dir " + d.file("replay"));
   ASSERT_EQ(b.code, 0) << b.output;
-  for (const char* name : {"cloud_000000.pcd", "cloud_000001.pcd", "cloud_000002.pcd"}) {
-    const auto x = loadPCD<pcl::PointXYZI>((fs::path(d.file("live")) / name).string());
-    const auto y = loadPCD<pcl::PointXYZI>((fs::path(d.file("replay")) / name).string());
-    ASSERT_EQ(x->size(), y->size());
-    std::size_t finite = 0;
-    for (std::size_t i = 0; i < x->size(); ++i)
-      if (std::isfinite((*x)[i].z)) {
-        ++finite;
-        EXPECT_EQ((*x)[i].z, (*y)[i].z);
-      }
-    EXPECT_GT(finite, 4000u);
-    EXPECT_EQ(x->header.stamp, y->header.stamp);
-  }
+  expectSameClouds(d.file("live"), d.file("replay"), 3, 4000);
 }
 
 // Phase-shift frames through the grabber: the virtual rig's N images a frame are recorded as a
@@ -119,18 +130,7 @@ TEST(MoireGrab, PhaseShiftFramesAreRecordedAndReplayed) {
   EXPECT_TRUE(fs::exists(d.file("ds/frame_000001_right_2.png")));
   const CmdResult b = run("moire_grab --dataset " + d.file("ds") + range + " --out-dir " + d.file("replay"));
   ASSERT_EQ(b.code, 0) << b.output;
-  for (const char* name : {"cloud_000000.pcd", "cloud_000001.pcd"}) {
-    const auto x = loadPCD<pcl::PointXYZI>((fs::path(d.file("live")) / name).string());
-    const auto y = loadPCD<pcl::PointXYZI>((fs::path(d.file("replay")) / name).string());
-    ASSERT_EQ(x->size(), y->size());
-    std::size_t finite = 0;
-    for (std::size_t i = 0; i < x->size(); ++i)
-      if (std::isfinite((*x)[i].z)) {
-        ++finite;
-        EXPECT_EQ((*x)[i].z, (*y)[i].z);
-      }
-    EXPECT_GT(finite, 200000u);  // dense: a point per lit pixel
-  }
+  expectSameClouds(d.file("live"), d.file("replay"), 2, 200000);  // dense: a point per lit pixel
 }
 
 TEST(MoireGrab, BadSourcesGiveClearErrors) {

@@ -135,20 +135,27 @@ DenseScene boxAndSphere(int steps, double fringe_mm = 20) {
   return d;
 }
 
-struct DenseResult {
+// One frame of a dense scene reconstructed and judged: what the tests look at afterwards.
+struct DenseRun {
+  std::unique_ptr<VirtualRig> vr;
+  std::unique_ptr<PhaseStereoReconstructor> rec;
+  std::unique_ptr<StereoReconstructor::Workspace> ws;
   DenseReport report;
-  std::size_t matched = 0;
+  const PhaseStereoReconstructor::Workspace& phase() const {
+    return dynamic_cast<const PhaseStereoReconstructor::Workspace&>(*ws);
+  }
 };
-DenseResult runDense(const DenseScene& d, PhaseStereoReconstructor::Params p = {}) {
-  VirtualRig vr(d.rig, d.scene, d.imaging);
+DenseRun runDense(const DenseScene& d, PhaseStereoReconstructor::Params p = {}) {
+  DenseRun r;
+  r.vr = std::make_unique<VirtualRig>(d.rig, d.scene, d.imaging);
   p.min_depth_mm = 350;
   p.max_depth_mm = 900;
-  PhaseStereoReconstructor rec(d.rig, p);
-  auto ws = rec.createWorkspace();
-  rec.compute(vr.render(0), *ws);
-  const auto& pw = dynamic_cast<const PhaseStereoReconstructor::Workspace&>(*ws);
-  GroundTruthEvaluator ev(vr, rec.rectification());
-  return {ev.evaluateDense(ws->matches(), pw.leftPhase().mask, pw.rightPhase().mask), ws->stats().matched};
+  r.rec = std::make_unique<PhaseStereoReconstructor>(d.rig, p);
+  r.ws = r.rec->createWorkspace();
+  r.rec->compute(r.vr->render(0), *r.ws);
+  const GroundTruthEvaluator ev(*r.vr, r.rec->rectification());
+  r.report = ev.evaluateDense(r.ws->matches(), r.phase().leftPhase().mask, r.phase().rightPhase().mask);
+  return r;
 }
 
 }  // namespace
@@ -157,7 +164,7 @@ DenseResult runDense(const DenseScene& d, PhaseStereoReconstructor::Params p = {
 // (<= 1 % within 3 px of depth edges), >= 97 % of the pixels both cameras see lit and well
 // modulated reconstructed.
 TEST(PhaseStereo, BoxAndSphereFourSteps) {
-  const DenseResult r = runDense(boxAndSphere(4));
+  const DenseRun r = runDense(boxAndSphere(4));
   const DenseReport& d = r.report;
   EXPECT_GT(d.points, 200000u);
   EXPECT_LE(d.rms_mm, 0.2);
@@ -168,7 +175,7 @@ TEST(PhaseStereo, BoxAndSphereFourSteps) {
 
 // Three steps (no residual to measure the noise from: the decoder's default is used).
 TEST(PhaseStereo, BoxAndSphereThreeSteps) {
-  const DenseResult r = runDense(boxAndSphere(3));
+  const DenseRun r = runDense(boxAndSphere(3));
   const DenseReport& d = r.report;
   EXPECT_LE(d.rms_mm, 0.25);
   EXPECT_LE(d.wrongOrderRatio(), 0.0005) << d.wrong_order << " of " << d.points;
@@ -204,16 +211,10 @@ TEST(PhaseStereo, IsolatedObjectsGetTheirOrdersWhereSpatialUnwrappingCannot) {
   d.scene.add("near box", std::make_shared<BoxShape>(Eigen::Vector3d(-70, 0, 420), Eigen::Vector3d(90, 120, 40)), 0.7);
   d.scene.add("far sphere", std::make_shared<SphereShape>(Eigen::Vector3d(120, 0, 640), 70), 0.7);
   d.imaging.read_noise_gl = 2;
-  VirtualRig vr(d.rig, d.scene, d.imaging);
-  PhaseStereoReconstructor::Params p;
-  p.min_depth_mm = 350;
-  p.max_depth_mm = 900;
-  PhaseStereoReconstructor rec(d.rig, p);
-  auto ws = rec.createWorkspace();
-  rec.compute(vr.render(0), *ws);
-  const auto& pw = dynamic_cast<const PhaseStereoReconstructor::Workspace&>(*ws);
-  GroundTruthEvaluator ev(vr, rec.rectification());
-  const DenseReport r = ev.evaluateDense(ws->matches(), pw.leftPhase().mask, pw.rightPhase().mask);
+  const DenseRun run = runDense(d);
+  const DenseReport& r = run.report;
+  const VirtualRig& vr = *run.vr;
+  const auto& pw = run.phase();
   // No whole-object order shift: a few pixels at the sphere's terminator (grazing light, the
   // fringes compressed below the camera's resolution) at most.
   EXPECT_LE(r.wrongOrderRatio(), 0.001) << r.wrong_order << " of " << r.points;
@@ -242,7 +243,7 @@ TEST(PhaseStereo, IsolatedObjectsGetTheirOrdersWhereSpatialUnwrappingCannot) {
       << "spatial unwrapping got the orders between the objects right by chance";
   // Stereo: the points at those pixels lie on the objects.
   pcl::PointCloud<pcl::PointXYZ> cloud;
-  rec.toCloud(*ws, cloud);
+  run.rec->toCloud(*run.ws, cloud);
   for (const cv::Point& q : {pa, pb}) {
     const pcl::PointXYZ& pt = cloud.at(q.x, q.y);
     ASSERT_TRUE(std::isfinite(pt.z));
