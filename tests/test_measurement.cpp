@@ -431,6 +431,34 @@ TEST(WidthMeasurement, StripeSampledBoxHasTheSamplingBounds) {
   EXPECT_NEAR(rf.width->sampling_interval_m, s, 1e-5);
 }
 
+// A dense cloud (a point per pixel, as phase shifting gives: 0.625 mm apart at z 0.5, closer than
+// merge_m): the same box face, 80 mm wide, before the plane. Merging chained from neighbour to
+// neighbour made whole rows one sample (no width); runs are measured from their first position.
+TEST(WidthMeasurement, DenseCloudHasTheWidthOfItsFace) {
+  const double f = 800, cx = 319.5, cy = 239.5, W = 0.080, x0 = -0.04;
+  Cloud::Ptr c(new Cloud(640, 480, pcl::PointXYZ(kNaNf, kNaNf, kNaNf)));
+  c->is_dense = false;
+  const long u0 = std::lround(f * x0 / 0.5 + cx), u1 = std::lround(f * (x0 + W) / 0.5 + cx);
+  for (int v = 40; v < 440; ++v)
+    for (int u = 0; u < 640; ++u) {
+      const bool face = u >= u0 && u <= u1;
+      const double z = face ? 0.5 : 0.55;
+      c->at(u, v) = pt(Eigen::Vector3d((u - cx) * z / f, (v - cy) * z / f, z));
+    }
+  ShapeMeasurementParams p;
+  p.width = true;
+  ShapeMeasurement<pcl::PointXYZ> m(p);
+  m.setInputCloud(c);
+  const ShapeReport r = m.compute();
+  ASSERT_TRUE(r.width && r.width->success) << r.width->reason;
+  const double pitch = 0.5 / f;  // 0.625 mm
+  // Runs of two pixels (within 1 mm of their first) are one sample: the span loses at most a
+  // pixel at either end, the interval is two pixels.
+  EXPECT_NEAR(r.width->width_m, (u1 - u0) * pitch, 2 * pitch);
+  EXPECT_NEAR(r.width->sampling_interval_m, 2 * pitch, 1e-5);
+  EXPECT_NEAR(r.width->width_estimate_m, W, 2 * pitch);
+}
+
 TEST(ShapeReport, TextAndJsonAreInMillimetres) {
   const Cloud::Ptr c = planeAndFace(0.2e-3, 0.0, 6);
   ShapeMeasurementParams p;

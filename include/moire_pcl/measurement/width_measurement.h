@@ -54,7 +54,7 @@ struct WidthMeasurementParams {
   Eigen::Vector3f slice_axis = Eigen::Vector3f::UnitY();
   double slice_m = 2e-3;
   bool slice_by_row = true;  ///< organized clouds: one slice per image row
-  double merge_m = 1e-3;     ///< positions closer than this are one sample (one stripe edge)
+  double merge_m = 1e-3;     ///< positions within this of a run's first are one sample (one stripe edge)
   /// In a slice, samples farther than this many sampling intervals from their neighbours start a
   /// new group, and only the group with the most samples is measured (a stray edge far from the
   /// object must not stretch its width); 0 keeps every sample.

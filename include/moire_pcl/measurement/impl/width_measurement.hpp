@@ -64,23 +64,25 @@ WidthResult WidthMeasurement<PointT>::compute() const {
                             : static_cast<long>(std::floor(static_cast<double>(x.dot(s)) / p.slice_m));
     slices[key].push_back(static_cast<double>(x.dot(d)));
   }
-  // Distinct samples per slice: runs of positions closer than merge_m are one stripe edge.
+  // Distinct samples per slice: positions within merge_m of a run's first are one stripe edge.
+  // Measured from the run's first, not chained from neighbour to neighbour: a dense cloud (a
+  // point per pixel, closer than merge_m) would otherwise chain whole stretches into one sample.
   std::vector<std::vector<double>> samples;
   samples.reserve(slices.size());
   for (auto& [key, pos] : slices) {
     std::sort(pos.begin(), pos.end());
     std::vector<double> sm;
-    double run_sum = pos.front();
+    double run_sum = pos.front(), run_first = pos.front();
     int run_n = 1;
     for (std::size_t k = 1; k <= pos.size(); ++k) {
-      if (k < pos.size() && pos[k] - pos[k - 1] <= p.merge_m) {
+      if (k < pos.size() && pos[k] - run_first <= p.merge_m) {
         run_sum += pos[k];
         ++run_n;
         continue;
       }
       sm.push_back(run_sum / run_n);
       if (k < pos.size()) {
-        run_sum = pos[k];
+        run_sum = run_first = pos[k];
         run_n = 1;
       }
     }
