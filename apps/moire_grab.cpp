@@ -33,7 +33,7 @@ struct Options {
   bool mapping_demo = false, quiet = false;
   long long frames = 0;  // signed: see option_checks.h
   double fps = 0;
-  double min_depth = 150, max_depth = 3000;
+  double min_depth = 150, max_depth = 3000, gamma = 0;
   std::string pattern = "stripes";
   PaperSceneParams scene;
 };
@@ -81,6 +81,7 @@ int run(const Options& o) {
   StereoMoireGrabber::Params gp;
   gp.reconstruction.min_depth_mm = o.min_depth;
   gp.reconstruction.max_depth_mm = o.max_depth;
+  gp.reconstruction.phase.decoder.gamma = o.gamma;
   gp.drop = StereoMoireGrabber::Params::Drop::Never;  // a recording run keeps every frame
   StereoMoireGrabber grabber(source, gp);
   std::mutex m;
@@ -165,6 +166,8 @@ int main(int argc, char** argv) {
       ("pattern", po::value(&o.pattern)->default_value(o.pattern), "--simulate: stripes | sinusoid (phase shifting, --steps images a frame)")
       ("steps", po::value(&o.scene.rig.steps)->default_value(o.scene.rig.steps)->notifier(moire_cli::atLeast<int>("steps", 3)), "--simulate: phase steps N")
       ("fringe-width", po::value(&o.scene.rig.fringe_width_mm)->default_value(o.scene.rig.fringe_width_mm)->notifier(moire_cli::atLeast("fringe-width", 1.0)), "--simulate: fringe period on the reference plane, mm")
+      ("gamma", po::value(&o.gamma)->default_value(o.gamma), "phase shifting: projector gamma to correct (0 = measure it, needs 4+ steps; 1 = linear)")
+      ("projector-gamma", po::value(&o.scene.imaging.projector_gamma)->default_value(o.scene.imaging.projector_gamma), "--simulate: projector response gamma, 1-5 (sinusoid patterns)")
       ("min-depth", po::value(&o.min_depth)->default_value(o.min_depth), "working range, mm")
       ("max-depth", po::value(&o.max_depth)->default_value(o.max_depth), "working range, mm")
       ("noise", po::value(&o.scene.imaging.read_noise_gl)->default_value(o.scene.imaging.read_noise_gl)->notifier(moire_cli::atLeast("noise", 0.0)), "simulated read noise, grey levels")

@@ -32,7 +32,7 @@ struct Options {
   std::string white, black;  // "L.png,R.png"
   std::string pattern = "stripes";
   bool ascii = false, unorganized = false, quiet = false;
-  double min_depth = 150, max_depth = 3000, gate_sigmas = 4.0;
+  double min_depth = 150, max_depth = 3000, gate_sigmas = 4.0, gamma = 0;
   long long seed = 1;  // signed: see option_checks.h
   PaperSceneParams scene;
 };
@@ -150,6 +150,7 @@ int run(Options o) {
     p.stereo_moire.depth = depthModeFromString(o.depth);
     p.stereo_moire.gate_sigmas = o.gate_sigmas;
     p.phase.depth = p.stereo_moire.depth;
+    p.phase.decoder.gamma = o.gamma;
     const auto rec = StereoReconstructor::create(rig, p);
     const auto ws = rec->createWorkspace();
     if (o.point_type == "xyzi") rec->reconstruct(frame, cloud_i, *ws);
@@ -233,6 +234,7 @@ int main(int argc, char** argv) {
       ("min-depth", po::value(&o.min_depth)->default_value(o.min_depth), "working range, mm")
       ("max-depth", po::value(&o.max_depth)->default_value(o.max_depth), "working range, mm")
       ("gate-sigmas", po::value(&o.gate_sigmas)->default_value(o.gate_sigmas), "match gate in sigmas of the edge uncertainty")
+      ("gamma", po::value(&o.gamma)->default_value(o.gamma), "phase shifting: projector gamma to correct (0 = measure it, needs 4+ steps; 1 = linear)")
       ("quiet,q", po::bool_switch(&o.quiet), "print nothing but errors");
   po::options_description simo("Virtual rig (--simulate)");
   auto& s = o.scene;
@@ -247,6 +249,7 @@ int main(int argc, char** argv) {
       ("shot-noise", po::value(&s.imaging.electrons_per_gl)->default_value(s.imaging.electrons_per_gl), "photo-electrons per grey level (0 = no shot noise)")
       ("ambient", po::value(&s.imaging.ambient_level_gl)->default_value(s.imaging.ambient_level_gl), "ambient light, grey levels on white")
       ("projector-level", po::value(&s.imaging.projector_level_gl)->default_value(s.imaging.projector_level_gl), "projector light, grey levels on white")
+      ("projector-gamma", po::value(&s.imaging.projector_gamma)->default_value(s.imaging.projector_gamma), "projector response gamma, 1-5 (sinusoid patterns)")
       ("blur", po::value(&s.imaging.camera_blur_px)->default_value(s.imaging.camera_blur_px), "camera lens blur sigma, px")
       ("supersampling", po::value(&s.imaging.supersampling)->default_value(s.imaging.supersampling), "rays per pixel side")
       ("bit-depth", po::value(&s.imaging.bit_depth)->default_value(s.imaging.bit_depth), "8 | 16")

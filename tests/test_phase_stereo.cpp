@@ -114,6 +114,82 @@ TEST(PhaseShiftDecoder, MasksShadowsAndSaturationAndRefusesBadInput) {
 
 namespace {
 
+// 16-bit images of a projector with response gamma: I_k = 20 + 150 ((1 + cos(phi - 2 pi k / N)) / 2)^gamma,
+// the same phase ramp as synthetic().
+std::vector<cv::Mat> syntheticGamma(int n, double gamma, double noise, cv::Mat& truth) {
+  const int w = 160, h = 120;
+  truth.create(h, w, CV_64F);
+  cv::RNG rng(11);
+  std::vector<cv::Mat> out(n);
+  for (int k = 0; k < n; ++k) out[k].create(h, w, CV_16U);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const double phi = 0.37 * x + 0.5 * std::sin(0.05 * y) - 3.0;
+      truth.at<double>(y, x) = std::remainder(phi, 2 * M_PI);
+      for (int k = 0; k < n; ++k) {
+        const double I = 20 + 150 * std::pow(0.5 + 0.5 * std::cos(phi - 2 * M_PI * k / n), gamma) +
+                         (noise > 0 ? rng.gaussian(noise) : 0.0);
+        out[k].at<std::uint16_t>(y, x) = static_cast<std::uint16_t>(std::clamp(std::round(I * 257), 0.0, 65535.0));
+      }
+    }
+  return out;
+}
+
+double modulationSpread(const WrappedPhase& p) {
+  cv::Scalar mean, sd;
+  cv::meanStdDev(p.modulation, mean, sd, p.mask);
+  return sd[0] / mean[0];
+}
+
+}  // namespace
+
+// Projector gamma 2.2: uncorrected, 3 steps bend the phase by ~0.3 rad and make the modulation
+// ripple; given gamma, the correction removes both. With 4 or 5 steps the decoder measures gamma
+// from the second harmonic and corrects for what it measured.
+TEST(PhaseShiftDecoder, CorrectsAGivenOrMeasuredProjectorGamma) {
+  cv::Mat truth;
+  const auto three = syntheticGamma(3, 2.2, 0.0, truth);
+  PhaseShiftDecoder::Params linear, given;
+  linear.gamma = 1;
+  given.gamma = 2.2;
+  WrappedPhase p;
+  PhaseShiftDecoder(linear).decode(three, p);
+  EXPECT_GT(maxPhaseError(p, truth), 0.25);
+  EXPECT_GT(modulationSpread(p), 0.1);
+  EXPECT_EQ(p.gamma, 1.0f);
+  PhaseShiftDecoder(given).decode(three, p);
+  EXPECT_LT(maxPhaseError(p, truth), 1e-3);
+  EXPECT_LT(modulationSpread(p), 0.002);
+  // Three steps cannot measure it: the default (0, measure) decodes them as linear.
+  PhaseShiftDecoder().decode(three, p);
+  EXPECT_EQ(p.gamma, 1.0f);
+  for (int n : {4, 5}) {
+    const auto imgs = syntheticGamma(n, 2.2, 0.0, truth);
+    PhaseShiftDecoder(linear).decode(imgs, p);
+    const double uncorrected = maxPhaseError(p, truth);
+    PhaseShiftDecoder().decode(imgs, p);
+    // Four steps see the second harmonic at the Nyquist frequency, with the sixth folded onto
+    // it: the measurement reads a little low.
+    EXPECT_NEAR(p.gamma, 2.2, n == 4 ? 0.05 : 0.01) << n << " steps";
+    EXPECT_LT(maxPhaseError(p, truth), 0.2 * uncorrected) << n << " steps";
+  }
+  // On linear images with noise it measures 1; the noise is still measured right under gamma
+  // (the second harmonic is taken out of the residual, or N = 4 would read it as noise).
+  for (double gamma : {1.0, 2.2}) {
+    const auto noisy = syntheticGamma(4, gamma, 3.0, truth);
+    PhaseShiftDecoder().decode(noisy, p);
+    EXPECT_NEAR(p.gamma, gamma, 0.06);
+    EXPECT_NEAR(p.noise_sigma_gl, 3.0, 0.3) << "gamma " << gamma;
+  }
+  for (double g : {-1.0, 0.1, 7.0}) {
+    PhaseShiftDecoder::Params bad;
+    bad.gamma = g;
+    EXPECT_THROW(PhaseShiftDecoder{bad}, ParameterError) << g;
+  }
+}
+
+namespace {
+
 // Issue 11's scene: box and sphere before a plane at 550 mm, the seed rig with 20 mm fringes
 // (22 periods across the view), noise sigma 2.
 struct DenseScene {
@@ -196,6 +272,32 @@ TEST(PhaseStereo, DepthModes) {
   EXPECT_LT(rms[DepthMode::Projector], 0.2);
   EXPECT_GT(rms[DepthMode::Stereo], 3 * rms[DepthMode::Projector]);
   EXPECT_LE(rms[DepthMode::Fused], 0.9 * rms[DepthMode::Projector]);
+}
+
+// Issue 11's gamma target on the virtual rig (projector gamma 2.2, its defocus and the camera
+// blur damping the harmonics): 4 steps, gamma measured per frame, RMS within 1.5x of the linear
+// projector's; 3 steps, gamma given, against the same images decoded as linear, whose rippling
+// contrast reads as mixed pixels and whose bent phase costs most of the depth accuracy.
+TEST(PhaseStereo, ProjectorGammaIsCorrected) {
+  DenseScene d = boxAndSphere(4);
+  const double linear_rms = runDense(d).report.rms_mm;
+  d.imaging.projector_gamma = 2.2;
+  const DenseRun four = runDense(d);
+  EXPECT_NEAR(four.phase().stats().gamma_left, 2.2, 0.25);
+  EXPECT_LE(four.report.rms_mm, 1.5 * linear_rms) << linear_rms;
+  EXPECT_GE(four.report.coverage(), 0.97);
+
+  DenseScene d3 = boxAndSphere(3);
+  d3.imaging.projector_gamma = 2.2;
+  PhaseStereoReconstructor::Params as_linear, given;
+  as_linear.decoder.gamma = 1;
+  given.decoder.gamma = 2.2;
+  const DenseRun bent = runDense(d3, as_linear), corrected = runDense(d3, given);
+  EXPECT_GT(bent.report.rms_mm, 3 * corrected.report.rms_mm);
+  EXPECT_LT(bent.report.coverage(), 0.7);
+  EXPECT_LE(corrected.report.rms_mm, 0.25);
+  EXPECT_LE(corrected.report.wrongOrderRatio(), 0.001);
+  EXPECT_GE(corrected.report.coverage(), 0.92);
 }
 
 // Isolated objects more than a fringe order apart in depth, nothing behind them: spatial

@@ -23,12 +23,35 @@ inline double smoothStep(double x, double sigma) {
 }
 }  // namespace
 
-double FringePattern::value(double u, double blur_sigma_px, int step) const {
+double FringePattern::value(double u, double blur_sigma_px, int step, double gamma) const {
   const double t = (u - offset_px) / period_px;
   if (type == PatternType::Sinusoid) {
-    // Gaussian blur scales a sinusoid's contrast by exp(-2 pi^2 sigma^2 / P^2).
-    const double damp = std::exp(-2.0 * M_PI * M_PI * blur_sigma_px * blur_sigma_px / (period_px * period_px));
-    return 0.5 + 0.5 * damp * std::cos(2.0 * M_PI * t - 2.0 * M_PI * step / steps);
+    // Gaussian blur scales harmonic n of the pattern by exp(-2 pi^2 n^2 sigma^2 / P^2).
+    const double b = 2.0 * M_PI * M_PI * blur_sigma_px * blur_sigma_px / (period_px * period_px);
+    const double theta = 2.0 * M_PI * t - 2.0 * M_PI * step / steps;
+    if (gamma == 1.0) return 0.5 + 0.5 * std::exp(-b) * std::cos(theta);
+    // ((1 + cos theta) / 2)^g = cos^(2g)(theta / 2) = a0 (1 + 2 sum_n r_n cos(n theta)) with
+    // a0 = Gamma(2g + 1) / (4^g Gamma(g + 1)^2), r_0 = 1, r_n = r_(n-1) (g + 1 - n) / (g + n).
+    // The r_n fall as n^-(2g+1) (below 1e-6, a thousandth of a grey level, by n ~ 13 for 2.2);
+    // cos(n theta) by the Chebyshev recurrence, the blur factors exp(-b n^2) by products.
+    thread_local double last_gamma = 0, a0 = 0;
+    if (gamma != last_gamma) {
+      a0 = std::exp(std::lgamma(2.0 * gamma + 1.0) - gamma * std::log(4.0) - 2.0 * std::lgamma(gamma + 1.0));
+      last_gamma = gamma;
+    }
+    const double c1 = std::cos(theta), g = std::exp(-b), g2 = g * g;
+    double r = 1.0, sum = 0.0, c_prev = 1.0, c = c1, damp = g, step_damp = g;
+    for (int n = 1; n <= 64; ++n) {
+      r *= (gamma + 1.0 - n) / (gamma + n);
+      sum += r * damp * c;
+      if (std::abs(r) < 1e-6) break;
+      const double c_next = 2.0 * c1 * c - c_prev;
+      c_prev = c;
+      c = c_next;
+      step_damp *= g2;  // g^(2n + 1)
+      damp *= step_damp;  // g^((n + 1)^2)
+    }
+    return std::min(1.0, std::max(0.0, a0 * (1.0 + 2.0 * sum)));
   }
   // Sum of the nearest lit intervals [k, k + duty) (in periods), each a difference of two steps.
   const double k0 = std::floor(t);

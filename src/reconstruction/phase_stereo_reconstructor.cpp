@@ -94,6 +94,7 @@ std::string PhaseStereoReconstructor::summary(const StereoReconstructor::Workspa
     << s.decided_regions << " of " << s.regions << " regions decided; left out: " << s.ambiguous << " ambiguous, "
     << s.unexplained_px << " unexplained, " << s.small_regions_px << " in small regions, " << s.occluded_px
     << " occluded, " << s.mixed_px << " mixed, " << s.seam_px << " on order seams, " << s.boundary_px << " on discontinuities; noise " << s.noise_left_gl << " / " << s.noise_right_gl << " gl";
+  if (s.gamma_left != 1 || s.gamma_right != 1) o << "; gamma " << s.gamma_left << " / " << s.gamma_right;
   return o.str();
 }
 
@@ -544,6 +545,8 @@ void PhaseStereoReconstructor::computeFrame(const StereoFrame& frame, StereoReco
   stats.right_edges = ws.phase_[1].valid;
   stats.noise_left_gl = ws.phase_[0].noise_sigma_gl;
   stats.noise_right_gl = ws.phase_[1].noise_sigma_gl;
+  stats.gamma_left = ws.phase_[0].gamma;
+  stats.gamma_right = ws.phase_[1].gamma;
 
   const cv::Mat& mask = ws.phase_[0].mask;
   const int rows = mask.rows, cols = mask.cols;

@@ -27,6 +27,9 @@ VirtualRig::VirtualRig(const StereoMoireRig& rig, const Scene& scene, const Imag
       !(params_.electrons_per_gl >= 0) || !(params_.ambient_level_gl >= 0) || !(params_.projector_level_gl >= 0) ||
       !(params_.adaptive_tolerance_gl >= 0))
     throw ParameterError("imaging parameters (blur, noise, levels, adaptive tolerance) must be non-negative");
+  // Below 1 the pattern's harmonic series (FringePattern::value) converges too slowly to render.
+  if (!(params_.projector_gamma >= 1 && params_.projector_gamma <= 5))
+    throw ParameterError("projector gamma must be in [1, 5], got " + std::to_string(params_.projector_gamma));
   if (rig_.left().width() <= 0) throw ParameterError("the virtual rig needs cameras with an image size");
   r_ref_ = params_.reference_distance_mm;
   if (!(r_ref_ > 0) && rig_.hasProjector()) {
@@ -80,7 +83,7 @@ double VirtualRig::radiance(const Hit& hit, int object, int step, double uniform
       const double r = to_p.norm();
       const double cosi = hit.normal.dot(to_p) / r;
       if (cosi > 0 && !scene_.occluded(hit.point, p.centre())) {
-        const double pattern = uniform >= 0 ? uniform : p.pattern().value(uv.x(), params_.projector_blur_px, step);
+        const double pattern = uniform >= 0 ? uniform : p.pattern().value(uv.x(), params_.projector_blur_px, step, params_.projector_gamma);
         e += params_.projector_level_gl * pattern * cosi * (r_ref_ * r_ref_) / (r * r);
         if (lit) *lit = true;
       }

@@ -11,6 +11,16 @@
 /// The phase of a sinusoid pattern is phi = 2 pi (u_p - pattern_offset) / pattern_period modulo
 /// 2 pi, so a projector column is known up to whole periods: the fringe order, which the stereo
 /// reconstruction decides (phase_stereo_reconstructor.h).
+///
+/// Projector gamma. A projector that emits pattern^gamma shows cos^(2 gamma)(theta / 2) instead
+/// of a sinusoid; its harmonics n = N - 1 and N + 1 alias onto the fundamental and bend the
+/// phase by up to tenths of a radian, periodically N times a fringe (ripples on every surface).
+/// The harmonics are the pattern's, not the scene's (ambient light and albedo only add and
+/// scale), so the bend is a fixed function of the phase: the decoder undoes it with a look-up
+/// table built from the model. Gamma is given, or measured from the images when N >= 4: the
+/// second harmonic, which N >= 4 steps see apart from the fundamental, is (gamma - 1) /
+/// (gamma + 2) of it. Blur damps harmonics, so what is measured is an effective gamma of the
+/// frame, which is what the correction needs.
 #include <opencv2/core.hpp>
 
 #include <cstddef>
@@ -31,14 +41,19 @@ struct WrappedPhase {
   /// 1-sigma phase uncertainty of a pixel of modulation B: sigma_I / (B sqrt(N / 2)) (rad).
   float phaseSigma(float modulation_gl) const { return noise_sigma_gl * phase_gain_ / modulation_gl; }
   int steps = 0;
+  /// The projector gamma the phase was corrected for (1: none), given or measured.
+  float gamma = 1;
   std::size_t valid = 0;       ///< pixels in the mask
   std::size_t low_modulation = 0, saturated = 0;  ///< pixels left out, by reason
 
  private:
   friend class PhaseShiftDecoder;
   float phase_gain_ = 0;  // sqrt(2 / N)
-  cv::Mat residual2_, saturated_;  // per-frame buffers, kept for the next frame
+  cv::Mat residual2_, saturated_, harmonic_, cos2_;  // per-frame buffers, kept for the next frame
   std::vector<float> scratch_;
+  std::vector<float> correction_;  // gamma look-up table, rebuilt when gamma or N change
+  float correction_gamma_ = 1;
+  int correction_steps_ = 0;
 };
 
 class PhaseShiftDecoder {
@@ -56,6 +71,10 @@ class PhaseShiftDecoder {
     /// > 0 it is used for every N.
     double noise_sigma_gl = 0;
     double default_noise_sigma_gl = 2.0;
+    /// Projector gamma (see the file comment): 1 = linear, no correction; any other value in
+    /// [0.2, 5] is corrected for; 0 = measured from the images when N >= 4, linear for N = 3
+    /// (whose second harmonic aliases onto the fundamental: give gamma, or use more steps).
+    double gamma = 0;
     /// Throws ParameterError outside the documented domains.
     void validate() const;
   };

@@ -26,8 +26,12 @@ struct FringePattern {
   int steps = 4;             ///< N for sinusoid phase shifting
 
   /// Ideal pattern value in [0, 1] at projector column u (step k of N for sinusoids),
-  /// blurred by a Gaussian of `blur_sigma_px` projector pixels (0 = sharp).
-  double value(double u, double blur_sigma_px = 0.0, int step = 0) const;
+  /// blurred by a Gaussian of `blur_sigma_px` projector pixels (0 = sharp). `gamma` is the
+  /// projector's response: it emits value^gamma of the pattern before its optics blur it (1 =
+  /// linear; stripes, being 0 or 1, are unchanged by it). For sinusoids the blurred result is
+  /// the Fourier series of cos^(2 gamma)(theta / 2), each harmonic damped by the blur, to
+  /// 1e-6 for gamma >= 1 (below 1 the series converges slowly).
+  double value(double u, double blur_sigma_px = 0.0, int step = 0, double gamma = 1.0) const;
 };
 
 class ProjectorModel {

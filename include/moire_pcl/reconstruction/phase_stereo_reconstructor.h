@@ -66,6 +66,7 @@ class PhaseStereoReconstructor : public StereoReconstructor {
     std::size_t seam_px = 0;          ///< dropped where linked neighbours' orders differ
     std::size_t mixed_px = 0;         ///< left out: contrast drop of a pixel that sees two surfaces
     float noise_left_gl = 0, noise_right_gl = 0;  ///< measured image noise
+    float gamma_left = 1, gamma_right = 1;        ///< projector gamma corrected for (decoder)
   };
 
   /// One phase region's decision (regions of at least min_region_px, in the order decided).

@@ -7,7 +7,8 @@
 ///     optionally only where the image is not smooth (ImagingParams::adaptive_tolerance_gl);
 ///   - first hit = camera occlusion; a shadow ray to the projector centre = projector shadows;
 ///   - irradiance = albedo * (ambient + level * pattern(u_p) * cos(incidence) * (r_ref / r)^2),
-///     the pattern blurred by the projector's defocus (Gaussian, projector pixels);
+///     the pattern through the projector's response (gamma) and blurred by its defocus
+///     (Gaussian, projector pixels);
 ///   - camera lens blur (Gaussian PSF on the supersampled image), pixel-area integration;
 ///   - shot noise (Poisson, via electrons per grey level) and read noise (Gaussian);
 ///   - 8- or 16-bit quantisation with clipping.
@@ -30,6 +31,9 @@ struct ImagingParams {
   int supersampling = 4;            ///< s: s x s rays per pixel
   double camera_blur_px = 0.7;      ///< lens PSF sigma, camera pixels (0 = none)
   double projector_blur_px = 0.5;   ///< projector defocus sigma, projector pixels
+  /// Projector response: it emits pattern^gamma, gamma in [1, 5] (1 = linear; video projectors
+  /// are near 2.2 unless linearised). Changes sinusoid patterns only.
+  double projector_gamma = 1.0;
   double projector_level_gl = 180;  ///< white surface facing the projector at the reference distance
   double ambient_level_gl = 20;     ///< ambient irradiance on a white surface
   double read_noise_gl = 2.0;       ///< Gaussian read noise sigma
