@@ -42,8 +42,10 @@ set(MOIRE_PCL_SOURCES
   src/geometry/projector_model.cpp
   src/geometry/stereo_moire_rig.cpp
   src/geometry/rectification.cpp
+  src/geometry/projector_column_triangulator.cpp
   src/fringe/stripe_edge_detector.cpp
   src/fringe/phase_shift_decoder.cpp
+  src/fringe/temporal_phase_unwrapper.cpp
   src/reconstruction/phase_stereo_reconstructor.cpp
   src/reconstruction/stereo_moire_reconstructor.cpp
   src/reconstruction/moire_profilometry.cpp
