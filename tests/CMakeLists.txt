@@ -47,6 +47,8 @@ moire_test(test_stripe_stereo)
 moire_test(test_phase_stereo)
 # HistogramPhaseUnwrapping: the spatial unwrapping the dense mode is compared against.
 target_link_libraries(test_phase_stereo PRIVATE opencv_phase_unwrapping)
+# Temporal multi-frequency unwrapping beside the stereo decision, on the same scenes.
+moire_test(test_temporal_unwrapping)
 moire_test(test_calibration)
 moire_test(test_calibration_real)
 moire_test(test_calibration_cli)
