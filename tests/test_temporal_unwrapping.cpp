@@ -243,7 +243,8 @@ ImagingParams imaging() {
   ImagingParams ip;
   ip.read_noise_gl = 2;
   // 2 x 2 rays per pixel, not the default 4 x 4: this file renders ten pattern sets. With 4 x 4
-  // every figure below moved by under 1 % (6.4 s for the file instead of 3 s).
+  // the rates and RMS below moved by under 1 %, counts under 100 by a few (6.4 s for the file
+  // instead of 3 s).
   ip.supersampling = 2;
   return ip;
 }
@@ -360,7 +361,8 @@ TEST(TemporalUnwrapping, IsolatedObjectsBesideStereo) {
   cv::Mat wrong;
   const ColumnReport t = judge(abs, levels, gt, vr, P0, &wrong);
   // Measured: 0 of 64 074 points wrong, 99.90 % coverage (67 right orders left out as
-  // unexplained: the decoders' sigma is a little optimistic at rims and the terminator).
+  // unexplained, 61 of them within 3 px of a depth or shadow edge: the decoders' sigma is
+  // optimistic there).
   print("temporal, 3 levels", t, abs);
   EXPECT_GE(t.coverage(), 0.99) << t.found << " of " << t.eligible;
   EXPECT_LE(t.wrongRatio(), 0.001) << t.wrong << " of " << t.points;
@@ -426,7 +428,7 @@ TEST(TemporalUnwrapping, IsolatedObjectsBesideStereo) {
     EXPECT_LT(max_dz, 1e-3);
   }
   // Measured: temporal 0.135 mm, stereo fused 0.094, projector 0.125 (0.1248 both on the pixels
-  // both have: the temporal excess is the 4 % of pixels stereo leaves out, rims and terminator).
+  // both have: the temporal excess is on the 2 482 points only temporal has, 0.283 mm there).
   // Bounds: twice the fused RMS, and the projector-mode RMS within 20 %.
   const double fused = stereo[DepthMode::Fused].rms_mm, projector = stereo[DepthMode::Projector].rms_mm;
   EXPECT_LE(t.rms_mm, 2.0 * fused) << "temporal " << t.rms_mm << " mm, stereo fused " << fused << " mm";
