@@ -16,8 +16,9 @@
 /// WrappedPhase::phaseSigma at the pixel's modulation). An order is kept only when it alone
 /// explains the residual within `max_residual_sigmas` sigma_r: |r_i| beyond the gate means no
 /// order does (motion, a mixed pixel, a wrong sigma), 2 pi - |r_i| within it means the next order
-/// does too (the ratio too large for the noise). Either pixel is left out, never guessed; the
-/// share of wrong orders kept is then bounded by the Gaussian tail beyond the gate.
+/// does too (the ratio too large for the noise). Either pixel is left out, never guessed; as far
+/// as the decoders' sigma is right, the share of wrong orders kept is the Gaussian tail beyond
+/// the gate (measured beside stereo in docs/dense.md).
 #include "moire_pcl/fringe/phase_shift_decoder.h"
 
 #include <opencv2/core.hpp>
@@ -42,7 +43,7 @@ struct AbsolutePhase {
 class TemporalPhaseUnwrapper {
  public:
   struct Params {
-    /// Periods in projector pixels, finest first, strictly increasing; the last at least
+    /// Periods in projector pixels (1 to 16), finest first, strictly increasing; the last at least
     /// `projector_width` (its phase is then unique over the image). Its wrap is put as far
     /// outside the image as the period allows (the column nearest the projector's centre).
     std::vector<double> periods_px;
