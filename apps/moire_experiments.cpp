@@ -18,7 +18,7 @@ using namespace moire_pcl;
 int main(int argc, char** argv) {
   ExperimentParams p;
   std::string out = "docs/experiments.md", assets;
-  bool quiet = false, verbose = false;
+  bool quiet = false, verbose = false, no_dense = false;
   po::options_description opts("Options");
   opts.add_options()
       ("help,h", "print this help")
@@ -28,6 +28,7 @@ int main(int argc, char** argv) {
                                       "<report name without .md>/)")
       ("noise", po::value(&p.noise_gl)->default_value(p.noise_gl), "camera read noise sigma, grey levels")
       ("width-phases", po::value(&p.width_phases)->default_value(p.width_phases)->notifier(moire_cli::atLeast("width-phases", 1)), "Table II, full run: stripe phases per width")
+      ("no-dense", po::bool_switch(&no_dense), "leave out Table II's dense (phase-shift) rows")
       ("quiet,q", po::bool_switch(&quiet), "print nothing but errors")
       ("verbose,v", po::bool_switch(&verbose), "let PCL print its own messages");
   try {
@@ -41,6 +42,7 @@ int main(int argc, char** argv) {
       return 0;
     }
     po::notify(vm);
+    p.dense = !no_dense;
   } catch (const po::error& e) {
     std::cerr << "moire_experiments: " << e.what() << " (see --help)\n";
     return 2;

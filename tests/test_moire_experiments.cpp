@@ -179,7 +179,7 @@ static void checkFigEight() {
 
 static void checkTableTwo() {
   const auto rows = readCsv(asset("table2.csv"));
-  ASSERT_EQ(rows.size(), 5u * 4u);  // 5 rows x 4 fringe widths
+  ASSERT_EQ(rows.size(), 6u * 4u);  // 5 stripe rows and object 1's dense row x 4 fringe widths
   for (const Row& r : rows) {
     const double real = num(r, "real_mm"), v = num(r, "value_mm"), s = num(r, "interval_mm");
     SCOPED_TRACE(r.at("quantity") + " (" + r.at("how") + ") at " + r.at("fringe_width_mm") + " mm");
@@ -194,10 +194,24 @@ static void checkTableTwo() {
     }
   }
   // The sampling interval grows with the fringe width (object 1, where two edges are seen).
-  const Row* w40 = find(rows, {{"scene", "paper-env1"}, {"fringe_width_mm", "40.0"}});
-  const Row* w70 = find(rows, {{"scene", "paper-env1"}, {"fringe_width_mm", "70.0"}});
+  const Row* w40 = find(rows, {{"scene", "paper-env1"}, {"method", "fused"}, {"fringe_width_mm", "40.0"}});
+  const Row* w70 = find(rows, {{"scene", "paper-env1"}, {"method", "fused"}, {"fringe_width_mm", "70.0"}});
   ASSERT_TRUE(w40 && w70);
   EXPECT_NEAR(num(*w70, "interval_mm") / num(*w40, "interval_mm"), 70.0 / 40.0, 0.05);
+  // Dense mode: a point per pixel, so the span does not follow the fringe width; it is short only
+  // by the pixels left out at the edges: within 3.5 mm of 80 at every width (stripes: 25 mm short
+  // at 40 mm fringes, nothing at 100 and 130).
+  std::vector<double> dense_spacing;
+  for (const Row& r : rows) {
+    if (r.at("method") != "dense") continue;
+    SCOPED_TRACE("dense at " + r.at("fringe_width_mm") + " mm");
+    EXPECT_EQ(r.at("scene"), "paper-env1");
+    EXPECT_NEAR(num(r, "value_mm"), 80.0 - 1.75, 1.75);
+    dense_spacing.push_back(num(r, "interval_mm"));
+  }
+  ASSERT_EQ(dense_spacing.size(), 4u);
+  for (double s : dense_spacing) EXPECT_NEAR(s, dense_spacing.front(), 0.05) << "the dense spacing must not follow the fringes";
+  EXPECT_LT(dense_spacing.front(), 2.0);
   // 2r by cylinder fit: right where three or more stripes lie on the cylinder, else not found.
   for (const char* fw : {"40.0", "70.0"}) {
     const Row* f = find(rows, {{"scene", "paper-cylinder"}, {"how", "cylinder fit"}, {"fringe_width_mm", fw}});

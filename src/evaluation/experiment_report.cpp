@@ -451,7 +451,8 @@ std::string markdown(const PaperExperimentResults& R, const std::string& assets_
   for (std::size_t i = 0; i < R.fringe_widths_mm.size(); ++i) o << "---|";
   o << "\n";
   for (const SweepRow& row : R.table2) {
-    o << "| " << row.quantity << ", " << row.how << " | " << md(row.real_mm, 0) << " |";
+    o << "| " << row.quantity << ", " << row.how << (row.method == ExperimentMethod::Dense ? ", **dense**" : "") << " | "
+      << md(row.real_mm, 0) << " |";
     for (std::size_t i = 0; i < row.cells.size(); ++i) {
       const SweepCell& c = row.cells[i];
       o << " " << ours(c.value, 1);
@@ -472,7 +473,7 @@ std::string markdown(const PaperExperimentResults& R, const std::string& assets_
     for (std::size_t i = 0; i < R.fringe_widths_mm.size(); ++i) o << "---|";
     o << "\n";
     for (const SweepRow& row : R.table2) {
-      if (row.how != "span across X") continue;
+      if (row.how != "span across X" || row.method == ExperimentMethod::Dense) continue;
       o << "| " << row.quantity << " | " << md(row.real_mm, 0) << " |";
       for (const SweepCell& c : row.cells)
         o << " " << md(c.phase_mean_mm) << " ± " << md(c.phase_std_mm) << " [" << md(c.phase_min_mm) << ", " << md(c.phase_max_mm)
@@ -551,6 +552,25 @@ std::string markdown(const PaperExperimentResults& R, const std::string& assets_
       << " mm fewer do" << (wc ? " (" + samples(*wc) + " stripes per row)" : std::string())
       << ", two lines parallel to the axis fit every radius, and the measurement says \"not found\" instead of giving a "
          "number.\n";
+  }
+  const SweepRow* d1 = findRow(R.table2, "paper-env1", "span across X", ExperimentMethod::Dense);
+  if (d1) {
+    const SweepRow* d94 = findRow(R.table2, "paper-env2-94", "span across X", ExperimentMethod::Dense);
+    const SweepRow* dfit = findRow(R.table2, "paper-cylinder", "cylinder fit", ExperimentMethod::Dense);
+    double worst = 0;
+    for (const SweepRow* row : {d1, d94})
+      if (row)
+        for (const SweepCell& c : row->cells) worst = std::max(worst, std::abs(c.value.value_mm - row->real_mm));
+    o << "- **Dense mode (rows marked dense).** The same scenes with a 4-step sinusoid of the same period instead of "
+         "the stripes, every pixel's fringe order decided by stereo (docs/dense.md): a point per pixel, so the span no "
+         "longer depends on the fringe width. Object 1 reads "
+      << joinValues(*d1) << " mm" << (d94 ? ", the 94 mm box " + joinValues(*d94) + " mm" : std::string())
+      << (dfit ? ", the cylinder fit " + joinValues(*dfit, 2) + " mm" : std::string())
+      << ". The spans fall short by the one or two pixels per edge the reconstruction leaves out (mixed pixels and "
+         "phase discontinuities, which give no reliable depth), at most "
+      << md(worst, 1) << " mm" << (worst <= 2 ? " (issue 11's target: within 2 mm)" : " (issue 11's target, 2 mm, is not met)")
+      << "; s here is the spacing of the width measurement's merged samples (two pixels at its default 1 mm merge), so "
+         "span + s is not an unbiased estimate for a dense cloud"      << ".\n";
   }
   o << "\n";
 
@@ -752,6 +772,10 @@ cv::Mat table2Plot(const PaperExperimentResults& R) {
       any = any || std::isfinite(c.phase_estimate_mm);
     }
     if (any) p.series.push_back(ph);
+    if (const SweepRow* dense = findRow(R.table2, row->scene, row->how, ExperimentMethod::Dense)) {
+      Series d = rowSeries(*dense, xs, "dense: span", kStereo);
+      p.series.push_back(d);
+    }
     return p;
   };
   panels.push_back(widthPanel(findRow(R.table2, "paper-env1", "span across X"), "width of object 1 (80 mm)", nullptr));

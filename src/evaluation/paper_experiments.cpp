@@ -28,6 +28,7 @@ std::string toString(ExperimentMethod m) {
     case ExperimentMethod::PlainMoire: return "moire";
     case ExperimentMethod::Fused: return "fused";
     case ExperimentMethod::Stereo: return "stereo";
+    case ExperimentMethod::Dense: return "dense";
   }
   return "?";
 }
@@ -80,8 +81,11 @@ class Runner {
     if (p_.progress) p_.progress(line);
   }
 
-  PaperSceneParams sceneParams(double fringe_mm = 70, double baseline_mm = 13, double phase = 0.3) const {
+  PaperSceneParams sceneParams(double fringe_mm = 70, double baseline_mm = 13, double phase = 0.3,
+                               PatternType pattern = PatternType::Stripes) const {
     PaperSceneParams sp;
+    sp.rig.pattern = pattern;
+    sp.rig.steps = 4;
     sp.rig.fringe_width_mm = fringe_mm;
     sp.rig.baseline_mm = baseline_mm;
     sp.rig.pattern_phase = phase;
@@ -96,8 +100,8 @@ class Runner {
     std::ostringstream key;
     key.precision(17);
     key << name << "|" << sp.rig.fringe_width_mm << "|" << sp.rig.baseline_mm << "|" << sp.rig.pattern_phase << "|"
-        << sp.plane_distance_mm;
-    const bool keep = sp.rig.pattern_phase == 0.3;
+        << sp.plane_distance_mm << "|" << toString(sp.rig.pattern);
+    const bool keep = sp.rig.pattern_phase == 0.3 && sp.rig.pattern == PatternType::Stripes;
     if (keep) {
       auto it = cache_.find(key.str());
       if (it != cache_.end()) return *it->second;
@@ -140,7 +144,8 @@ class Runner {
       if (rect) *rect = std::make_unique<StereoRectification>(f.setup.rig);
     } else {
       // Eq. (4) against fused depth is a parameter of the one reconstruction the rig picks
-      // (stereo-moire: every paper rig has a calibrated projector).
+      // (stereo-moire: every paper rig has a calibrated projector; phase stereo for Dense, whose
+      // frames show a sinusoid).
       StereoReconstructor::Params rp;
       rp.stereo_moire.depth = m == ExperimentMethod::Stereo ? DepthMode::Stereo : DepthMode::Fused;
       const auto rec = StereoReconstructor::create(f.setup.rig, rp);
@@ -322,6 +327,13 @@ class Runner {
       row.seed_mm = s.seed;
       out.table2.push_back(row);
     }
+    // Dense rows after the stripe rows, in the same order; the quick run keeps object 1's.
+    const std::size_t dense_rows = !p_.dense ? 0 : p_.quick ? 1 : specs.size();
+    for (std::size_t k = 0; k < dense_rows; ++k) {
+      SweepRow row = out.table2[k];
+      row.method = ExperimentMethod::Dense;
+      out.table2.push_back(row);
+    }
     for (std::size_t c = 0; c < kFringeWidths.size(); ++c) {
       const double fw = kFringeWidths[c];
       for (std::size_t k = 0; k < specs.size(); ++k) {
@@ -376,6 +388,30 @@ class Runner {
           out.table2[4].cells.push_back(fit);
           say("[table2] fringe " + fmt(fw, 0) + " mm, cylinder fit diameter: " + fmt(fit.value.value_mm) + " mm" +
               (fit.value.found() ? "" : " (" + fit.value.reason + ")"));
+        }
+      }
+      // Dense: a point per pixel, so no stripe phase to sweep; the width is the span of the
+      // face's pixels, and s their spacing.
+      for (std::size_t k = 0; k < dense_rows; ++k) {
+        if (k == 4) continue;  // filled with row 3 (same scans)
+        const RowSpec& s = specs[k];
+        const bool cyl = k == 3;
+        const Frame& f = render(s.scene, sceneParams(fw, 13, 0.3, PatternType::Sinusoid));
+        const ShapeReport r = measure(f, reconstruct(f, ExperimentMethod::Dense), ExperimentMethod::Dense, false, cyl, true);
+        SweepCell cell, fit;
+        cell.value = widthOf(r);
+        if (r.width && r.width->success) {
+          cell.interval_mm = r.width->sampling_interval_m * 1e3;
+          cell.estimate_mm = r.width->width_estimate_m * 1e3;
+        }
+        out.table2[specs.size() + k].cells.push_back(cell);
+        say("[table2] dense, fringe " + fmt(fw, 0) + " mm, " + s.quantity + ": span " + fmt(cell.value.value_mm) +
+            " mm, sample spacing " + fmt(cell.interval_mm) + " mm, estimate " + fmt(cell.estimate_mm) + " mm (real " +
+            fmt(s.real, 0) + ")");
+        if (cyl) {
+          fit.value = radiusOf(r, 2.0);
+          out.table2[specs.size() + 4].cells.push_back(fit);
+          say("[table2] dense, fringe " + fmt(fw, 0) + " mm, cylinder fit diameter: " + fmt(fit.value.value_mm) + " mm");
         }
       }
     }

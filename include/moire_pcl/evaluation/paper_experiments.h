@@ -22,8 +22,11 @@ enum class ExperimentMethod {
   PlainMoire,  ///< one camera against a reference-plane image (the seed's baseline, N = 0)
   Fused,       ///< stereo-moire, fused depth (ours, the default)
   Stereo,      ///< stereo-moire, eq. (4) depth z = T f / d (the seed's own)
+  /// Dense mode: a 4-step sinusoid of the same period instead of the stripes, every pixel's
+  /// fringe order by stereo, fused depth (reconstruction/phase_stereo_reconstructor.h).
+  Dense,
 };
-std::string toString(ExperimentMethod m);  ///< "moire" | "fused" | "stereo"
+std::string toString(ExperimentMethod m);  ///< "moire" | "fused" | "stereo" | "dense"
 
 struct ExperimentParams {
   bool quick = false;        ///< a CI-sized subset (a few Fig. 8 distances, one stripe phase)
@@ -31,6 +34,9 @@ struct ExperimentParams {
   /// Table II, full run: widths are also measured at this many stripe phases (offsets of the
   /// pattern by k / n of a period) to show the sampling spread; 1 = only the seed rig's phase.
   int width_phases = 8;
+  /// Table II also in dense mode (a point per pixel): every row in the full run, object 1's in the
+  /// quick one.
+  bool dense = true;
   std::function<void(const std::string&)> progress;  ///< called with one line per step (optional)
 };
 
