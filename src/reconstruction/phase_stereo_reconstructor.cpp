@@ -17,8 +17,8 @@ void PhaseStereoParams::validate() const {
     throw ParameterError("phase stereo: gate_sigmas must be > 0 and model_sigma_rad >= 0");
   if (!(max_phase_step_rad > 0 && max_phase_step_rad < M_PI) || !(max_phase_curvature_rad > 0))
     throw ParameterError("phase stereo: max_phase_step_rad must be in (0, pi) and max_phase_curvature_rad > 0");
-  if (min_region_px < 1 || max_scored_px < 1 || passes < 1)
-    throw ParameterError("phase stereo: min_region_px, max_scored_px and passes must be >= 1");
+  if (min_region_px < 1 || min_piece_px < 1 || max_scored_px < 1 || passes < 1)
+    throw ParameterError("phase stereo: min_region_px, min_piece_px, max_scored_px and passes must be >= 1");
   if (!(margin_chi2_per_px >= 0) || !(min_margin_chi2 >= 0) || !(min_support_fraction >= 0 && min_support_fraction <= 1))
     throw ParameterError("phase stereo: the margins must be >= 0 and min_support_fraction in [0, 1]");
   if (!(order_separation_gates >= 0) || !(mixed_contrast_ratio >= 0 && mixed_contrast_ratio < 1))
@@ -38,6 +38,8 @@ enum : std::uint8_t {
   kMatched = 3,
   kDone = 4,     // left out for good (small or undecided region)
   kRetry = 5,    // its region's order does not explain it: free again in the next pass
+  kPiece = 6,    // explained, in the linked piece being measured (keepLinkedPieces)
+  kKept = 7,     // explained, in a piece large enough (keepLinkedPieces; then kMatched)
 };
 }  // namespace
 
@@ -190,6 +192,7 @@ void PhaseStereoReconstructor::computeLinks(Workspace& ws) const {
   auto tolerance = [&](float mod_a, float mod_b) {
     return std::max(bend_min, 4.0f * sqrt6 * L.phaseSigma(std::min(mod_a, mod_b)));
   };
+
   for (int y = 0; y < rows; ++y) {
     const float* ph = L.phase.ptr<float>(y);
     const float* mo = L.modulation.ptr<float>(y);
@@ -368,7 +371,39 @@ bool PhaseStereoReconstructor::decideRegion(Workspace& ws) const {
       st[p] = kRetry;
     }
   }
+  keepLinkedPieces(ws);
   return true;
+}
+
+void PhaseStereoReconstructor::keepLinkedPieces(Workspace& ws) const {
+  // The explained pixels of the region, split into pieces along the phase links; a piece below
+  // min_piece_px is an order fitting by chance and is decided again.
+  const int cols = ws.state_.cols, rows = ws.state_.rows;
+  std::uint8_t* st = ws.state_.ptr<std::uint8_t>(0);
+  const std::uint8_t* lk = ws.link_.ptr<std::uint8_t>(0);
+  const int* region = ws.region_.ptr<int>(0);
+  const int id = static_cast<int>(ws.regions_.size()) - 1;  // the region just decided
+  std::vector<int>& piece = ws.piece_;
+  for (int seed : ws.queue_) {
+    if (st[seed] != kMatched) continue;
+    piece.clear();
+    piece.push_back(seed);
+    st[seed] = kPiece;
+    for (size_t h = 0; h < piece.size(); ++h) {
+      const int p = piece[h], x = p % cols, y = p / cols;
+      auto visit = [&](int q, bool linked) {
+        if (linked && st[q] == kMatched && region[q] == id) st[q] = kPiece, piece.push_back(q);
+      };
+      if (x + 1 < cols) visit(p + 1, lk[p] & 1);
+      if (x > 0) visit(p - 1, lk[p - 1] & 1);
+      if (y + 1 < rows) visit(p + cols, lk[p] & 2);
+      if (y > 0) visit(p - cols, lk[p - cols] & 2);
+    }
+    const std::uint8_t to = static_cast<int>(piece.size()) >= params_.min_piece_px ? kKept : kRetry;
+    for (int p : piece) st[p] = to;
+  }
+  for (int p : ws.queue_)
+    if (st[p] == kKept) st[p] = kMatched;
 }
 
 void PhaseStereoReconstructor::occlusionOfRow(Workspace& ws, int v) const {

@@ -102,6 +102,7 @@ class PhaseStereoReconstructor : public StereoReconstructor {
     cv::Mat sr2_;       // CV_32F variance of the right phase there, rad^2
     cv::Mat order_;     // CV_32S fringe order of the match
     std::vector<int> queue_;
+    std::vector<int> piece_;  // one linked piece of explained pixels (decideRegion)
     cv::Mat region_;    // CV_32S
     std::vector<Region> regions_;
     int pass_ = 0;
@@ -147,6 +148,8 @@ class PhaseStereoReconstructor : public StereoReconstructor {
   void growRegion(Workspace& ws, int seed) const;
   /// Decides one region (ws.queue_) and matches its pixels; returns true when decided.
   bool decideRegion(Workspace& ws) const;
+  /// Decides again the explained pixels of the region just decided that form small linked pieces.
+  void keepLinkedPieces(Workspace& ws) const;
   void occlusionOfRow(Workspace& ws, int v) const;
   void dropBoundary(Workspace& ws) const;
   void dropOrderSeams(Workspace& ws) const;

@@ -126,6 +126,10 @@ struct PhaseStereoParams {
   double max_phase_step_rad = 1.2;
   double max_phase_curvature_rad = 0.35;
   int min_region_px = 40;        ///< smaller regions are left out
+  /// The pixels a decided region's order explains must form linked pieces of at least this many
+  /// pixels; smaller pieces are decided again. An order fits a pixel of another surface by chance
+  /// (a few percent of them pass the gate), scattered; a surface it truly explains is connected.
+  int min_piece_px = 40;
   /// A region takes its best order when the runner-up's residuals are larger by at least
   /// `margin_chi2_per_px` (chi-square, per scored pixel on average) and `min_margin_chi2` in
   /// all, and the best explains at least `min_support_fraction` of the scored pixels (an order
