@@ -20,8 +20,10 @@ using namespace moire_pcl;
 
 namespace {
 
-// N images of A + B cos(phi - 2 pi k / N) with phi = a ramp along x plus a slow term along y.
-std::vector<cv::Mat> synthetic(int n, int depth, double noise, cv::Mat& truth, double A = 110, double B = 70) {
+// N images of A + B cos(phi - 2 pi k / N) with phi = a ramp along x plus a slow term along y;
+// with `gamma` > 0, of a projector with that response: A + B ((1 + cos(phi - 2 pi k / N)) / 2)^gamma.
+std::vector<cv::Mat> synthetic(int n, int depth, double noise, cv::Mat& truth, double A = 110, double B = 70,
+                               double gamma = 0) {
   const int w = 160, h = 120;
   truth.create(h, w, CV_64F);
   cv::RNG rng(7);
@@ -33,7 +35,8 @@ std::vector<cv::Mat> synthetic(int n, int depth, double noise, cv::Mat& truth, d
       const double phi = 0.37 * x + 0.5 * std::sin(0.05 * y) - 3.0;
       truth.at<double>(y, x) = std::remainder(phi, 2 * M_PI);
       for (int k = 0; k < n; ++k) {
-        double I = A + B * std::cos(phi - 2 * M_PI * k / n) + (noise > 0 ? rng.gaussian(noise) : 0.0);
+        const double c = std::cos(phi - 2 * M_PI * k / n);
+        double I = A + B * (gamma > 0 ? std::pow(0.5 + 0.5 * c, gamma) : c) + (noise > 0 ? rng.gaussian(noise) : 0.0);
         I = std::clamp(std::round(I * scale), 0.0, maxv);
         if (depth == CV_16U) out[k].at<std::uint16_t>(y, x) = static_cast<std::uint16_t>(I);
         else out[k].at<std::uint8_t>(y, x) = static_cast<std::uint8_t>(I);
@@ -114,25 +117,9 @@ TEST(PhaseShiftDecoder, MasksShadowsAndSaturationAndRefusesBadInput) {
 
 namespace {
 
-// 16-bit images of a projector with response gamma: I_k = 20 + 150 ((1 + cos(phi - 2 pi k / N)) / 2)^gamma,
-// the same phase ramp as synthetic().
+// 16-bit images of a projector with response gamma: 20 + 150 ((1 + cos) / 2)^gamma.
 std::vector<cv::Mat> syntheticGamma(int n, double gamma, double noise, cv::Mat& truth) {
-  const int w = 160, h = 120;
-  truth.create(h, w, CV_64F);
-  cv::RNG rng(11);
-  std::vector<cv::Mat> out(n);
-  for (int k = 0; k < n; ++k) out[k].create(h, w, CV_16U);
-  for (int y = 0; y < h; ++y)
-    for (int x = 0; x < w; ++x) {
-      const double phi = 0.37 * x + 0.5 * std::sin(0.05 * y) - 3.0;
-      truth.at<double>(y, x) = std::remainder(phi, 2 * M_PI);
-      for (int k = 0; k < n; ++k) {
-        const double I = 20 + 150 * std::pow(0.5 + 0.5 * std::cos(phi - 2 * M_PI * k / n), gamma) +
-                         (noise > 0 ? rng.gaussian(noise) : 0.0);
-        out[k].at<std::uint16_t>(y, x) = static_cast<std::uint16_t>(std::clamp(std::round(I * 257), 0.0, 65535.0));
-      }
-    }
-  return out;
+  return synthetic(n, CV_16U, noise, truth, 20, 150, gamma);
 }
 
 double modulationSpread(const WrappedPhase& p) {

@@ -191,7 +191,10 @@ void PhaseShiftDecoder::decode(const std::vector<cv::Mat>& images, WrappedPhase&
   }
   cv::Mat& res2 = out.residual2_;
   cv::Mat& sat = out.saturated_;
-  std::vector<float> cs(n), sn(n), cs2(n), sn2(n);
+  // cos, sin of the steps' phases and of twice them, in one buffer kept with the output.
+  out.basis_.resize(4 * static_cast<std::size_t>(n));
+  float* cs = out.basis_.data();
+  float *sn = cs + n, *cs2 = cs + 2 * n, *sn2 = cs + 3 * n;
   for (int k = 0; k < n; ++k) {
     cs[k] = static_cast<float>(std::cos(2 * M_PI * k / n));
     sn[k] = static_cast<float>(std::sin(2 * M_PI * k / n));
@@ -215,10 +218,10 @@ void PhaseShiftDecoder::decode(const std::vector<cv::Mat>& images, WrappedPhase&
         const T* in[kMaxImages];
         for (int k = 0; k < n; ++k) in[k] = images[k].ptr<T>(y);
         if (harmonic)
-          sumsOfRow<T, true>(in, n, cols, cs.data(), sn.data(), cs2.data(), sn2.data(), scale, saturation, ph, mo, av,
+          sumsOfRow<T, true>(in, n, cols, cs, sn, cs2, sn2, scale, saturation, ph, mo, av,
                              e, st, hq, hc);
         else
-          sumsOfRow<T, false>(in, n, cols, cs.data(), sn.data(), cs2.data(), sn2.data(), scale, saturation, ph, mo,
+          sumsOfRow<T, false>(in, n, cols, cs, sn, cs2, sn2, scale, saturation, ph, mo,
                               av, e, st, hq, hc);
       };
       if (deep) run(std::uint16_t{});
@@ -288,7 +291,10 @@ void PhaseShiftDecoder::decode(const std::vector<cv::Mat>& images, WrappedPhase&
   }
   // Corrected after the noise is measured: the residual's model is in the measured phase.
   if (std::abs(gamma - 1.0) > 1e-3) {
-    if (out.correction_steps_ != n || std::abs(out.correction_gamma_ - gamma) > 1e-4) {
+    // A measured gamma (N >= 4) jitters from frame to frame; there 0.01 of it moves the
+    // correction by under 1e-3 rad (a tenth of a good pixel's noise), so the table is kept
+    // until gamma moves more.
+    if (out.correction_steps_ != n || std::abs(out.correction_gamma_ - gamma) > 0.01) {
       buildCorrection(n, gamma, out.correction_);
       out.correction_steps_ = n;
       out.correction_gamma_ = static_cast<float>(gamma);

@@ -50,7 +50,7 @@ struct WrappedPhase {
   friend class PhaseShiftDecoder;
   float phase_gain_ = 0;  // sqrt(2 / N)
   cv::Mat residual2_, saturated_, harmonic_, cos2_;  // per-frame buffers, kept for the next frame
-  std::vector<float> scratch_;
+  std::vector<float> scratch_, basis_;
   std::vector<float> correction_;  // gamma look-up table, rebuilt when gamma or N change
   float correction_gamma_ = 1;
   int correction_steps_ = 0;
