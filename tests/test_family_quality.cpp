@@ -54,9 +54,10 @@ TEST(FamilyQuality, QuickSubsetOfTheFamily) {
 // The sinusoid form of the same ten scenes (N-step phase shifting, 4 steps; periods 8-32 px so
 // that at least 20 fringes cross the view): a point per pixel, judged by its fringe order. The
 // bounds guard what is measured (median coverage 98.0 % of the pixels both cameras see lit and
-// well modulated, 0.092 % of all points in a wrong order, 1.15 % in the worst scene, seed 5: an
-// 8.4 mm baseline; before the linked-piece test 97.7 %, 0.14 %, 1.67 %), with a margin. Issue 11's targets over the
-// 200-scene family (median >= 95 %, <= 0.5 % wrong in every scene) are in docs/dense.md.
+// well modulated, 0.009 % of all points in a wrong order, 0.053 % in the worst scene, seed 5: an
+// 8.4 mm baseline; before the per-piece margin 98.0 %, 0.092 %, 1.15 %), with a
+// margin; the worst-scene bound is issue 11's target for every scene (0.5 %). Its targets over
+// the 200-scene family (median >= 95 %, <= 0.5 % wrong in every scene) are in docs/dense.md.
 TEST(FamilyQuality, SinusoidFormOfTheQuickSubset) {
   RandomFamilyParams fp = RandomFamilyParams::quick();
   fp.pattern = PatternType::Sinusoid;
@@ -88,7 +89,7 @@ TEST(FamilyQuality, SinusoidFormOfTheQuickSubset) {
   const double median = 0.5 * (coverage[4] + coverage[5]);
   std::printf("sinusoid form: coverage median %.1f %%; wrong pooled %.3f %%, worst scene %.3f %%\n", 100 * median,
               100.0 * wrong / points, 100 * worst);
-  EXPECT_GE(median, 0.95);
-  EXPECT_LE(static_cast<double>(wrong) / points, 0.003);
-  EXPECT_LE(worst, 0.02);
+  EXPECT_GE(median, 0.96);
+  EXPECT_LE(static_cast<double>(wrong) / points, 0.001);
+  EXPECT_LE(worst, 0.005);
 }

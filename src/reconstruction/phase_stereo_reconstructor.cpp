@@ -93,7 +93,8 @@ std::string PhaseStereoReconstructor::summary(const StereoReconstructor::Workspa
   const Stats& s = dynamic_cast<const Workspace&>(base).stats();
   std::ostringstream o;
   o << "pixels: left " << s.left_edges << " / right " << s.right_edges << " usable, " << s.matched << " points; "
-    << s.decided_regions << " of " << s.regions << " regions decided; left out: " << s.ambiguous << " ambiguous, "
+    << s.decided_regions << " of " << s.regions << " regions decided (" << s.piece_retried_px
+    << " px of pieces decided again); left out: " << s.ambiguous << " ambiguous, "
     << s.unexplained_px << " unexplained, " << s.small_regions_px << " in small regions, " << s.occluded_px
     << " occluded, " << s.mixed_px << " mixed, " << s.seam_px << " on order seams, " << s.boundary_px << " on discontinuities; noise " << s.noise_left_gl << " / " << s.noise_right_gl << " gl";
   if (s.gamma_left != 1 || s.gamma_right != 1) o << "; gamma " << s.gamma_left << " / " << s.gamma_right;
@@ -258,6 +259,42 @@ void PhaseStereoReconstructor::growRegion(Workspace& ws, int seed) const {
   }
 }
 
+int PhaseStereoReconstructor::scoreOrders(Workspace& ws, const std::vector<int>& pix, int base, int H) const {
+  // Per hypothesis h (pixel order k = base + h + count): the evidence gain over "no order"
+  // (truncated chi-square: a pixel whose residual is beyond the gate counts as much as one with
+  // no candidate) and how many pixels it explains, over at most max_scored_px evenly spread
+  // pixels of `pix`.
+  const WrappedPhase& L = ws.phase_[0];
+  const int cols = L.phase.cols;
+  const int* cnt = ws.count_.ptr<int>(0);
+  const float* ph = L.phase.ptr<float>(0);
+  const float* mo = L.modulation.ptr<float>(0);
+  const int m = static_cast<int>(pix.size());
+  ws.scores_.assign(H, 0.0f);
+  ws.support_.assign(H, 0);
+  const int stride = std::max(1, (m + params_.max_scored_px - 1) / params_.max_scored_px);
+  const float g2 = static_cast<float>(params_.gate_sigmas * params_.gate_sigmas);
+  int scored = 0;
+  Candidate c;
+  for (int i = 0; i < m; i += stride) {
+    const int p = pix[i], x = p % cols, v = p / cols;
+    const float sl = L.phaseSigma(mo[p]);
+    int k_lo, k_hi;
+    orderRange(x, v, ph[p], k_lo, k_hi);
+    ++scored;
+    for (int k = k_lo; k <= k_hi; ++k) {
+      if (!candidate(ws, x, v, ph[p], sl * sl, k, c)) continue;
+      const float chi2 = c.r * c.r / c.sigma2;
+      if (chi2 >= g2) continue;
+      const int h = k - cnt[p] - base;
+      if (h < 0 || h >= H) continue;
+      ws.scores_[h] += g2 - chi2;
+      ++ws.support_[h];
+    }
+  }
+  return scored;
+}
+
 bool PhaseStereoReconstructor::decideRegion(Workspace& ws) const {
   const WrappedPhase& L = ws.phase_[0];
   const int cols = L.phase.cols;
@@ -292,30 +329,10 @@ bool PhaseStereoReconstructor::decideRegion(Workspace& ws) const {
   // Hypothesis h: base order k0 = base + h, pixel order k = k0 + count.
   const int base = k_min_ - n_hi;
   const int H = (k_max_ - k_min_) + (n_hi - n_lo) + 1;
-  // Per hypothesis: the evidence gain over "no order" (truncated chi-square: a pixel whose
-  // residual is beyond the gate counts as much as one with no candidate) and how many pixels it
-  // explains.
-  ws.scores_.assign(H, 0.0f);
-  ws.support_.assign(H, 0);
-  const int stride = std::max(1, (m + params_.max_scored_px - 1) / params_.max_scored_px);
+  const int scored = scoreOrders(ws, pix, base, H);
   const float g2 = static_cast<float>(params_.gate_sigmas * params_.gate_sigmas);
   const float gate = static_cast<float>(params_.gate_sigmas);
-  int scored = 0;
   Candidate c;
-  for (int i = 0; i < m; i += stride) {
-    const int p = pix[i], x = p % cols, v = p / cols;
-    const float sl = L.phaseSigma(mo[p]);
-    int k_lo, k_hi;
-    orderRange(x, v, ph[p], k_lo, k_hi);
-    ++scored;
-    for (int k = k_lo; k <= k_hi; ++k) {
-      if (!candidate(ws, x, v, ph[p], sl * sl, k, c)) continue;
-      const float chi2 = c.r * c.r / c.sigma2;
-      if (chi2 >= g2) continue;
-      ws.scores_[k - cnt[p] - base] += g2 - chi2;
-      ++ws.support_[k - cnt[p] - base];
-    }
-  }
   int best = -1, second = -1;
   for (int h = 0; h < H; ++h) {
     if (best < 0 || ws.scores_[h] > ws.scores_[best]) {
@@ -371,11 +388,11 @@ bool PhaseStereoReconstructor::decideRegion(Workspace& ws) const {
       st[p] = kRetry;
     }
   }
-  keepLinkedPieces(ws);
+  keepLinkedPieces(ws, base, H, best);
   return true;
 }
 
-void PhaseStereoReconstructor::keepLinkedPieces(Workspace& ws) const {
+void PhaseStereoReconstructor::keepLinkedPieces(Workspace& ws, int base, int H, int best) const {
   // The explained pixels of the region, split into pieces along the phase links; a piece below
   // min_piece_px is an order fitting by chance and is decided again.
   const int cols = ws.state_.cols, rows = ws.state_.rows;
@@ -399,7 +416,20 @@ void PhaseStereoReconstructor::keepLinkedPieces(Workspace& ws) const {
       if (y + 1 < rows) visit(p + cols, lk[p] & 2);
       if (y > 0) visit(p - cols, lk[p - cols] & 2);
     }
-    const std::uint8_t to = static_cast<int>(piece.size()) >= params_.min_piece_px ? kKept : kRetry;
+    bool keep = static_cast<int>(piece.size()) >= params_.min_piece_px;
+    if (keep && params_.piece_margin) {
+      // The piece on its own must still prefer the region's order by the margin: a region
+      // joined across a depth edge carries its order onto the other surface, where an alias
+      // order can fit too; that surface's own order then fits it as well or better.
+      const int scored = scoreOrders(ws, piece, base, H);
+      float alt = 0;
+      for (int h = 0; h < H; ++h)
+        if (h != best) alt = std::max(alt, ws.scores_[h]);
+      const float margin = ws.scores_[best] - alt;
+      keep = margin >= params_.min_margin_chi2 && margin >= params_.margin_chi2_per_px * scored;
+      if (!keep) ws.stats_.piece_retried_px += piece.size();
+    }
+    const std::uint8_t to = keep ? kKept : kRetry;
     for (int p : piece) st[p] = to;
   }
   for (int p : ws.queue_)

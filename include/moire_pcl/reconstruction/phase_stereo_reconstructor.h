@@ -65,6 +65,7 @@ class PhaseStereoReconstructor : public StereoReconstructor {
     std::size_t boundary_px = 0;      ///< dropped on a phase discontinuity
     std::size_t seam_px = 0;          ///< dropped where linked neighbours' orders differ
     std::size_t mixed_px = 0;         ///< left out: contrast drop of a pixel that sees two surfaces
+    std::size_t piece_retried_px = 0; ///< pieces not preferring their region's order by the margin (decided again)
     float noise_left_gl = 0, noise_right_gl = 0;  ///< measured image noise
     float gamma_left = 1, gamma_right = 1;        ///< projector gamma corrected for (decoder)
   };
@@ -149,7 +150,8 @@ class PhaseStereoReconstructor : public StereoReconstructor {
   /// Decides one region (ws.queue_) and matches its pixels; returns true when decided.
   bool decideRegion(Workspace& ws) const;
   /// Decides again the explained pixels of the region just decided that form small linked pieces.
-  void keepLinkedPieces(Workspace& ws) const;
+  void keepLinkedPieces(Workspace& ws, int base, int H, int best) const;
+  int scoreOrders(Workspace& ws, const std::vector<int>& pix, int base, int H) const;
   void occlusionOfRow(Workspace& ws, int v) const;
   void dropBoundary(Workspace& ws) const;
   void dropOrderSeams(Workspace& ws) const;

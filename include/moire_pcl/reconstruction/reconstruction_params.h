@@ -130,6 +130,9 @@ struct PhaseStereoParams {
   /// pixels; smaller pieces are decided again. An order fits a pixel of another surface by chance
   /// (a few percent of them pass the gate), scattered; a surface it truly explains is connected.
   int min_piece_px = 40;
+  /// Each linked piece must also prefer the region's order by the margin below, on its own
+  /// evidence; a piece that does not is decided again.
+  bool piece_margin = true;
   /// A region takes its best order when the runner-up's residuals are larger by at least
   /// `margin_chi2_per_px` (chi-square, per scored pixel on average) and `min_margin_chi2` in
   /// all, and the best explains at least `min_support_fraction` of the scored pixels (an order
