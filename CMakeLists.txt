@@ -112,6 +112,37 @@ if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
 endif()
 
 # ---------------------------------------------------------------------------------------------
+# The optional ROS 1 component (docs/ros.md): moire_pcl_ros (cloud, images and rig as ROS
+# messages, bags written without a master), moire_ros_node, moire_grab --rosbag. AUTO builds it
+# when Debian's ROS 1 packages are found; without them nothing else changes.
+set(MOIRE_PCL_WITH_ROS AUTO CACHE STRING "Build the ROS 1 component: AUTO (when found), ON (required), OFF")
+set_property(CACHE MOIRE_PCL_WITH_ROS PROPERTY STRINGS AUTO ON OFF)
+set(MOIRE_PCL_HAVE_ROS FALSE)
+if(NOT MOIRE_PCL_WITH_ROS STREQUAL "OFF")
+  include(cmake/moire_pclFindROS.cmake)
+  if(MOIRE_PCL_ROS_FOUND)
+    set(MOIRE_PCL_HAVE_ROS TRUE)
+    message(STATUS "ROS 1 found: building moire_pcl_ros, moire_ros_node and moire_grab --rosbag")
+  else()
+    string(REPLACE ";" ", " _moire_ros_missing "${MOIRE_PCL_ROS_MISSING}")
+    if(MOIRE_PCL_WITH_ROS STREQUAL "ON")
+      message(FATAL_ERROR "MOIRE_PCL_WITH_ROS=ON but not found: ${_moire_ros_missing}")
+    endif()
+    message(STATUS "ROS 1 not found (${_moire_ros_missing}): the ROS component is skipped")
+  endif()
+endif()
+if(MOIRE_PCL_HAVE_ROS)
+  add_library(moire_pcl_ros src/ros/ros_frames.cpp src/ros/ros1_messages.cpp src/ros/ros1_bag_writer.cpp)
+  add_library(moire_pcl::moire_pcl_ros ALIAS moire_pcl_ros)
+  # PUBLIC: ros1_messages.h shows ROS's message types.
+  target_link_libraries(moire_pcl_ros PUBLIC moire_pcl moire_pcl_ros_deps)
+  target_compile_definitions(moire_pcl_ros PUBLIC MOIRE_PCL_HAVE_ROS=1)
+  if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+    target_compile_options(moire_pcl_ros PRIVATE -Wall -Wextra -Wno-unused-parameter)
+  endif()
+endif()
+
+# ---------------------------------------------------------------------------------------------
 if(MOIRE_PCL_BUILD_APPS)
   add_subdirectory(apps)
 endif()
@@ -146,7 +177,9 @@ set(MOIRE_PCL_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/moire_pcl)
 install(TARGETS moire_pcl EXPORT moire_pclTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
   RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-install(DIRECTORY include/moire_pcl DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+# The ROS headers are left out: moire_pcl_ros is built for this tree's apps and tests, not yet
+# installed or exported (docs/ros.md).
+install(DIRECTORY include/moire_pcl DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} PATTERN ros EXCLUDE)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/include/moire_pcl/version.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/moire_pcl)
 install(EXPORT moire_pclTargets NAMESPACE moire_pcl:: DESTINATION ${MOIRE_PCL_CMAKE_DIR})
 configure_package_config_file(cmake/moire_pclConfig.cmake.in
