@@ -4,3 +4,9 @@ foreach(app moire_scan moire_grab moire_calibrate moire_measure moire_experiment
   target_link_libraries(${app} PRIVATE moire_pcl Boost::program_options)
 endforeach()
 install(TARGETS moire_scan moire_grab moire_calibrate moire_measure moire_experiments moire_dataset moire_eval RUNTIME DESTINATION bin)
+
+# The ROS 1 component (docs/ros.md): moire_grab --rosbag. Without it, --rosbag is refused with a
+# message (MOIRE_PCL_HAVE_ROS is not defined).
+if(TARGET moire_pcl_ros)
+  target_link_libraries(moire_grab PRIVATE moire_pcl_ros)
+endif()

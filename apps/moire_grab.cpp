@@ -1,5 +1,6 @@
 // moire_grab: any frame source through the grabber to a PCD sequence (and/or a recorded
-// dataset), with a progress line and the measured rate at the end.
+// dataset, and/or a ROS 1 bag when built with ROS), with a progress line and the measured rate at
+// the end.
 #include "moire_pcl/common/exceptions.h"
 #include "moire_pcl/io/cloud_io.h"
 #include "moire_pcl/io/dataset.h"
@@ -8,6 +9,9 @@
 #include "moire_pcl/io/stereo_moire_grabber.h"
 #include "moire_pcl/io/video_capture_source.h"
 #include "moire_pcl/simulation/paper_scenes.h"
+#ifdef MOIRE_PCL_HAVE_ROS
+#include "moire_pcl/ros/ros1_bag_writer.h"
+#endif
 
 #include "option_checks.h"
 
@@ -29,7 +33,9 @@ using namespace moire_pcl;
 namespace {
 
 struct Options {
-  std::string simulate, dataset, video, rig, out_dir, record, point_type = "xyzi";
+  std::string simulate, dataset, video, rig, out_dir, record, rosbag, point_type = "xyzi";
+  std::string rosbag_compression = "lz4", rosbag_world_frame;
+  bool rosbag_no_images = false;
   bool mapping_demo = false, quiet = false;
   long long frames = 0;  // signed: see option_checks.h
   double fps = 0;
@@ -44,6 +50,10 @@ FrameSource::Ptr makeSource(const Options& o) {
   SimulatedSource::Params sp;
   sp.frames = o.frames ? static_cast<std::size_t>(o.frames) : 10;  // simulated sources are endless otherwise
   if (o.fps > 0) sp.fps = o.fps;
+  // A bag's stamps are times (ROS reads 0 as "no time"): simulated frames start now.
+  if (!o.rosbag.empty())
+    sp.start_stamp_us = static_cast<std::uint64_t>(
+        std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::system_clock::now().time_since_epoch()).count());
   if (!o.simulate.empty()) {
     PaperSceneParams scene = o.scene;
     scene.rig.pattern = patternTypeFromString(o.pattern);
@@ -65,7 +75,13 @@ FrameSource::Ptr makeSource(const Options& o) {
 
 int run(const Options& o) {
   if (o.point_type != "xyz" && o.point_type != "xyzi") throw ParameterError("--point-type must be 'xyz' or 'xyzi'");
-  if (o.out_dir.empty() && o.record.empty()) throw ParameterError("nothing to write: give --out-dir DIR and/or --record DIR");
+  if (o.out_dir.empty() && o.record.empty() && o.rosbag.empty())
+    throw ParameterError("nothing to write: give --out-dir DIR, --record DIR and/or --rosbag FILE.bag");
+#ifndef MOIRE_PCL_HAVE_ROS
+  if (!o.rosbag.empty())
+    throw ParameterError("--rosbag: this moire_grab was built without ROS 1 (install the ROS packages and configure with "
+                         "-DMOIRE_PCL_WITH_ROS=ON; docs/ros.md)");
+#endif
   if (!o.out_dir.empty()) {
     std::error_code ec;
     fs::create_directories(o.out_dir, ec);
@@ -77,6 +93,18 @@ int run(const Options& o) {
   auto source = std::make_shared<ThrottledSource>(inner, simulated ? 0 : static_cast<std::size_t>(o.frames), simulated ? 0.0 : o.fps);
   std::unique_ptr<DatasetWriter> writer;
   if (!o.record.empty()) writer = std::make_unique<DatasetWriter>(o.record, source->rig());
+#ifdef MOIRE_PCL_HAVE_ROS
+  // Opened before the run (a bad path fails before any work); renamed into place only after it.
+  std::unique_ptr<ros1::BagWriter> bag;
+  if (!o.rosbag.empty()) {
+    ros1::BagWriter::Params bp;
+    bp.intensity = o.point_type == "xyzi";
+    bp.images = !o.rosbag_no_images;
+    bp.compression = o.rosbag_compression;
+    bp.frames.world = o.rosbag_world_frame;
+    bag = std::make_unique<ros1::BagWriter>(o.rosbag, source->rig(), bp);
+  }
+#endif
 
   StereoMoireGrabber::Params gp;
   gp.reconstruction.min_depth_mm = o.min_depth;
@@ -104,6 +132,24 @@ int run(const Options& o) {
   };
   if (writer)
     grabber.connect<StereoMoireGrabber::sig_cb_moire_images>([&](const StereoMoireGrabber::FrameConstPtr& f) { writer->write(*f); });
+#ifdef MOIRE_PCL_HAVE_ROS
+  if (bag) {
+    grabber.connect<StereoMoireGrabber::sig_cb_moire_point_cloud_images>(
+        [&](const pcl::PointCloud<pcl::PointXYZI>::ConstPtr& c, const StereoMoireGrabber::FrameConstPtr& f) {
+          bag->write(*c, *f);
+          if (!o.out_dir.empty()) return;  // the PCD slot counts the frame
+          std::size_t n = 0;
+          for (const auto& p : *c) n += std::isfinite(p.z);
+          std::lock_guard<std::mutex> l(m);
+          ++written;
+          points += n;
+          progress(c->header.seq, n);
+        });
+  }
+  const bool counted = bool(bag);
+#else
+  const bool counted = false;
+#endif
   if (!o.out_dir.empty()) {
     // Either point type; the slots hold a copy (this block ends before the grabber runs).
     auto save = [&](const auto& c) {
@@ -121,7 +167,7 @@ int run(const Options& o) {
     else
       grabber.connect<StereoMoireGrabber::sig_cb_moire_point_cloud>(
           [save](const pcl::PointCloud<pcl::PointXYZ>::ConstPtr& c) { save(c); });
-  } else {
+  } else if (!counted) {
     grabber.connect<StereoMoireGrabber::sig_cb_moire_images>([&](const StereoMoireGrabber::FrameConstPtr& f) {
       std::lock_guard<std::mutex> l(m);
       ++written;
@@ -136,13 +182,17 @@ int run(const Options& o) {
   while (grabber.isRunning()) std::this_thread::sleep_for(std::chrono::milliseconds(10));
   grabber.stop();
   if (writer) writer->close();
-  if (!error.empty()) throw Error(error);
+  if (!error.empty()) throw Error(error);  // a bag not closed is removed
+#ifdef MOIRE_PCL_HAVE_ROS
+  if (bag && grabber.framesPublished() > 0) bag->close();
+#endif
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (!o.quiet)
     std::cout << grabber.framesPublished() << " frames in " << std::fixed << std::setprecision(2) << secs << " s: "
               << std::setprecision(1) << grabber.framesPublished() / std::max(secs, 1e-9) << " fps measured, "
               << grabber.getDroppedFrameCount() << " dropped" << (o.out_dir.empty() ? "" : ", clouds in " + o.out_dir)
-              << (o.record.empty() ? "" : ", dataset in " + o.record) << std::endl;
+              << (o.record.empty() ? "" : ", dataset in " + o.record) << (o.rosbag.empty() ? "" : ", bag " + o.rosbag)
+              << std::endl;
   return grabber.framesPublished() > 0 ? 0 : 1;
 }
 
@@ -162,6 +212,10 @@ int main(int argc, char** argv) {
       ("fps", po::value(&o.fps)->default_value(0)->notifier(moire_cli::atLeast("fps", 0.0)), "virtual clock of simulated sources / playback pace of recorded ones (0 = as fast as possible)")
       ("out-dir", po::value(&o.out_dir), "write cloud_NNNNNN.pcd here")
       ("record", po::value(&o.record), "record the frames as a dataset folder")
+      ("rosbag", po::value(&o.rosbag), "write a ROS 1 bag: clouds (metres), images, camera infos, the rig on /tf_static (needs a build with ROS; docs/ros.md)")
+      ("rosbag-compression", po::value(&o.rosbag_compression)->default_value(o.rosbag_compression), "--rosbag: none | lz4 | bz2")
+      ("rosbag-no-images", po::bool_switch(&o.rosbag_no_images), "--rosbag: clouds and /tf_static only")
+      ("rosbag-world-frame", po::value(&o.rosbag_world_frame), "--rosbag: also each frame's sensor pose on /tf, as this frame -> the left camera (moving rigs: --mapping-demo)")
       ("point-type", po::value(&o.point_type)->default_value(o.point_type), "xyz | xyzi")
       ("pattern", po::value(&o.pattern)->default_value(o.pattern), "--simulate: stripes | sinusoid (phase shifting, --steps images a frame)")
       ("steps", po::value(&o.scene.rig.steps)->default_value(o.scene.rig.steps)->notifier(moire_cli::atLeast<int>("steps", 3)), "--simulate: phase steps N")
@@ -180,7 +234,8 @@ int main(int argc, char** argv) {
                    "  moire_grab --mapping-demo --frames 12 --out-dir clouds\n"
                    "  moire_grab --simulate paper-env2 --frames 5 --record env2_dataset\n"
                    "  moire_grab --dataset env2_dataset --out-dir clouds\n"
-                   "  moire_grab --video 0,1 --rig rig.yml --frames 100 --out-dir clouds\n\n"
+                   "  moire_grab --video 0,1 --rig rig.yml --frames 100 --out-dir clouds\n"
+                   "  moire_grab --simulate paper-env2 --frames 5 --rosbag env2.bag\n\n"
                 << opts;
       return 0;
     }
