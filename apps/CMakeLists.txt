@@ -5,8 +5,11 @@ foreach(app moire_scan moire_grab moire_calibrate moire_measure moire_experiment
 endforeach()
 install(TARGETS moire_scan moire_grab moire_calibrate moire_measure moire_experiments moire_dataset moire_eval RUNTIME DESTINATION bin)
 
-# The ROS 1 component (docs/ros.md): moire_grab --rosbag. Without it, --rosbag is refused with a
-# message (MOIRE_PCL_HAVE_ROS is not defined).
+# The ROS 1 component (docs/ros.md): moire_grab --rosbag, and the node. Without it, --rosbag is
+# refused with a message (MOIRE_PCL_HAVE_ROS is not defined).
 if(TARGET moire_pcl_ros)
   target_link_libraries(moire_grab PRIVATE moire_pcl_ros)
+  add_executable(moire_ros_node moire_ros_node.cpp)
+  target_link_libraries(moire_ros_node PRIVATE moire_pcl_ros Boost::program_options)
+  install(TARGETS moire_ros_node RUNTIME DESTINATION bin)
 endif()
