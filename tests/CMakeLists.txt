@@ -97,6 +97,22 @@ moire_cli_rejects(cli.moire_experiments.zero_width_phases moire_experiments "--w
 moire_cli_rejects(cli.moire_calibrate.negative_square moire_calibrate "--square must be > 0" EXIT 2
   projector --square -25)
 
+# The ROS 1 component (docs/ros.md): bags written and read back, moire_grab --rosbag, the node
+# without a master. Without it, --rosbag must be refused, not ignored.
+if(TARGET moire_pcl_ros)
+  moire_test(test_ros_bag TIMEOUT 60)
+  target_link_libraries(test_ros_bag PRIVATE moire_pcl_ros)
+  add_dependencies(test_ros_bag moire_grab moire_ros_node)
+  find_program(MOIRE_ROSBAG_TOOL rosbag)  # python3-rosbag: `rosbag info` is checked when it is there
+  mark_as_advanced(MOIRE_ROSBAG_TOOL)
+  if(MOIRE_ROSBAG_TOOL)
+    target_compile_definitions(test_ros_bag PRIVATE MOIRE_ROSBAG_TOOL="${MOIRE_ROSBAG_TOOL}")
+  endif()
+else()
+  moire_cli_rejects(cli.moire_grab.rosbag_without_ros moire_grab "--rosbag: this moire_grab was built without ROS 1"
+    EXIT 2 --simulate paper-env1 --frames 1 --rosbag ${_cli_out}/x.bag LEAVES_NO ${_cli_out}/x.bag)
+endif()
+
 # The hostile-input battery (hostile_inputs.h, issue 13) through the apps: files written by
 # make_hostile_inputs into ${_hostile} before the cases run.
 add_executable(make_hostile_inputs make_hostile_inputs.cpp)
