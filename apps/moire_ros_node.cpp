@@ -16,6 +16,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <iostream>
 #include <mutex>
 #include <thread>
@@ -103,7 +104,11 @@ int run(const Options& o) {
             right_info.publish(ri);
           }
         }
-        if (!o.quiet) ROS_INFO("frame %u: %zu points", c->header.seq, c->size());
+        if (!o.quiet) {
+          std::size_t n = 0;
+          for (const auto& p : *c) n += std::isfinite(p.z);
+          ROS_INFO("frame %u: %zu points", c->header.seq, n);
+        }
         ++published;
       });
   grabber.connect<StereoMoireGrabber::sig_cb_moire_error>([&](const std::string& e) {

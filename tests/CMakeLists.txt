@@ -103,10 +103,16 @@ if(TARGET moire_pcl_ros)
   moire_test(test_ros_bag TIMEOUT 60)
   target_link_libraries(test_ros_bag PRIVATE moire_pcl_ros)
   add_dependencies(test_ros_bag moire_grab moire_ros_node)
+  target_compile_definitions(test_ros_bag PRIVATE MOIRE_ROS_HOME="${CMAKE_CURRENT_BINARY_DIR}/ros_home")
   find_program(MOIRE_ROSBAG_TOOL rosbag)  # python3-rosbag: `rosbag info` is checked when it is there
   mark_as_advanced(MOIRE_ROSBAG_TOOL)
   if(MOIRE_ROSBAG_TOOL)
     target_compile_definitions(test_ros_bag PRIVATE MOIRE_ROSBAG_TOOL="${MOIRE_ROSBAG_TOOL}")
+  endif()
+  find_program(MOIRE_ROSMASTER_TOOL rosmaster)  # python3-rosmaster: the node is run against it when there
+  mark_as_advanced(MOIRE_ROSMASTER_TOOL)
+  if(MOIRE_ROSMASTER_TOOL)
+    target_compile_definitions(test_ros_bag PRIVATE MOIRE_ROSMASTER_TOOL="${MOIRE_ROSMASTER_TOOL}")
   endif()
 else()
   moire_cli_rejects(cli.moire_grab.rosbag_without_ros moire_grab "--rosbag: this moire_grab was built without ROS 1"

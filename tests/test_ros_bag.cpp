@@ -11,9 +11,16 @@
 
 #include <gtest/gtest.h>
 #include <pcl_conversions/pcl_conversions.h>
+#include <ros/ros.h>
 #include <rosbag/bag.h>
 #include <rosbag/view.h>
 
+#include <netinet/in.h>
+#include <signal.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -28,6 +35,10 @@ namespace fs = std::filesystem;
 namespace {
 
 constexpr std::uint64_t kStart = 1700000000000000ull;  // 2023-11-14, µs since the epoch
+
+// ROS's logs and caches (rosmaster, the node, pluginlib's rospack cache) go under the build tree,
+// not the user's ~/.ros; the programs run here inherit it.
+const bool kRosHome = [] { return setenv("ROS_HOME", MOIRE_ROS_HOME, 0) == 0; }();
 
 // No file of the bag's name and no temporary beside it.
 void expectNoBag(const std::string& path) {
@@ -51,6 +62,7 @@ Recorded recordBag(const std::string& path, const std::string& scene, std::size_
                    const ros1::BagWriter::Params& bp = {}, PatternType pattern = PatternType::Stripes) {
   PaperSceneParams params;
   params.rig.pattern = pattern;
+  params.rig.steps = 3;  // phase shifting: the fewest steps, to keep the test short
   const SimulatedSetup s = makePaperScene(scene, params);
   SimulatedSource::Params sp;
   sp.frames = frames;
@@ -352,4 +364,80 @@ TEST(RosCli, NodeRefusesToRunWithoutAMaster) {
   EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 10.0);
   const test::CmdResult b = test::runApp("moire_ros_node --rate 0");
   EXPECT_EQ(b.code, 2) << b.output;
+}
+
+// The node against a real master (python3-rosmaster's rosmaster, started here on a free loopback
+// port and ended by its pid): a subscriber in this process receives clouds, images and the
+// latched /tf_static.
+TEST(RosCli, NodePublishesCloudsImagesAndTheRig) {
+#ifndef MOIRE_ROSMASTER_TOOL
+  GTEST_SKIP() << "rosmaster not installed (python3-rosmaster)";
+#else
+  int port = 0;
+  {  // a free port: bind to 0, read it, release it
+    const int fd = socket(AF_INET, SOCK_STREAM, 0);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    socklen_t len = sizeof a;
+    ASSERT_EQ(bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a), 0);
+    ASSERT_EQ(getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len), 0);
+    port = ntohs(a.sin_port);
+    close(fd);
+  }
+  const std::string uri = "http://127.0.0.1:" + std::to_string(port);
+  const test::CmdResult started = test::runCommand(std::string(MOIRE_ROSMASTER_TOOL) + " --core -p " + std::to_string(port) +
+                                                   " >/dev/null 2>&1 & echo $!");
+  const pid_t master = static_cast<pid_t>(std::stol(started.output));
+  ASSERT_GT(master, 0);
+  struct Kill {
+    pid_t pid;
+    ~Kill() { kill(pid, SIGTERM); }
+  } kill_master{master};
+
+  std::map<std::string, std::string> remap{{"__master", uri}};
+  ros::init(remap, "test_ros_bag_listener", ros::init_options::NoSigintHandler | ros::init_options::AnonymousName);
+  const auto t0 = std::chrono::steady_clock::now();
+  while (!ros::master::check()) {
+    ASSERT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 10.0) << "no master at " << uri;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  std::mutex m;
+  std::vector<sensor_msgs::PointCloud2::ConstPtr> clouds;
+  std::vector<tf2_msgs::TFMessage::ConstPtr> tf_static;
+  std::atomic<int> images{0};
+  ros::NodeHandle nh;
+  ros::Subscriber sc = nh.subscribe<sensor_msgs::PointCloud2>("/moire/points", 10, [&](const sensor_msgs::PointCloud2::ConstPtr& c) {
+    std::lock_guard<std::mutex> l(m);
+    clouds.push_back(c);
+  });
+  ros::Subscriber st = nh.subscribe<tf2_msgs::TFMessage>("/tf_static", 1, [&](const tf2_msgs::TFMessage::ConstPtr& t) {
+    std::lock_guard<std::mutex> l(m);
+    tf_static.push_back(t);
+  });
+  ros::Subscriber si = nh.subscribe<sensor_msgs::Image>("/moire/left/image_raw", 10, [&](const sensor_msgs::Image::ConstPtr&) { ++images; });
+  ros::AsyncSpinner spinner(1);
+  spinner.start();
+  test::CmdResult node;
+  std::thread run([&] {
+    node = test::runCommand("ROS_MASTER_URI=" + uri + " timeout 30 " + std::string(MOIRE_BIN_DIR) +
+                            "/moire_ros_node --simulate paper-env1 --frames 6 --rate 5 2>&1");
+  });
+  run.join();
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));  // the last messages in flight
+  spinner.stop();
+  ros::shutdown();
+  EXPECT_EQ(node.code, 0) << node.output;
+  EXPECT_NE(node.output.find("6 frames published"), std::string::npos) << node.output;
+  std::lock_guard<std::mutex> l(m);
+  EXPECT_GE(clouds.size(), 2u) << "the first frames may go before the subscription is connected";
+  for (const auto& c : clouds) {
+    EXPECT_EQ(c->header.frame_id, RosFrameIds().left);
+    EXPECT_GT(c->header.stamp.sec, 1700000000u);
+    EXPECT_EQ(c->fields.size(), 4u);
+  }
+  EXPECT_GE(images.load(), 2);
+  ASSERT_EQ(tf_static.size(), 1u) << "latched";
+  EXPECT_EQ(tf_static[0]->transforms.size(), 2u);
+#endif
 }
