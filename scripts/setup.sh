@@ -3,6 +3,7 @@
 # then configures and builds everything in Release into ./build.
 #   bash scripts/setup.sh            # install + configure + build
 #   BUILD_DIR=out bash scripts/setup.sh
+#   MOIRE_WITH_ROS=1 bash scripts/setup.sh   # also Debian's ROS 1 and the ROS component (docs/ros.md)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD_DIR=${BUILD_DIR:-build}
@@ -10,6 +11,15 @@ BUILD_DIR=${BUILD_DIR:-build}
 PACKAGES=(cmake g++ clang libclang-rt-14-dev make pkg-config
           libpcl-dev libopencv-dev libopencv-contrib-dev libeigen3-dev libflann-dev
           libboost-all-dev libgtest-dev libgmock-dev libbenchmark-dev liboctomap-dev)
+# Opt-in: the ROS 1 libraries the component builds on (72 new packages on this image, about 45 s)
+# and the two tools its tests use when present (rosbag info, rosmaster: 14 more, 20 s);
+# the build then requires them (MOIRE_PCL_WITH_ROS=ON) instead of skipping the component.
+CMAKE_ROS=()
+if [ "${MOIRE_WITH_ROS:-0}" = 1 ]; then
+  PACKAGES+=(libroscpp-dev librosbag-storage-dev libsensor-msgs-dev libtf2-msgs-dev libpcl-conversions-dev
+             python3-rosbag python3-rosmaster)
+  CMAKE_ROS=(-DMOIRE_PCL_WITH_ROS=ON)
+fi
 
 missing=()
 for p in "${PACKAGES[@]}"; do
@@ -28,6 +38,6 @@ else
   echo "[setup] all Debian packages present"
 fi
 
-cmake -S . -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE=Release
+cmake -S . -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE=Release "${CMAKE_ROS[@]}"
 cmake --build "$BUILD_DIR" -j"$(nproc)"
 echo "[setup] built into $BUILD_DIR/ (apps in $BUILD_DIR/bin)"
