@@ -140,6 +140,10 @@ if(MOIRE_PCL_HAVE_ROS)
   if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
     target_compile_options(moire_pcl_ros PRIVATE -Wall -Wextra -Wno-unused-parameter)
   endif()
+  # Not exported (no headers installed): the shared library only, for the installed apps.
+  if(BUILD_SHARED_LIBS)
+    install(TARGETS moire_pcl_ros LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+  endif()
 endif()
 
 # ---------------------------------------------------------------------------------------------

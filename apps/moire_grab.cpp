@@ -35,7 +35,7 @@ namespace {
 struct Options {
   std::string simulate, dataset, video, rig, out_dir, record, rosbag, point_type = "xyzi";
   std::string rosbag_compression = "lz4", rosbag_world_frame;
-  bool rosbag_no_images = false;
+  bool rosbag_no_images = false, rosbag_restamp = false;
   bool mapping_demo = false, quiet = false;
   long long frames = 0;  // signed: see option_checks.h
   double fps = 0;
@@ -102,6 +102,7 @@ int run(const Options& o) {
     bp.images = !o.rosbag_no_images;
     bp.compression = o.rosbag_compression;
     bp.frames.world = o.rosbag_world_frame;
+    bp.restamp = o.rosbag_restamp;
     bag = std::make_unique<ros1::BagWriter>(o.rosbag, source->rig(), bp);
   }
 #endif
@@ -215,6 +216,7 @@ int main(int argc, char** argv) {
       ("rosbag", po::value(&o.rosbag), "write a ROS 1 bag: clouds (metres), images, camera infos, the rig on /tf_static (needs a build with ROS; docs/ros.md)")
       ("rosbag-compression", po::value(&o.rosbag_compression)->default_value(o.rosbag_compression), "--rosbag: none | lz4 | bz2")
       ("rosbag-no-images", po::bool_switch(&o.rosbag_no_images), "--rosbag: clouds and /tf_static only")
+      ("rosbag-restamp", po::bool_switch(&o.rosbag_restamp), "--rosbag: shift the stamps so that the first frame is now (recordings stamped from 0)")
       ("rosbag-world-frame", po::value(&o.rosbag_world_frame), "--rosbag: also each frame's sensor pose on /tf, as this frame -> the left camera (moving rigs: --mapping-demo)")
       ("point-type", po::value(&o.point_type)->default_value(o.point_type), "xyz | xyzi")
       ("pattern", po::value(&o.pattern)->default_value(o.pattern), "--simulate: stripes | sinusoid (phase shifting, --steps images a frame)")

@@ -337,6 +337,29 @@ TEST(RosCli, MoireGrabWritesABagRosbagInfoReads) {
 #endif
 }
 
+// A dataset recorded from the virtual rig is stamped from 0: refused as it is (no bag left),
+// written with --rosbag-restamp (the first frame at the wall clock, the spacing kept).
+TEST(RosCli, MoireGrabRestampsARecordingStampedFromZero) {
+  TempDir d;
+  const test::CmdResult rec = test::runApp("moire_grab --simulate paper-env1 --frames 2 --fps 10 --record " + d.file("ds"));
+  ASSERT_EQ(rec.code, 0) << rec.output;
+  const test::CmdResult bad = test::runApp("moire_grab --dataset " + d.file("ds") + " --rosbag " + d.file("zero.bag"));
+  EXPECT_EQ(bad.code, 1) << bad.output;
+  EXPECT_NE(bad.output.find("frame stamp is 0"), std::string::npos) << bad.output;
+  expectNoBag(d.file("zero.bag"));
+  const test::CmdResult ok =
+      test::runApp("moire_grab --dataset " + d.file("ds") + " --rosbag " + d.file("now.bag") + " --rosbag-restamp");
+  ASSERT_EQ(ok.code, 0) << ok.output;
+  rosbag::Bag bag(d.file("now.bag"), rosbag::bagmode::Read);
+  const auto clouds = messages<sensor_msgs::PointCloud2>(bag, RosTopics().points());
+  ASSERT_EQ(clouds.size(), 2u);
+  EXPECT_GT(clouds[0]->header.stamp.sec, 1700000000u);
+  EXPECT_NEAR((clouds[1]->header.stamp - clouds[0]->header.stamp).toSec(), 0.1, 1e-5) << "spacing kept";
+  const auto images = messages<sensor_msgs::Image>(bag, RosTopics().leftImage());
+  ASSERT_EQ(images.size(), 2u);
+  EXPECT_EQ(images[1]->header.stamp, clouds[1]->header.stamp);
+}
+
 TEST(RosCli, MoireGrabBadBagPathFailsAndLeavesNothing) {
   TempDir d;
   const std::string path = d.file("missing/grab.bag");

@@ -8,6 +8,8 @@
 #include <rosbag/bag.h>
 #include <rosbag/exceptions.h>
 
+#include <chrono>
+#include <cstdint>
 #include <cstdio>
 #include <mutex>
 
@@ -21,6 +23,7 @@ struct BagWriter::Impl {
   rosbag::Bag bag;
   std::mutex mutex;
   std::size_t frames = 0;
+  std::int64_t offset_us = 0;  // Params::restamp
   bool open = false;
   pcl::PointCloud<pcl::PointXYZ> xyz;  // reused for Params::intensity = false
 
@@ -70,25 +73,31 @@ void BagWriter::write(const pcl::PointCloud<pcl::PointXYZI>& cloud, const Stereo
   std::lock_guard<std::mutex> lock(impl_->mutex);
   if (!impl_->open) throw StateError("bag '" + path_ + "' is closed");
   const Params& p = impl_->params;
-  const ros::Time t = toRosTime(frame.stamp_us);  // checks the stamp before anything is written
+  if (p.restamp && impl_->frames == 0) {
+    const auto now = std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::system_clock::now().time_since_epoch());
+    impl_->offset_us = static_cast<std::int64_t>(now.count()) - static_cast<std::int64_t>(frame.stamp_us);
+  }
+  const std::uint64_t stamp_us = static_cast<std::uint64_t>(static_cast<std::int64_t>(frame.stamp_us) + impl_->offset_us);
+  const ros::Time t = toRosTime(stamp_us);  // checks the stamp before anything is written
   try {
     rosbag::Bag& bag = impl_->bag;
     // tf2's static transforms: latched for the whole run, so once, with the first frame's stamp.
-    if (impl_->frames == 0) bag.write(RosTopics::tfStatic(), t, toTFMessage(rigTransforms(impl_->rig, p.frames), frame.stamp_us));
+    if (impl_->frames == 0) bag.write(RosTopics::tfStatic(), t, toTFMessage(rigTransforms(impl_->rig, p.frames), stamp_us));
     if (!p.frames.world.empty())
-      bag.write(RosTopics::tf(), t, toTFMessage({sensorTransform(headerOf(frame), p.frames)}, frame.stamp_us));
+      bag.write(RosTopics::tf(), t, toTFMessage({sensorTransform(headerOf(frame), p.frames)}, stamp_us));
+    // The frame's stamp (the cloud's header has it too, unless restamped).
     if (p.intensity) {
-      bag.write(p.topics.points(), t, toPointCloud2(cloud, p.frames.left));
+      bag.write(p.topics.points(), t, toPointCloud2(cloud, p.frames.left, stamp_us));
     } else {
       pcl::copyPointCloud(cloud, impl_->xyz);
-      bag.write(p.topics.points(), t, toPointCloud2(impl_->xyz, p.frames.left));
+      bag.write(p.topics.points(), t, toPointCloud2(impl_->xyz, p.frames.left, stamp_us));
     }
     if (p.images) {
       const auto side = [&](const std::vector<cv::Mat>& images, const CameraModel& camera, const std::string& frame_id,
                             const std::string& image_topic, const std::string& info_topic) {
-        const auto info = toCameraInfo(camera, frame.stamp_us, frame.seq, frame_id);
+        const auto info = toCameraInfo(camera, stamp_us, frame.seq, frame_id);
         for (const cv::Mat& image : images) {
-          bag.write(image_topic, t, toImage(image, frame.stamp_us, frame.seq, frame_id));
+          bag.write(image_topic, t, toImage(image, stamp_us, frame.seq, frame_id));
           bag.write(info_topic, t, info);
         }
       };

@@ -27,14 +27,24 @@ ros::Time toRosTime(std::uint64_t stamp_us) {
 }
 
 template <typename PointT>
-sensor_msgs::PointCloud2 toPointCloud2(const pcl::PointCloud<PointT>& cloud, const std::string& frame_id) {
+sensor_msgs::PointCloud2 toPointCloud2(const pcl::PointCloud<PointT>& cloud, const std::string& frame_id,
+                                       std::uint64_t stamp_us) {
+  std_msgs::Header h = header(stamp_us, cloud.header.seq, frame_id);  // checks the stamp before the copy
   sensor_msgs::PointCloud2 msg;
   pcl::toROSMsg(cloud, msg);  // fields, layout, width/height, is_dense, is_bigendian
-  msg.header = header(cloud.header.stamp, cloud.header.seq, frame_id);
+  msg.header = std::move(h);
   return msg;
 }
-template sensor_msgs::PointCloud2 toPointCloud2(const pcl::PointCloud<pcl::PointXYZ>&, const std::string&);
-template sensor_msgs::PointCloud2 toPointCloud2(const pcl::PointCloud<pcl::PointXYZI>&, const std::string&);
+template <typename PointT>
+sensor_msgs::PointCloud2 toPointCloud2(const pcl::PointCloud<PointT>& cloud, const std::string& frame_id) {
+  return toPointCloud2(cloud, frame_id, cloud.header.stamp);
+}
+#define MOIRE_PCL_ROS1_CLOUD(PointT)                                                                             \
+  template sensor_msgs::PointCloud2 toPointCloud2(const pcl::PointCloud<PointT>&, const std::string&);          \
+  template sensor_msgs::PointCloud2 toPointCloud2(const pcl::PointCloud<PointT>&, const std::string&, std::uint64_t);
+MOIRE_PCL_ROS1_CLOUD(pcl::PointXYZ)
+MOIRE_PCL_ROS1_CLOUD(pcl::PointXYZI)
+#undef MOIRE_PCL_ROS1_CLOUD
 
 sensor_msgs::Image toImage(const cv::Mat& image, std::uint64_t stamp_us, std::uint32_t seq, const std::string& frame_id) {
   sensor_msgs::Image msg;

@@ -38,7 +38,7 @@ RigTransform sensorTransform(const FrameHeader& frame, const RosFrameIds& frames
 RosStamp toRosStamp(std::uint64_t stamp_us) {
   if (stamp_us == 0)
     throw ParameterError("frame stamp is 0: ROS reads it as 'no time' (give simulated sources a start stamp, "
-                         "SimulatedSource::Params::start_stamp_us)");
+                         "SimulatedSource::Params::start_stamp_us, or restamp the recording)");
   const std::uint64_t sec = stamp_us / 1000000;
   if (sec > std::numeric_limits<std::uint32_t>::max())
     throw ParameterError("frame stamp " + std::to_string(stamp_us) + " us is past ROS 1's time range (2106)");

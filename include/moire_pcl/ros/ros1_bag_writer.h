@@ -41,6 +41,9 @@ class BagWriter {
     /// Chunk compression: "none", "lz4" (default: an organized stripe cloud is mostly NaN, and
     /// every ROS 1 reader decompresses LZ4) or "bz2".
     std::string compression = "lz4";
+    /// Shift every stamp by one offset so that the first frame is stamped with the wall clock
+    /// when it is written (spacing kept): for recordings whose stamps start at 0.
+    bool restamp = false;
   };
 
   /// Opens the temporary bag. IoError when it cannot be created (no such folder, no permission),
@@ -52,9 +55,10 @@ class BagWriter {
   BagWriter(const BagWriter&) = delete;
   BagWriter& operator=(const BagWriter&) = delete;
 
-  /// One frame: its cloud (metres, as the grabber makes it) and its images. Thread-safe (one
-  /// frame at a time). ParameterError for a zero stamp (ros_frames.h: toRosStamp), StateError
-  /// after close(), IoError when the disk write fails.
+  /// One frame: its cloud (metres, as the grabber makes it) and its images, all stamped with the
+  /// frame's stamp. Thread-safe (one frame at a time). ParameterError for a zero stamp
+  /// (ros_frames.h: toRosStamp; see Params::restamp), StateError after close(), IoError when the
+  /// disk write fails.
   void write(const pcl::PointCloud<pcl::PointXYZI>& cloud, const StereoFrame& frame);
   /// Finishes the bag and renames it to `path`. IoError on failure (the temporary bag is removed).
   void close();

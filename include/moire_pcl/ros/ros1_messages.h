@@ -33,6 +33,10 @@ ros::Time toRosTime(std::uint64_t stamp_us);
 /// are: they are in metres already. Instantiated for pcl::PointXYZ and pcl::PointXYZI.
 template <typename PointT>
 sensor_msgs::PointCloud2 toPointCloud2(const pcl::PointCloud<PointT>& cloud, const std::string& frame_id);
+/// The same, stamped with `stamp_us` instead of the cloud's own stamp.
+template <typename PointT>
+sensor_msgs::PointCloud2 toPointCloud2(const pcl::PointCloud<PointT>& cloud, const std::string& frame_id,
+                                       std::uint64_t stamp_us);
 
 /// A grayscale image (mono8 / mono16), pixels copied.
 sensor_msgs::Image toImage(const cv::Mat& image, std::uint64_t stamp_us, std::uint32_t seq, const std::string& frame_id);
