@@ -25,8 +25,11 @@ SAN_CXX=${SAN_CXX:-$(command -v clang++ || command -v g++)}
 # aligned, which is all Eigen needs here.
 COMMON_FLAGS="-O1 -g1 -DNDEBUG -fno-omit-frame-pointer -DEIGEN_MALLOC_ALREADY_ALIGNED=1"
 
+# The ROS component is left out (MOIRE_PCL_WITH_ROS=OFF): where ROS is installed it would link
+# into the instrumented moire_grab, with ROS's uninstrumented libraries loaded in every run of the
+# battery, and cost build time the CI budget does not have; its own tests run in the Release build.
 configure() {  # dir, sanitizer flags
-  cmake -S . -B "$1" -DCMAKE_BUILD_TYPE=Sanitize -DCMAKE_CXX_COMPILER="$SAN_CXX" \
+  cmake -S . -B "$1" -DCMAKE_BUILD_TYPE=Sanitize -DCMAKE_CXX_COMPILER="$SAN_CXX" -DMOIRE_PCL_WITH_ROS=OFF \
     -DCMAKE_CXX_FLAGS_SANITIZE="$COMMON_FLAGS $2" \
     -DCMAKE_EXE_LINKER_FLAGS_SANITIZE="$2" -DCMAKE_SHARED_LINKER_FLAGS_SANITIZE="$2" \
     -DMOIRE_PCL_BUILD_BENCH=OFF -DMOIRE_PCL_BUILD_EXAMPLES=OFF >/dev/null
