@@ -242,6 +242,9 @@ int main(int argc, char** argv) {
       return 0;
     }
     po::notify(vm);
+    // The bag's options mean nothing without a bag: refused, not ignored.
+    for (const char* k : {"rosbag-compression", "rosbag-no-images", "rosbag-restamp", "rosbag-world-frame"})
+      if (vm.count(k) && !vm[k].defaulted() && !vm.count("rosbag")) throw po::error(std::string("--") + k + " needs --rosbag");
   } catch (const po::error& e) {
     std::cerr << "moire_grab: " << e.what() << " (see --help)\n";
     return 2;

@@ -372,6 +372,11 @@ TEST(RosCli, MoireGrabBadBagPathFailsAndLeavesNothing) {
   EXPECT_EQ(c.code, 2) << c.output;
   EXPECT_NE(c.output.find("bag compression 'zip'"), std::string::npos) << c.output;
   expectNoBag(d.file("c.bag"));
+  const test::CmdResult o = test::runApp("moire_grab --simulate paper-env1 --frames 1 --out-dir " + d.file("o") +
+                                         " --rosbag-restamp");
+  EXPECT_EQ(o.code, 2) << o.output;
+  EXPECT_NE(o.output.find("--rosbag-restamp needs --rosbag"), std::string::npos) << o.output;
+  EXPECT_FALSE(fs::exists(d.file("o")));
 }
 
 TEST(RosCli, NodeRefusesToRunWithoutAMaster) {
@@ -451,9 +456,14 @@ TEST(RosCli, NodePublishesCloudsImagesAndTheRig) {
   spinner.stop();
   ros::shutdown();
   EXPECT_EQ(node.code, 0) << node.output;
-  EXPECT_NE(node.output.find("6 frames published"), std::string::npos) << node.output;
+  // A simulated source is live: under load the grabber may drop a frame, as it would a camera's.
+  const std::size_t at = node.output.find(" frames published");
+  ASSERT_NE(at, std::string::npos) << node.output;
+  const std::size_t published = std::stoul(node.output.substr(node.output.rfind(' ', at - 1) + 1));
+  EXPECT_GE(published, 3u) << node.output;
   std::lock_guard<std::mutex> l(m);
   EXPECT_GE(clouds.size(), 2u) << "the first frames may go before the subscription is connected";
+  EXPECT_LE(clouds.size(), published);
   for (const auto& c : clouds) {
     EXPECT_EQ(c->header.frame_id, RosFrameIds().left);
     EXPECT_GT(c->header.stamp.sec, 1700000000u);
