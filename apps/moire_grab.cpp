@@ -126,6 +126,15 @@ int run(const Options& o) {
     std::cout << ": " << n << " points, " << std::fixed << std::setprecision(1) << (written / std::max(s, 1e-9)) << " fps"
               << std::endl;
   };
+  // One delivered cloud: its finite points counted, the progress line printed.
+  auto count = [&](const auto& cloud) {
+    std::size_t n = 0;
+    for (const auto& p : cloud) n += std::isfinite(p.z);
+    std::lock_guard<std::mutex> l(m);
+    ++written;
+    points += n;
+    progress(cloud.header.seq, n);
+  };
   auto pcdName = [&](std::uint32_t seq) {
     std::ostringstream s;
     s << "cloud_" << std::setw(6) << std::setfill('0') << seq << ".pcd";
@@ -138,13 +147,7 @@ int run(const Options& o) {
     grabber.connect<StereoMoireGrabber::sig_cb_moire_point_cloud_images>(
         [&](const pcl::PointCloud<pcl::PointXYZI>::ConstPtr& c, const StereoMoireGrabber::FrameConstPtr& f) {
           bag->write(*c, *f);
-          if (!o.out_dir.empty()) return;  // the PCD slot counts the frame
-          std::size_t n = 0;
-          for (const auto& p : *c) n += std::isfinite(p.z);
-          std::lock_guard<std::mutex> l(m);
-          ++written;
-          points += n;
-          progress(c->header.seq, n);
+          if (o.out_dir.empty()) count(*c);  // else the PCD slot counts the frame
         });
   }
   const bool counted = bool(bag);
@@ -155,12 +158,7 @@ int run(const Options& o) {
     // Either point type; the slots hold a copy (this block ends before the grabber runs).
     auto save = [&](const auto& c) {
       savePCDAtomic(pcdName(c->header.seq), *c);
-      std::size_t n = 0;
-      for (const auto& p : *c) n += std::isfinite(p.z);
-      std::lock_guard<std::mutex> l(m);
-      ++written;
-      points += n;
-      progress(c->header.seq, n);
+      count(*c);
     };
     if (o.point_type == "xyzi")
       grabber.connect<StereoMoireGrabber::sig_cb_moire_point_cloud_i>(
