@@ -5,6 +5,7 @@ usage: benchmarks_report.py one_core.json two_cores.json CMakeCache.txt > benchm
 Standard library only.
 """
 import json
+import os
 import platform
 import re
 import sys
@@ -72,7 +73,7 @@ def main():
     w("# Benchmarks")
     w("")
     w("Written by `bash scripts/benchmarks.sh` (medians of 5 repetitions of `build/bin/bench_reconstruction`;")
-    w("one core pinned with `taskset -c 0` and `cv::setNumThreads(1)`, except `BM_Stripes2Cores`). Every")
+    w("one core pinned with `taskset -c %s` and `cv::setNumThreads(1)`, except `BM_Stripes2Cores`). Every" % os.environ.get("BENCH_CORE", "0"))
     w("method runs on the same rendered images in the same process. Scene: the seed paper's environment 2")
     w("(box 140 mm before the reference plane at 550 mm, 70 mm fringes) on the virtual rig; the focal length")
     w("scales with the width, so the stripe count stays. *Correct* is the share of a method's correspondences")
