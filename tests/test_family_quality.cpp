@@ -3,7 +3,8 @@
 // order propagation along rows and the paired test landed (stereo-moire: median coverage 93.7 %,
 // 5th percentile 81.2 %, worst scene 1.35 % wrong, 0.24 % of all points; without propagation
 // 89.3 %, 63.6 %, 0.26 %; stripe stereo: median 54.3 %, 3.3 % of all points wrong, 10.6 % in the worst scene),
-// with a margin. They are NOT the issue's
+// with a margin. Leaving out curve ends that lost their slope and isolated edges then took
+// stereo-moire to 93.4 %, 80.7 %, worst 1.07 %, 0.12 % of all points (median scene 0.41 % -> 0.24 %). They are NOT the issue's
 // targets (median 97 %, <= 0.5 % wrong in every scene), which are not met yet: see
 // docs/architecture.md, "Known limits".
 #include "moire_pcl/evaluation/family_evaluation.h"
@@ -23,12 +24,17 @@ TEST(FamilyQuality, QuickSubsetOfTheFamily) {
   // The third method is stereo-moire without order propagation along rows, on the same frames.
   StereoReconstructor::Params no_propagation;
   no_propagation.stereo_moire.propagation_passes = 0;
+  // The fourth keeps every curve end (no slope test at the ends of a plane's run, no isolated
+  // edges left out).
+  StereoReconstructor::Params all_ends;
+  all_ends.curves.min_end_slope_ratio = 0;
+  all_ends.curves.drop_isolated_edges = false;
   const std::vector<FamilyReport> r =
       evaluateFamily(1, 10,
                      {rigMethod(FamilyRig::Calibrated), rigMethod(FamilyRig::CamerasOnly),
-                      rigMethod(FamilyRig::Calibrated, no_propagation)},
+                      rigMethod(FamilyRig::Calibrated, no_propagation), rigMethod(FamilyRig::Calibrated, all_ends)},
                      p);
-  ASSERT_EQ(r.size(), 3u);
+  ASSERT_EQ(r.size(), 4u);
   for (const FamilyReport& f : r) {
     const FamilyDistribution& d = f.distribution;
     std::printf("%-13s coverage median %.1f %%, p5 %.1f %%; wrong median %.2f %%, max %.2f %%, pooled %.2f %%\n",
@@ -39,12 +45,19 @@ TEST(FamilyQuality, QuickSubsetOfTheFamily) {
   EXPECT_GE(sm.median_coverage, 0.90);
   EXPECT_GE(sm.p5_coverage, 0.76);
   EXPECT_LE(sm.max_wrong_ratio, 0.02);
-  EXPECT_LE(sm.pooled_wrong_ratio, 0.008);
+  EXPECT_LE(sm.pooled_wrong_ratio, 0.005);
   // Propagation resolves curves the likelihood left ambiguous: more coverage, and no more wrong
   // points than the margin between the two figures measured when it landed.
   const FamilyDistribution& np = r[2].distribution;
   EXPECT_GT(sm.median_coverage + sm.p5_coverage, np.median_coverage + np.p5_coverage);
   EXPECT_LE(sm.pooled_wrong_ratio, np.pooled_wrong_ratio + 0.001);
+  // Curve ends that lost their slope and isolated edges are a small share of the points and a
+  // large share of the wrong ones: leaving them out lowers the wrong ratio and costs little
+  // coverage.
+  const FamilyDistribution& ae = r[3].distribution;
+  EXPECT_LE(sm.pooled_wrong_ratio, 0.85 * ae.pooled_wrong_ratio);
+  EXPECT_LE(sm.median_wrong_ratio, 0.85 * ae.median_wrong_ratio);
+  EXPECT_GE(sm.median_coverage, ae.median_coverage - 0.01);
   const FamilyDistribution& ss = r[1].distribution;
   EXPECT_GE(ss.median_coverage, 0.50);
   EXPECT_LE(ss.pooled_wrong_ratio, 0.05);

@@ -376,6 +376,46 @@ TEST(StereoMoire, LightPlanesInAnyOrderGiveTheSamePoints) {
   }
 }
 
+// A wide fan's outer planes can miss the view altogether (the random family's seed 29 at full
+// size: 972 planes, the outer ones nearly frontal, at z ~ 30 mm): they light nothing the cameras
+// match, so they are left out and the rest gives the same points. A plane inside the view that
+// the cameras cannot triangulate (one containing the baseline) is still refused.
+TEST(StereoMoire, PlanesOutsideTheViewAreLeftOutNotRefused) {
+  const auto& s = test::rendered("paper-env2");
+  StereoMoireReconstructor::Workspace ws_ref;
+  StereoMoireReconstructor(s.setup.rig).match(s.frame.left[0], s.frame.right[0], ws_ref);
+  std::vector<LightPlane> planes = s.setup.rig.lightPlanes();
+  const size_t K = planes.size();
+  for (double z : {5.0, 12.0}) {  // nearly frontal (normal almost along z: nearly parallel to the baseline)
+    LightPlane lp;
+    lp.coefficients = Eigen::Vector4d(0.001, 0.0, 1.0, -z);
+    planes.push_back(lp);
+  }
+  StereoMoireRig rig = s.setup.rig;
+  rig.setLightPlanes(planes);
+  ASSERT_EQ(rig.lightPlanes().size(), K + 2);
+  const StereoMoireReconstructor rec(rig);
+  EXPECT_NE(rec.searchSummary().find("2 of the rig's do not"), std::string::npos) << rec.searchSummary();
+  StereoMoireReconstructor::Workspace ws;
+  rec.match(s.frame.left[0], s.frame.right[0], ws);
+  ASSERT_EQ(ws.matches().size(), ws_ref.matches().size());
+  for (size_t i = 0; i < ws.matches().size(); ++i)
+    ASSERT_LT((ws.matches()[i].point_mm - ws_ref.matches()[i].point_mm).norm(), 1e-3f) << i;
+
+  // A plane through the view that contains the baseline direction: no depth from it.
+  LightPlane flat;
+  flat.coefficients = Eigen::Vector4d(0.0, 1.0, 0.0, -10.0);  // y = 10 mm, crosses every depth in view
+  std::vector<LightPlane> bad = s.setup.rig.lightPlanes();
+  bad.push_back(flat);
+  StereoMoireRig bad_rig = s.setup.rig;
+  bad_rig.setLightPlanes(bad);
+  EXPECT_THROW(StereoMoireReconstructor{bad_rig}, RigError);
+  // Every plane outside the view: nothing to search.
+  StereoMoireRig none = s.setup.rig;
+  none.setLightPlanes({planes[K], planes[K + 1]});
+  EXPECT_THROW(StereoMoireReconstructor{none}, RigError);
+}
+
 // create() picks the method from the rig and gives exactly what the chosen reconstructor gives;
 // a method that cannot run on the rig is a RigError.
 TEST(StereoReconstructor, CreatePicksTheMethodFromTheRig) {

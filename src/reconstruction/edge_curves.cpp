@@ -33,6 +33,8 @@ int nearest(const StripeEdge* row, int n, float x, EdgeType type, float& dist, f
 void EdgeCurveParams::validate() const {
   if (!(link_fraction > 0 && link_fraction <= 0.5) || !(max_link_px > 0))
     throw ParameterError("curve linking: link_fraction in (0, 0.5], max_link_px > 0");
+  if (!(min_end_slope_ratio >= 0 && min_end_slope_ratio <= 1))
+    throw ParameterError("curve run ends: min_end_slope_ratio must be in [0, 1]");
 }
 
 void EdgeCurves::link(const StripeEdges& edges, const EdgeCurveParams& p) {

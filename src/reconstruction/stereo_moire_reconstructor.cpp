@@ -7,6 +7,7 @@
 #include <pcl/point_types.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <sstream>
@@ -41,12 +42,33 @@ StereoMoireReconstructor::StereoMoireReconstructor(const StereoMoireRig& rig, co
   w_max_above_ = std::nextafter(w_max_, 1e30);
   dcx_ = tri_.dcx();
   // The light-plane fan in the rectified frame (triangulation.h), by the edge type the images
-  // see.
+  // see. A plane that does not cross the part of the left camera's view inside the working range
+  // lights nothing the cameras can match (the outer planes of a wide fan, aimed away from the
+  // view); it is left out rather than refused, however it lies to the baseline.
+  const cv::Size view = rect_.imageSize();
+  std::array<Eigen::Vector3d, 8> corners;
+  for (int i = 0; i < 8; ++i) {
+    const double u = (i & 1) ? view.width - 0.5 : -0.5, v = (i & 2) ? view.height - 0.5 : -0.5;
+    const double z = (i & 4) ? params.max_depth_mm : params.min_depth_mm;
+    corners[i] = Eigen::Vector3d((u - rect_.cxLeft()) / rect_.fx() * z, (v - rect_.cy()) / rect_.fy() * z, z);
+  }
   for (const LightPlane& lp : rig_.lightPlanes()) {
+    const Eigen::Vector4d q = rect_.planeToRectified(lp.coefficients);
+    int above = 0;
+    for (const Eigen::Vector3d& X : corners) above += q.head<3>().dot(X) + q[3] > 0;
+    if (above == 0 || above == 8) {
+      ++planes_outside_view_;
+      continue;
+    }
     EdgeType image_type;
     const PlaneCoeffs c = tri_.rectify(lp, image_type);
     planes_[image_type == EdgeType::Rising ? 1 : 0].push_back(c);
   }
+  if (planes_[0].empty() && planes_[1].empty())
+    throw RigError("light_planes", "none of the rig's " + std::to_string(rig_.lightPlanes().size()) +
+                                       " light planes crosses the left camera's view within the working range " +
+                                       std::to_string(params.min_depth_mm) + "-" + std::to_string(params.max_depth_mm) +
+                                       " mm");
   // The matcher's binary search needs each type's planes in the order a ray crosses them: sort
   // by the right-image column each predicts at mid-image, mid-range (the rig lists them in that
   // order already; this keeps the search independent of how the rig was built).
@@ -75,12 +97,19 @@ std::string StereoMoireReconstructor::methodName() const {
   return "stereo-moire (" + toString(params_.depth) + " depth)";
 }
 
+std::string StereoMoireReconstructor::searchSummary() const {
+  std::ostringstream o;
+  o << planes_[0].size() + planes_[1].size() << " light planes cross the view within the working range";
+  if (planes_outside_view_ > 0) o << " (" << planes_outside_view_ << " of the rig's do not and are left out)";
+  return o.str();
+}
+
 std::string StereoMoireReconstructor::summary(const StereoReconstructor::Workspace& base) const {
   const Stats& s = dynamic_cast<const Workspace&>(base).stats();
   std::ostringstream o;
   o << "edges: " << s.left_edges << " left, " << s.right_edges << " right; matched " << s.matched << ", ambiguous "
     << s.ambiguous << ", unconfirmed " << s.unconfirmed << ", out of range " << s.out_of_range << ", order conflicts "
-    << s.order_conflicts << ", shared " << s.shared_conflicts << ", off-plane curves " << s.biased_curves << "; noise "
+    << s.order_conflicts << ", shared " << s.shared_conflicts << ", off-plane curves " << s.biased_curves << ", weak run ends " << s.weak_ends << "; noise "
     << s.noise_left_gl << "/" << s.noise_right_gl << " gl";
   return o.str();
 }
@@ -91,7 +120,7 @@ void StereoMoireReconstructor::computeFrame(const StereoFrame& frame, StereoReco
 }
 
 namespace {
-constexpr unsigned char kOutOfRange = 0, kUnconfirmed = 1, kAmbiguous = 2, kBiased = 3, kMatched = 4;
+constexpr unsigned char kOutOfRange = 0, kUnconfirmed = 1, kAmbiguous = 2, kBiased = 3, kMatched = 4, kWeakEnd = 5;
 
 // Residual cost of a candidate under the frame's noise model, r^2 / 2(s^2 + m^2): it explains
 // its edge when the cost is below the gate's g^2 / 2.
@@ -201,6 +230,7 @@ void StereoMoireReconstructor::match(const cv::Mat& left_in, const cv::Mat& righ
         case kUnconfirmed: ++s.unconfirmed; break;
         case kAmbiguous: ++s.ambiguous; break;
         case kBiased: ++s.biased_curves; break;
+        case kWeakEnd: ++s.weak_ends; break;
         default: break;
       }
     }
@@ -580,6 +610,14 @@ void StereoMoireReconstructor::pointsOfRow(int v, Workspace& ws) const {
     const Workspace::Candidate& cd = ws.cands_[e * kC + ws.label_[e]];
     const StripeEdge& er = re[j];
     const StripeEdge& el = le[cd.left];
+    // Labels are final here and only read, so rows are tested in parallel.
+    if (ws.curves_.isWeakRunEnd(RE, v, j, params_.curves, [&](int row, int i) {
+          const size_t f = static_cast<size_t>(row) * cap + i;
+          return ws.label_[f] >= 0 && ws.cands_[f * kC + ws.label_[f]].plane == cd.plane;
+        })) {
+      ws.fate_[e] = kWeakEnd;
+      continue;
+    }
     const PlaneCoeffs& c = planes_[er.type == EdgeType::Rising ? 1 : 0][cd.plane];
     const double xr = er.x;
     EdgeMatch& m = out[n];

@@ -47,7 +47,8 @@ std::string StripeStereoReconstructor::summary(const StereoReconstructor::Worksp
   const Stats& s = dynamic_cast<const Workspace&>(base).stats();
   std::ostringstream o;
   o << "cameras only: edges " << s.left_edges << " left, " << s.right_edges << " right; matched " << s.matched
-    << ", ambiguous " << s.ambiguous << ", no candidate " << s.no_candidate << ", conflicts " << s.conflicts;
+    << ", ambiguous " << s.ambiguous << ", no candidate " << s.no_candidate << ", conflicts " << s.conflicts
+    << ", weak run ends " << s.weak_ends;
   return o.str();
 }
 
@@ -63,7 +64,7 @@ void StripeStereoReconstructor::computeFrame(const StereoFrame& frame, StereoRec
 }
 
 namespace {
-constexpr unsigned char kNoCandidate = 0, kAmbiguous = 1, kMatched = 2, kConflict = 3;
+constexpr unsigned char kNoCandidate = 0, kAmbiguous = 1, kMatched = 2, kConflict = 3, kWeakEnd = 4;
 }  // namespace
 
 void StripeStereoReconstructor::Side::setup(const StripeEdges& f, const StripeEdges& t, const EdgeCurves& fc,
@@ -135,6 +136,12 @@ void StripeStereoReconstructor::match(const cv::Mat& left_in, const cv::Mat& rig
     });
     if (acceptProposals(ws) == 0) break;
   }
+  // Weak run ends (EdgeCurveParams::min_end_slope_ratio): marked on the final partners, which are
+  // only read here, and dropped by finishRow.
+  ws.weak_.resize(N);
+  cv::parallel_for_(cv::Range(0, H), [&](const cv::Range& r) {
+    for (int v = r.start; v < r.end; ++v) markWeakEnds(v, ws);
+  });
   cv::parallel_for_(cv::Range(0, H), [&](const cv::Range& r) {
     for (int v = r.start; v < r.end; ++v) finishRow(v, ws);
   });
@@ -146,6 +153,7 @@ void StripeStereoReconstructor::match(const cv::Mat& left_in, const cv::Mat& rig
     s.ambiguous += ws.row_stats_[v].ambiguous;
     s.no_candidate += ws.row_stats_[v].no_candidate;
     s.conflicts += ws.row_stats_[v].conflicts;
+    s.weak_ends += ws.row_stats_[v].weak_ends;
   }
   s.left_edges = ws.left_edges_.total();
   s.right_edges = ws.right_edges_.total();
@@ -321,6 +329,21 @@ size_t StripeStereoReconstructor::acceptProposals(Workspace& ws) const {
   return decided;
 }
 
+void StripeStereoReconstructor::markWeakEnds(int v, Workspace& ws) const {
+  const Side& sd = ws.side_[0];
+  const int cap = sd.from->capacity(), capL = sd.to->capacity();
+  for (int j = 0; j < sd.from->count(v); ++j) {
+    const size_t e = static_cast<size_t>(v) * cap + j;
+    ws.weak_[e] = 0;
+    if (sd.partner[e] < 0) continue;
+    const int curve = sd.to_curves->curve(static_cast<size_t>(v) * capL + sd.partner[e]);
+    ws.weak_[e] = sd.from_curves->isWeakRunEnd(*sd.from, v, j, params_.curves, [&](int row, int i) {
+      const int q = sd.partner[static_cast<size_t>(row) * cap + i];
+      return q >= 0 && sd.to_curves->curve(static_cast<size_t>(row) * capL + q) == curve;
+    });
+  }
+}
+
 void StripeStereoReconstructor::finishRow(int v, Workspace& ws) const {
   Side& sd = ws.side_[0];
   const StripeEdge* le = (*sd.to).row(v);
@@ -330,6 +353,11 @@ void StripeStereoReconstructor::finishRow(int v, Workspace& ws) const {
   int* partner = sd.partner.data() + base;
   unsigned char* fate = sd.fate.data() + base;
   Stats& st = ws.row_stats_[v];
+  for (int j = 0; j < nr; ++j)
+    if (ws.weak_[base + j]) {
+      partner[j] = -1;
+      fate[j] = kWeakEnd;
+    }
   // Uniqueness: a left edge claimed by two right edges is trusted for neither.
   for (int j = 0; j < nr; ++j) {
     if (partner[j] < 0) continue;
@@ -364,6 +392,7 @@ void StripeStereoReconstructor::finishRow(int v, Workspace& ws) const {
       case kNoCandidate: ++st.no_candidate; break;
       case kAmbiguous: ++st.ambiguous; break;
       case kConflict: ++st.conflicts; break;
+      case kWeakEnd: ++st.weak_ends; break;
       default: break;
     }
     if (partner[j] < 0) continue;

@@ -15,7 +15,18 @@ struct EdgeCurveParams {
   /// link never jumps to the neighbouring stripe) and than `max_link_px`.
   double link_fraction = 0.35;
   double max_link_px = 4.0;
-  /// Throws ParameterError unless 0 < link_fraction <= 0.5 and max_link_px > 0.
+  /// Run ends. Along a curve, a *run* is the edges matched alike (one light plane, or one curve
+  /// of the other image). The first or last edge of a run is left out when its slope is below
+  /// this fraction of its neighbour's in the run (a silhouette or shadow boundary cuts the
+  /// stripe there; the blurred edge mixes the two surfaces and shifts), and an edge that no curve
+  /// neighbour shares its match with is left out when `drop_isolated_edges` is set. On the
+  /// random family (stereo-moire, 640x480 seeds 1-60) a quarter of such points were wrong
+  /// against 0.5 % of all points; the two tests take 0.6 % of the points and 26 % of the wrong
+  /// ones. 0 / false disable them.
+  double min_end_slope_ratio = 0.7;
+  bool drop_isolated_edges = true;
+  /// Throws ParameterError unless 0 < link_fraction <= 0.5, max_link_px > 0 and
+  /// min_end_slope_ratio is in [0, 1].
   void validate() const;
 };
 
@@ -38,6 +49,21 @@ class EdgeCurves {
   /// The edges of the curve that starts at `head` (an edge with up(head) < 0), row by row, as
   /// flat indices, into `out` (cleared first).
   void curveFrom(std::size_t head, std::vector<int>& out) const;
+
+  /// True when matched edge `i` of row `row` of `edges` (the image these curves link) is to be
+  /// left out as a weak end of its run (EdgeCurveParams::min_end_slope_ratio,
+  /// drop_isolated_edges). `same(row, i)` tells whether another edge is matched alike (same
+  /// light plane, same partner curve); it is only called for this edge's curve neighbours.
+  template <typename Same>
+  bool isWeakRunEnd(const StripeEdges& edges, int row, int i, const EdgeCurveParams& params, Same same) const {
+    const std::size_t e = static_cast<std::size_t>(row) * cap_ + i;
+    const int u = up_[e], d = down_[e];
+    const bool has_up = u >= 0 && same(row - 1, u), has_down = d >= 0 && same(row + 1, d);
+    if (!has_up && !has_down) return params.drop_isolated_edges;
+    if (has_up && has_down) return false;
+    const StripeEdge& next = has_up ? edges.row(row - 1)[u] : edges.row(row + 1)[d];
+    return edges.row(row)[i].slope < params.min_end_slope_ratio * next.slope;
+  }
 
  private:
   std::vector<int> up_, down_, id_;

@@ -64,6 +64,7 @@ class StereoMoireReconstructor : public StereoReconstructor {
     std::size_t order_conflicts = 0;  ///< matches dropped by the ordering constraint (C2)
     std::size_t shared_conflicts = 0; ///< dropped: two right edges claimed one left edge or one plane
     std::size_t biased_curves = 0;    ///< edges left out because their curve's mean residual is off its plane
+    std::size_t weak_ends = 0;        ///< left out as weak run ends (EdgeCurveParams::min_end_slope_ratio)
     std::size_t curves = 0;           ///< right-image edge curves of two or more edges
     std::size_t decided_curves = 0;   ///< of those (and of their split-off parts), given a plane
     float noise_left_gl = 0, noise_right_gl = 0;  ///< measured image noise
@@ -128,6 +129,9 @@ class StereoMoireReconstructor : public StereoReconstructor {
   /// "stereo-moire (fused depth)" and the like.
   std::string methodName() const override;
   std::string summary(const StereoReconstructor::Workspace& ws) const override;
+  /// How many light planes the search uses: those that cross the left camera's view within the
+  /// working range (the others cannot light a point both cameras see).
+  std::string searchSummary() const override;
 
   /// Edges, correspondences and 3D points of one image pair, into `ws` (const and re-entrant:
   /// use one workspace per thread). Images: CV_8UC1 or CV_16UC1 of the rig's size (see
@@ -173,6 +177,7 @@ class StereoMoireReconstructor : public StereoReconstructor {
   Params params_;
   StripeEdgeDetector detector_;
   std::vector<PlaneCoeffs> planes_[2];  // by image edge type: [0] falling, [1] rising
+  int planes_outside_view_ = 0;         // the rig's planes left out (see the constructor)
   // Position of each plane in the merged sequence of both types, in the order a row crosses
   // them (rank_), and the plane at each position (by_rank_: type * 2^16 + index).
   std::vector<int> rank_[2];

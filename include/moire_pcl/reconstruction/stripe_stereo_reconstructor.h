@@ -44,6 +44,7 @@ class StripeStereoReconstructor : public StereoReconstructor {
   struct Stats : ReconstructionStats {
     size_t no_candidate = 0;   ///< nothing of the same type in the window
     size_t conflicts = 0;      ///< dropped by uniqueness or ordering
+    size_t weak_ends = 0;      ///< left out as weak run ends (EdgeCurveParams::min_end_slope_ratio)
   };
 
   /// One direction of the matching (edges of one image looking for partners in the other).
@@ -84,6 +85,7 @@ class StripeStereoReconstructor : public StereoReconstructor {
     std::vector<Track> tracks_;
     std::vector<int> track_of_;
     std::vector<EdgeMatch> row_matches_;
+    std::vector<unsigned char> weak_;  // per right edge: a weak run end (markWeakEnds)
     std::vector<int> row_count_;
     std::vector<Stats> row_stats_;
     Stats stats_;
@@ -122,6 +124,8 @@ class StripeStereoReconstructor : public StereoReconstructor {
   void decideRun(Side& side, Workspace& ws, const int* edges, int n, size_t& decided) const;
   void proposeRow(int v, Workspace& ws) const;
   size_t acceptProposals(Workspace& ws) const;
+  /// Marks the right edges of row v whose pair is a weak end of its run along the right curve.
+  void markWeakEnds(int v, Workspace& ws) const;
   void finishRow(int v, Workspace& ws) const;
 
   Params params_;
