@@ -423,7 +423,9 @@ TEST(StereoReconstructor, CreatePicksTheMethodFromTheRig) {
   const StereoReconstructor::Ptr sm = StereoReconstructor::create(s.setup.rig);
   ASSERT_NE(dynamic_cast<const StereoMoireReconstructor*>(sm.get()), nullptr);
   EXPECT_EQ(sm->methodName(), "stereo-moire (fused depth)");
-  EXPECT_EQ(sm->searchSummary(), "");
+  // Every plane of the seed rig lights the view within the default working range.
+  EXPECT_EQ(sm->searchSummary(),
+            std::to_string(s.setup.rig.lightPlanes().size()) + " light planes cross the view within the working range");
   const auto ws = sm->createWorkspace();
   pcl::PointCloud<pcl::PointXYZ> a, b;
   StereoFrame frame = s.frame;
