@@ -4,7 +4,9 @@
 // 5th percentile 81.2 %, worst scene 1.35 % wrong, 0.24 % of all points; without propagation
 // 89.3 %, 63.6 %, 0.26 %; stripe stereo: median 54.3 %, 3.3 % of all points wrong, 10.6 % in the worst scene),
 // with a margin. Leaving out curve ends that lost their slope and isolated edges then took
-// stereo-moire to 93.4 %, 80.7 %, worst 1.07 %, 0.12 % of all points (median scene 0.41 % -> 0.24 %). They are NOT the issue's
+// stereo-moire to 93.4 %, 80.7 %, worst 1.07 %, 0.12 % of all points (median scene 0.41 % -> 0.24 %);
+// the segment test (parts of a curve that prefer another plane) then to 93.4 %, 76.9 %, 1.07 %,
+// 0.14 % on these ten (over 100 held-out scenes it took 1.28 % of all points wrong to 0.57 %). They are NOT the issue's
 // targets (median 97 %, <= 0.5 % wrong in every scene), which are not met yet: see
 // docs/architecture.md, "Known limits".
 #include "moire_pcl/evaluation/family_evaluation.h"
@@ -43,7 +45,7 @@ TEST(FamilyQuality, QuickSubsetOfTheFamily) {
   }
   const FamilyDistribution& sm = r[0].distribution;
   EXPECT_GE(sm.median_coverage, 0.90);
-  EXPECT_GE(sm.p5_coverage, 0.76);
+  EXPECT_GE(sm.p5_coverage, 0.73);
   EXPECT_LE(sm.max_wrong_ratio, 0.02);
   EXPECT_LE(sm.pooled_wrong_ratio, 0.005);
   // Propagation resolves curves the likelihood left ambiguous: more coverage, and no more wrong
@@ -62,6 +64,26 @@ TEST(FamilyQuality, QuickSubsetOfTheFamily) {
   EXPECT_GE(ss.median_coverage, 0.50);
   EXPECT_LE(ss.pooled_wrong_ratio, 0.05);
   EXPECT_LE(ss.max_wrong_ratio, 0.13);
+}
+
+// A curve that crosses a depth edge where the far surface's alias (three orders off, about one
+// stripe period in the left image) continues the near surface's plane fits that plane along its
+// whole length; the part beyond the edge fits its own plane better and must be decided on its
+// own (StereoMoireParams::segment_margin_fraction). Family seed 105 (10.6 px stripes, a surface
+// at ~970 mm read at ~800 mm): measured 2859 of 15896 points wrong without the test, 1032 of
+// 14069 with it.
+TEST(FamilyQuality, PartsOfACurveThatPreferAnotherPlaneAreDecidedOnTheirOwn) {
+  const RenderedRandomScene scene = renderRandomScene(105, RandomFamilyParams::quick());
+  StereoReconstructor::Params off;
+  off.stereo_moire.segment_margin_fraction = 0;
+  const std::vector<SceneScore> s =
+      scoreScene(scene, {rigMethod(FamilyRig::Calibrated), rigMethod(FamilyRig::Calibrated, off)});
+  ASSERT_EQ(s.size(), 2u);
+  std::printf("segment test on: %zu points, %zu wrong, coverage %.1f %%; off: %zu points, %zu wrong, %.1f %%\n",
+              s[0].points, s[0].wrong, 100 * s[0].coverage, s[1].points, s[1].wrong, 100 * s[1].coverage);
+  ASSERT_GT(s[1].wrong, 1000u);  // the failure is there without the test
+  EXPECT_LT(s[0].wrong, s[1].wrong / 2);
+  EXPECT_GT(s[0].coverage, 0.85 * s[1].coverage);
 }
 
 // The sinusoid form of the same ten scenes (N-step phase shifting, 4 steps; periods 8-32 px so

@@ -21,6 +21,7 @@ void StereoMoireParams::validate() const {
   if (!(min_margin_edges >= 0) || !(margin_fraction >= 0) || min_curve_edges < 1 || !(paired_support_fraction > 0))
     throw ParameterError("order assignment: min_margin_edges >= 0, margin_fraction >= 0, min_curve_edges >= 1, "
                          "paired_support_fraction > 0");
+  if (!(segment_margin_fraction >= 0)) throw ParameterError("segment_margin_fraction must be >= 0");
   if (min_votes < 1 || !(min_vote_share > 0.5 && min_vote_share <= 1) || propagation_passes < 0)
     throw ParameterError("order propagation: min_votes >= 1, min_vote_share in (0.5, 1], propagation_passes >= 0");
   if (!(curve_bias_sigmas >= 0) || !(max_curve_bias_fraction >= 0) ||
@@ -388,6 +389,55 @@ size_t StereoMoireReconstructor::assignOrders(Workspace& ws, const Noise& noise,
   return decided;
 }
 
+void StereoMoireReconstructor::markOutvoted(Workspace& ws, const int* edges, int n, int plane, const Noise& noise) const {
+  // A curve that crosses a depth edge can carry its plane onto the other surface, where an alias
+  // of that surface's own plane happens to continue it: the whole curve then fits, and nothing
+  // splits. But the part beyond the edge fits its own plane better. For each other plane with
+  // evidence on the curve, the contiguous part that prefers it most (the maximum-sum run of
+  // per-edge cost differences) is left to be decided on its own when it prefers it by the
+  // margin: `min_margin_edges`, and `segment_margin_fraction` of its edges, in edges' worth.
+  constexpr int kC = Workspace::kMaxCandidates;
+  const double cout = 0.5 * params_.gate_sigmas * params_.gate_sigmas;
+  auto& excl = ws.excl_;
+  excl.assign(n, 0);
+  if (!(params_.segment_margin_fraction > 0)) return;
+  auto costOf = [&](int q, int pl) {
+    const Workspace::Candidate* cand = ws.cands_.data() + static_cast<size_t>(edges[q]) * kC;
+    for (int c = 0; c < ws.ncand_[edges[q]]; ++c)
+      if (cand[c].plane == pl) return std::min(cout, residualCost(cand[c], noise.model2));
+    return cout;
+  };
+  auto& others = ws.others_;
+  others.clear();
+  for (int q = 0; q < n; ++q) {
+    const Workspace::Candidate* cand = ws.cands_.data() + static_cast<size_t>(edges[q]) * kC;
+    for (int c = 0; c < ws.ncand_[edges[q]]; ++c)
+      if (cand[c].plane != plane && std::find(others.begin(), others.end(), cand[c].plane) == others.end())
+        others.push_back(cand[c].plane);
+  }
+  for (int other : others) {
+    double run = 0, top = 0;
+    int a = 0, ta = 0, tb = -1;
+    for (int q = 0; q < n; ++q) {
+      if (run <= 0) {
+        run = 0;
+        a = q;
+      }
+      run += costOf(q, plane) - costOf(q, other);
+      if (run > top) {
+        top = run;
+        ta = a;
+        tb = q;
+      }
+    }
+    if (tb < ta) continue;
+    int m = 0;
+    for (int q = ta; q <= tb; ++q) m += ws.ncand_[edges[q]] > 0;
+    if (top / cout >= std::max(params_.min_margin_edges, params_.segment_margin_fraction * m))
+      for (int q = ta; q <= tb; ++q) excl[q] = 1;
+  }
+}
+
 void StereoMoireReconstructor::decideRun(Workspace& ws, const int* edges, int n, const Noise& noise, bool estimate,
                                          size_t& decided) const {
   constexpr int kC = Workspace::kMaxCandidates;
@@ -490,12 +540,14 @@ void StereoMoireReconstructor::decideRun(Workspace& ws, const int* edges, int n,
     mark(kBiased);
     return;
   }
+  markOutvoted(ws, edges, n, B.plane, noise);
   if (estimate && B.n >= 5) {
     ws.est_bias_.push_back(static_cast<float>(B.swr / B.sw));
     ws.est_se2_.push_back(static_cast<float>(se2));
   }
   for (int q = 0; q < n; ++q) {
     const int e = edges[q];
+    if (ws.excl_[q]) continue;  // decided on its own (assignOrders' split)
     const Workspace::Candidate* cand = ws.cands_.data() + static_cast<size_t>(e) * kC;
     for (int c = 0; c < ws.ncand_[e]; ++c) {
       if (cand[c].plane != B.plane) continue;
@@ -576,8 +628,10 @@ size_t StereoMoireReconstructor::acceptProposals(Workspace& ws, const Noise& noi
       const auto B = *std::max_element(votes.begin(), votes.end(),
                                        [](const Workspace::Vote& a, const Workspace::Vote& b) { return a.n < b.n; });
       if (B.n < params_.min_votes || B.n < params_.min_vote_share * total) continue;
-      for (int e : ws.chain_) {
-        if (ws.fate_[e] != kAmbiguous) continue;
+      markOutvoted(ws, ws.chain_.data(), static_cast<int>(ws.chain_.size()), B.plane, noise);
+      for (size_t q = 0; q < ws.chain_.size(); ++q) {
+        const int e = ws.chain_[q];
+        if (ws.fate_[e] != kAmbiguous || ws.excl_[q]) continue;
         const Workspace::Candidate* cand = ws.cands_.data() + static_cast<size_t>(e) * kC;
         for (int c = 0; c < ws.ncand_[e]; ++c)
           if (cand[c].plane == B.plane && residualCost(cand[c], noise.model2) < cout) {

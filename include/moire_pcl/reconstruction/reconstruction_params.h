@@ -64,6 +64,11 @@ struct StereoMoireParams {
   /// winner must beat it by the same margin on those common edges alone (an alias pair that
   /// fits alike wherever both are seen is ambiguous); above 1 disables the test.
   double paired_support_fraction = 0.5;
+  /// A contiguous part of a curve that prefers another plane than the curve's by
+  /// `min_margin_edges` and this fraction of its edges (in edges' worth of evidence) is not
+  /// given the curve's plane but decided on its own (the part beyond a depth edge that an alias
+  /// of its own plane makes fit the curve's); 0 disables. Applies to order propagation too.
+  double segment_margin_fraction = 0.03;
   int min_curve_edges = 2;        ///< fewer supporting edges: left out
   bool enforce_ordering = true;   ///< constraint C2
   /// A curve is not a light-plane edge (a shadow or silhouette edge near a plane) when its

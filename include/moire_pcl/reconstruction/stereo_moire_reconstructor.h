@@ -96,6 +96,8 @@ class StereoMoireReconstructor : public StereoReconstructor {
     std::vector<signed char> label_;  // chosen candidate slot, -1 none
     std::vector<unsigned char> fate_; // why an edge has no label (statistics)
     std::vector<int> chain_;        // scratch: one curve's edges
+    std::vector<char> excl_;        // scratch: edges of chain_ a better plane outvotes (markOutvoted)
+    std::vector<int> others_;       // scratch: the other planes with evidence on a curve
     struct LabelScore {
       int plane, n;
       double gain, sw, swr, spacing;
@@ -168,6 +170,9 @@ class StereoMoireReconstructor : public StereoReconstructor {
   /// of decided parts. With `estimate`, collects residuals and curve biases for the next pass.
   size_t assignOrders(Workspace& ws, const Noise& noise, bool estimate) const;
   void decideRun(Workspace& ws, const int* edges, int n, const Noise& noise, bool estimate, size_t& decided) const;
+  /// Marks in ws.excl_ the parts of edges[0..n) that prefer another plane than `plane` by the
+  /// margin (see the .cpp); they are not labelled with `plane`.
+  void markOutvoted(Workspace& ws, const int* edges, int n, int plane, const Noise& noise) const;
   /// Order propagation (Params::propagation_passes): proposals of one row, then their
   /// acceptance per curve; returns the number of curves decided.
   void proposeRow(int v, Workspace& ws, const Noise& noise) const;
