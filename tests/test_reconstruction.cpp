@@ -283,6 +283,13 @@ TEST(StereoMoire, BadInputsThrowTypedErrors) {
   p.min_depth_mm = 800;
   p.max_depth_mm = 300;
   EXPECT_THROW(StereoMoireReconstructor(s.setup.rig, p), ParameterError);
+  StereoMoireReconstructor::Params q;
+  q.segment_margin_fraction = -0.1;
+  EXPECT_THROW(StereoMoireReconstructor(s.setup.rig, q), ParameterError);
+  q = StereoMoireReconstructor::Params();
+  q.curves.min_end_slope_ratio = 1.5;  // a ratio above 1 would drop every run end
+  EXPECT_THROW(StereoMoireReconstructor(s.setup.rig, q), ParameterError);
+  EXPECT_THROW(StripeStereoReconstructor(cams, StripeStereoReconstructor::Params(q, StripeStereoParams())), ParameterError);
   // A multi-image (phase-shift or Gray code) frame is not silently read as its first image.
   StereoFrame two = s.frame;
   two.left.push_back(s.frame.left[0]);
