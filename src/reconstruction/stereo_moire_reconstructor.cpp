@@ -110,8 +110,8 @@ std::string StereoMoireReconstructor::summary(const StereoReconstructor::Workspa
   std::ostringstream o;
   o << "edges: " << s.left_edges << " left, " << s.right_edges << " right; matched " << s.matched << ", ambiguous "
     << s.ambiguous << ", unconfirmed " << s.unconfirmed << ", out of range " << s.out_of_range << ", order conflicts "
-    << s.order_conflicts << ", shared " << s.shared_conflicts << ", off-plane curves " << s.biased_curves << ", weak run ends " << s.weak_ends << "; noise "
-    << s.noise_left_gl << "/" << s.noise_right_gl << " gl";
+    << s.order_conflicts << ", shared " << s.shared_conflicts << ", off-plane curves " << s.biased_curves
+    << ", weak run ends " << s.weak_ends << "; noise " << s.noise_left_gl << "/" << s.noise_right_gl << " gl";
   return o.str();
 }
 
