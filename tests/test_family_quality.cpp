@@ -31,12 +31,16 @@ TEST(FamilyQuality, QuickSubsetOfTheFamily) {
   StereoReconstructor::Params all_ends;
   all_ends.curves.min_end_slope_ratio = 0;
   all_ends.curves.drop_isolated_edges = false;
+  // The fifth is cameras-only without the region test.
+  StereoReconstructor::Params no_region_test;
+  no_region_test.stripe_stereo.region_margin_per_row = 0;
   const std::vector<FamilyReport> r =
       evaluateFamily(1, 10,
                      {rigMethod(FamilyRig::Calibrated), rigMethod(FamilyRig::CamerasOnly),
-                      rigMethod(FamilyRig::Calibrated, no_propagation), rigMethod(FamilyRig::Calibrated, all_ends)},
+                      rigMethod(FamilyRig::Calibrated, no_propagation), rigMethod(FamilyRig::Calibrated, all_ends),
+                      rigMethod(FamilyRig::CamerasOnly, no_region_test)},
                      p);
-  ASSERT_EQ(r.size(), 4u);
+  ASSERT_EQ(r.size(), 5u);
   for (const FamilyReport& f : r) {
     const FamilyDistribution& d = f.distribution;
     std::printf("%-13s coverage median %.1f %%, p5 %.1f %%; wrong median %.2f %%, max %.2f %%, pooled %.2f %%\n",
@@ -60,10 +64,38 @@ TEST(FamilyQuality, QuickSubsetOfTheFamily) {
   EXPECT_LE(sm.pooled_wrong_ratio, 0.85 * ae.pooled_wrong_ratio);
   EXPECT_LE(sm.median_wrong_ratio, 0.85 * ae.median_wrong_ratio);
   EXPECT_GE(sm.median_coverage, ae.median_coverage - 0.01);
+  // Cameras only, measured: median coverage 54.2 %, wrong median 1.08 %, worst scene 5.0 %, pooled
+  // 1.57 % (without the region test: 54.2 %, 2.54 %, 10.4 %, 3.17 %; its p5 coverage, 11.6 %, falls
+  // to 1.2 % where a scene's one region, 10 % of it wrong, is left out).
   const FamilyDistribution& ss = r[1].distribution;
   EXPECT_GE(ss.median_coverage, 0.50);
-  EXPECT_LE(ss.pooled_wrong_ratio, 0.05);
-  EXPECT_LE(ss.max_wrong_ratio, 0.13);
+  EXPECT_LE(ss.pooled_wrong_ratio, 0.025);
+  EXPECT_LE(ss.max_wrong_ratio, 0.08);
+  // Regions that a copy shifted by a stripe period explains as well are left out: fewer wrong
+  // points at little cost in coverage.
+  const FamilyDistribution& nr = r[4].distribution;
+  EXPECT_LE(ss.pooled_wrong_ratio, 0.7 * nr.pooled_wrong_ratio);
+  EXPECT_LE(ss.median_wrong_ratio, 0.7 * nr.median_wrong_ratio);
+  EXPECT_GE(ss.median_coverage, nr.median_coverage - 0.02);
+}
+
+// Cameras only, a region a stripe period off: family seed 47 (15.7 px stripes) had 45 % of its
+// points in one such region, linked to the correct part of its surface, with nothing in its own
+// curves against it. Split where the disparity jumps by a period and compared with its shifted
+// copies, it is left out (StripeStereoParams::region_margin_per_row). Measured: 11 390 of 25 058
+// points wrong without the test, 110 of 13 799 with it.
+TEST(FamilyQuality, RegionsAStripePeriodOffAreLeftOutCamerasOnly) {
+  const RenderedRandomScene scene = renderRandomScene(47, RandomFamilyParams::quick());
+  StereoReconstructor::Params off;
+  off.stripe_stereo.region_margin_per_row = 0;
+  const std::vector<SceneScore> s =
+      scoreScene(scene, {rigMethod(FamilyRig::CamerasOnly), rigMethod(FamilyRig::CamerasOnly, off)});
+  ASSERT_EQ(s.size(), 2u);
+  std::printf("region test on: %zu points, %zu wrong; off: %zu points, %zu wrong\n", s[0].points, s[0].wrong,
+              s[1].points, s[1].wrong);
+  ASSERT_GT(s[1].wrong, s[1].points / 5);  // the failure is there without the test
+  EXPECT_LT(s[0].wrong, s[0].points / 50);
+  EXPECT_GT(s[0].points, s[1].points / 3);
 }
 
 // A curve that crosses a depth edge where the far surface's alias (three orders off, about one

@@ -187,5 +187,13 @@ TEST(StripeStereo, BadInputs) {
   StripeStereoReconstructor::Params p;
   p.max_candidates = 0;
   EXPECT_THROW(StripeStereoReconstructor(s.setup.rig, p), ParameterError);
+  for (double bad : {0.0, -0.1, 1.5}) {
+    StripeStereoReconstructor::Params q;
+    q.region_link_fraction = bad;
+    EXPECT_THROW(StripeStereoReconstructor(s.setup.rig, q), ParameterError) << bad;
+  }
+  StripeStereoReconstructor::Params r;
+  r.region_margin_per_row = -1;
+  EXPECT_THROW(StripeStereoReconstructor(s.setup.rig, r), ParameterError);
   EXPECT_THROW(normalizeStripes(s.frame.left[0], cv::Mat(), cv::Mat()), ImageError);
 }

@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <array>
 #include <climits>
+#include <limits>
 #include <cmath>
 #include <sstream>
 #include <string>
@@ -24,6 +25,8 @@ void StripeStereoParams::validate(int max_candidates_limit) const {
       !(min_vote_share > 0.5 && min_vote_share <= 1) || propagation_passes < 0)
     throw ParameterError("curve decisions: min_margin_edges, margin_fraction >= 0, min_votes >= 1, "
                          "min_vote_share in (0.5, 1], propagation_passes >= 0");
+  if (!(region_link_fraction > 0 && region_link_fraction <= 1) || !(region_margin_per_row >= 0))
+    throw ParameterError("region test: region_link_fraction in (0, 1], region_margin_per_row >= 0");
 }
 
 void StripeStereoReconstructor::Params::validate() const {
@@ -136,6 +139,7 @@ void StripeStereoReconstructor::match(const cv::Mat& left_in, const cv::Mat& rig
     });
     if (acceptProposals(ws) == 0) break;
   }
+  checkRegions(ws);
   // Weak run ends (EdgeCurveParams::min_end_slope_ratio): marked on the final partners, which are
   // only read here, and dropped by finishRow.
   ws.weak_.resize(N);
@@ -327,6 +331,132 @@ size_t StripeStereoReconstructor::acceptProposals(Workspace& ws) const {
       ++decided;
     }
   return decided;
+}
+
+namespace {
+int findRoot(std::vector<int>& parent, int a) {
+  while (parent[a] != a) a = parent[a] = parent[parent[a]];
+  return a;
+}
+}  // namespace
+
+size_t StripeStereoReconstructor::checkRegions(Workspace& ws) const {
+  if (!(params_.region_margin_per_row > 0)) return 0;
+  Side& sd = ws.side_[0];
+  const StripeEdges& RE = *sd.from;
+  const StripeEdges& LE = *sd.to;
+  const int H = RE.rows(), cap = RE.capacity(), capL = LE.capacity();
+  auto& parent = ws.region_;
+  auto& claim = ws.claim_;  // left edge -> the right edge paired with it, -1 (kept all -1 between frames)
+  parent.resize(static_cast<size_t>(H) * cap);
+  if (claim.size() != static_cast<size_t>(H) * capL) claim.assign(static_cast<size_t>(H) * capL, -1);
+  for (int v = 0; v < H; ++v)
+    for (int j = 0; j < RE.count(v); ++j) {
+      const int e = v * cap + j;
+      parent[e] = e;
+      if (sd.partner[e] >= 0) claim[static_cast<size_t>(v) * capL + sd.partner[e]] = e;
+    }
+  auto unite = [&](int a, int b) {
+    a = findRoot(parent, a);
+    b = findRoot(parent, b);
+    if (a != b) parent[std::max(a, b)] = std::min(a, b);
+  };
+  // Regions: pairs linked along their curves (the same left curve) or across the row (adjacent
+  // right edges paired with adjacent left edges), where the disparity is continuous: it changes by
+  // less than region_link_fraction of the local left stripe period. A part a period off joins
+  // no correct neighbour, so it is tested on its own.
+  for (int v = 0; v < H; ++v) {
+    const StripeEdge* re = RE.row(v);
+    const StripeEdge* le = LE.row(v);
+    const int nl = LE.count(v), nr = RE.count(v);
+    for (int j = 0; j < nr; ++j) {
+      const int e = v * cap + j, i = sd.partner[e];
+      if (i < 0) continue;
+      double period = std::numeric_limits<double>::infinity();  // nearest same-type left edge
+      for (int q = i + 1; q < nl; ++q)
+        if (le[q].type == le[i].type) {
+          period = le[q].x - le[i].x;
+          break;
+        }
+      for (int q = i - 1; q >= 0; --q)
+        if (le[q].type == le[i].type) {
+          period = std::min<double>(period, le[i].x - le[q].x);
+          break;
+        }
+      const double disp = le[i].x - re[j].x, tol = params_.region_link_fraction * period;
+      if (j + 1 < nr && i + 1 < nl && sd.partner[e + 1] == i + 1 && std::abs(le[i + 1].x - re[j + 1].x - disp) < tol)
+        unite(e, e + 1);
+      const int d = sd.from_curves->down(e);
+      if (d < 0) continue;
+      const int e2 = (v + 1) * cap + d, i2 = sd.partner[e2];
+      if (i2 >= 0 &&
+          sd.to_curves->curve(static_cast<size_t>(v) * capL + i) ==
+              sd.to_curves->curve(static_cast<size_t>(v + 1) * capL + i2) &&
+          std::abs(LE.row(v + 1)[i2].x - RE.row(v + 1)[d].x - disp) < tol)
+        unite(e, e2);
+    }
+  }
+  // Each region against itself shifted by one and two stripe periods either way (the same edge
+  // type one or two stripes over in the left row): the pairs that stay candidates and collide with
+  // no pair of another region. A periodic pattern repeats, so a region a period off explains its
+  // rows about as well as the truth, except where the surface ends; a region that its shifted copy
+  // explains within the margin is not decided by what it holds and is left out.
+  constexpr int kShifts = 4;
+  static constexpr int kShift[kShifts] = {-2, -1, 1, 2};
+  constexpr int kStride = kShifts + 3;  // per region: the shifts' counts, pairs, rows, last row
+  auto& slot = ws.region_slot_;  // per root: its row in `score`
+  auto& score = ws.region_score_;
+  slot.resize(parent.size());
+  score.clear();
+  for (int v = 0; v < H; ++v) {
+    const StripeEdge* le = LE.row(v);
+    const int nl = LE.count(v);
+    for (int j = 0; j < RE.count(v); ++j) {
+      const int e = v * cap + j, i = sd.partner[e];
+      if (i < 0) continue;
+      const int r = findRoot(parent, e);
+      if (r == e) {  // roots come first in row-major order (the smaller index wins in unite)
+        slot[r] = static_cast<int>(score.size() / kStride);
+        score.resize(score.size() + kStride, 0);
+        score[score.size() - 1] = -1;
+      }
+      int* sc = score.data() + static_cast<size_t>(slot[r]) * kStride;
+      ++sc[kShifts];
+      if (sc[kShifts + 2] != v) {  // rows are visited in order
+        sc[kShifts + 2] = v;
+        ++sc[kShifts + 1];
+      }
+      const int* cand = sd.cands.data() + static_cast<size_t>(e) * Workspace::kMax;
+      for (int k = 0; k < kShifts; ++k) {
+        const int step = kShift[k] > 0 ? 1 : -1;
+        int q = i;
+        for (int left = std::abs(kShift[k]); left > 0;) {
+          q += step;
+          if (q < 0 || q >= nl) break;
+          if (le[q].type == le[i].type) --left;
+        }
+        if (q < 0 || q >= nl || std::find(cand, cand + std::max(0, sd.ncand[e]), q) == cand + std::max(0, sd.ncand[e]))
+          continue;
+        const int o = claim[static_cast<size_t>(v) * capL + q];
+        if (o < 0 || findRoot(parent, o) == r) ++sc[k];
+      }
+    }
+  }
+  size_t dropped = 0;
+  for (int v = 0; v < H; ++v)
+    for (int j = 0; j < RE.count(v); ++j) {
+      const int e = v * cap + j;
+      if (sd.partner[e] < 0) continue;
+      claim[static_cast<size_t>(v) * capL + sd.partner[e]] = -1;
+      const int* sc = score.data() + static_cast<size_t>(slot[findRoot(parent, e)]) * kStride;
+      const int best_shift = *std::max_element(sc, sc + kShifts);
+      if (sc[kShifts] - best_shift < std::max(params_.min_margin_edges, params_.region_margin_per_row * sc[kShifts + 1])) {
+        sd.partner[e] = -1;
+        sd.fate[e] = kAmbiguous;
+        ++dropped;
+      }
+    }
+  return dropped;
 }
 
 void StripeStereoReconstructor::markWeakEnds(int v, Workspace& ws) const {

@@ -109,6 +109,19 @@ struct StripeStereoParams {
   int min_votes = 3;
   double min_vote_share = 0.8;
   int propagation_passes = 4;
+  /// Region test, after the curve decisions and their propagation: pairs form regions where the
+  /// disparity is continuous (it changes by less than `region_link_fraction` of the local left
+  /// stripe period from one pair to the next, along the curve or across the row). The region
+  /// shifted by one or two stripe periods in the left image (the same edge type one or two
+  /// stripes over) keeps the pairs that stay candidates and meet no pair of another region.
+  /// Periodic stripes repeat, so only where a surface ends does the truth explain more than its
+  /// aliases: about one edge per row at each end. A region whose best shifted copy keeps all but
+  /// fewer than `min_margin_edges` and `region_margin_per_row` pairs per row it spans is left out
+  /// (0 disables the test). On the random family (640x480, seeds 1-60) it took the pooled share
+  /// of wrong points from 7.3 % to 3.4 % and the median scene's from 2.35 % to 1.80 %, for 7 % of
+  /// the points (seeds 61-120: 14.2 % to 10.4 % pooled).
+  double region_link_fraction = 0.25;
+  double region_margin_per_row = 0.25;
   /// Throws ParameterError for values outside the documented domains (max_candidates up to
   /// `max_candidates_limit`).
   void validate(int max_candidates_limit) const;

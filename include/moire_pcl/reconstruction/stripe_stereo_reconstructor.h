@@ -85,6 +85,7 @@ class StripeStereoReconstructor : public StereoReconstructor {
     std::vector<Track> tracks_;
     std::vector<int> track_of_;
     std::vector<EdgeMatch> row_matches_;
+    std::vector<int> region_, region_slot_, region_score_, claim_;  // checkRegions
     std::vector<unsigned char> weak_;  // per right edge: a weak run end (markWeakEnds)
     std::vector<int> row_count_;
     std::vector<Stats> row_stats_;
@@ -124,6 +125,8 @@ class StripeStereoReconstructor : public StereoReconstructor {
   void decideRun(Side& side, Workspace& ws, const int* edges, int n, size_t& decided) const;
   void proposeRow(int v, Workspace& ws) const;
   size_t acceptProposals(Workspace& ws) const;
+  /// The region test (StripeStereoParams::region_margin_per_row); returns the pairs left out.
+  size_t checkRegions(Workspace& ws) const;
   /// Marks the right edges of row v whose pair is a weak end of its run along the right curve.
   void markWeakEnds(int v, Workspace& ws) const;
   void finishRow(int v, Workspace& ws) const;
