@@ -347,14 +347,20 @@ size_t StripeStereoReconstructor::checkRegions(Workspace& ws) const {
   const StripeEdges& LE = *sd.to;
   const int H = RE.rows(), cap = RE.capacity(), capL = LE.capacity();
   auto& parent = ws.region_;
-  auto& claim = ws.claim_;  // left edge -> the right edge paired with it, -1 (kept all -1 between frames)
+  auto& slot = ws.region_slot_;  // per paired right edge: its region's row in `score`
+  auto& claim = ws.claim_;       // left edge -> the right edge paired with it, -1 (all -1 between frames)
+  auto& paired = ws.paired_;     // the paired right edges, row by row
   parent.resize(static_cast<size_t>(H) * cap);
+  slot.resize(parent.size());
   if (claim.size() != static_cast<size_t>(H) * capL) claim.assign(static_cast<size_t>(H) * capL, -1);
+  paired.clear();
   for (int v = 0; v < H; ++v)
     for (int j = 0; j < RE.count(v); ++j) {
       const int e = v * cap + j;
+      if (sd.partner[e] < 0) continue;
       parent[e] = e;
-      if (sd.partner[e] >= 0) claim[static_cast<size_t>(v) * capL + sd.partner[e]] = e;
+      claim[static_cast<size_t>(v) * capL + sd.partner[e]] = e;
+      paired.push_back({e, v});
     }
   auto unite = [&](int a, int b) {
     a = findRoot(parent, a);
@@ -365,36 +371,30 @@ size_t StripeStereoReconstructor::checkRegions(Workspace& ws) const {
   // right edges paired with adjacent left edges), where the disparity is continuous: it changes by
   // less than region_link_fraction of the local left stripe period. A part a period off joins
   // no correct neighbour, so it is tested on its own.
-  for (int v = 0; v < H; ++v) {
-    const StripeEdge* re = RE.row(v);
+  for (const auto& [e, v] : paired) {
+    const int j = e - v * cap, i = sd.partner[e], nl = LE.count(v);
     const StripeEdge* le = LE.row(v);
-    const int nl = LE.count(v), nr = RE.count(v);
-    for (int j = 0; j < nr; ++j) {
-      const int e = v * cap + j, i = sd.partner[e];
-      if (i < 0) continue;
-      double period = std::numeric_limits<double>::infinity();  // nearest same-type left edge
-      for (int q = i + 1; q < nl; ++q)
-        if (le[q].type == le[i].type) {
-          period = le[q].x - le[i].x;
-          break;
-        }
-      for (int q = i - 1; q >= 0; --q)
-        if (le[q].type == le[i].type) {
-          period = std::min<double>(period, le[i].x - le[q].x);
-          break;
-        }
-      const double disp = le[i].x - re[j].x, tol = params_.region_link_fraction * period;
-      if (j + 1 < nr && i + 1 < nl && sd.partner[e + 1] == i + 1 && std::abs(le[i + 1].x - re[j + 1].x - disp) < tol)
-        unite(e, e + 1);
-      const int d = sd.from_curves->down(e);
-      if (d < 0) continue;
-      const int e2 = (v + 1) * cap + d, i2 = sd.partner[e2];
-      if (i2 >= 0 &&
-          sd.to_curves->curve(static_cast<size_t>(v) * capL + i) ==
-              sd.to_curves->curve(static_cast<size_t>(v + 1) * capL + i2) &&
-          std::abs(LE.row(v + 1)[i2].x - RE.row(v + 1)[d].x - disp) < tol)
-        unite(e, e2);
-    }
+    const bool row_link = j + 1 < RE.count(v) && sd.partner[e + 1] == i + 1;
+    const int d = sd.from_curves->down(e);
+    const int e2 = d >= 0 ? (v + 1) * cap + d : -1;
+    const bool curve_link = e2 >= 0 && sd.partner[e2] >= 0 &&
+                            sd.to_curves->curve(static_cast<size_t>(v) * capL + i) ==
+                                sd.to_curves->curve(static_cast<size_t>(v + 1) * capL + sd.partner[e2]);
+    if (!row_link && !curve_link) continue;
+    double period = std::numeric_limits<double>::infinity();  // to the nearest same-type left edge
+    for (int q = i + 1; q < nl; ++q)
+      if (le[q].type == le[i].type) {
+        period = le[q].x - le[i].x;
+        break;
+      }
+    for (int q = i - 1; q >= 0; --q)
+      if (le[q].type == le[i].type) {
+        period = std::min<double>(period, le[i].x - le[q].x);
+        break;
+      }
+    const double disp = le[i].x - RE.row(v)[j].x, tol = params_.region_link_fraction * period;
+    if (row_link && std::abs(le[i + 1].x - RE.row(v)[j + 1].x - disp) < tol) unite(e, e + 1);
+    if (curve_link && std::abs(LE.row(v + 1)[sd.partner[e2]].x - RE.row(v + 1)[d].x - disp) < tol) unite(e, e2);
   }
   // Each region against itself shifted by one and two stripe periods either way (the same edge
   // type one or two stripes over in the left row): the pairs that stay candidates and collide with
@@ -404,58 +404,53 @@ size_t StripeStereoReconstructor::checkRegions(Workspace& ws) const {
   constexpr int kShifts = 4;
   static constexpr int kShift[kShifts] = {-2, -1, 1, 2};
   constexpr int kStride = kShifts + 3;  // per region: the shifts' counts, pairs, rows, last row
-  auto& slot = ws.region_slot_;  // per root: its row in `score`
   auto& score = ws.region_score_;
-  slot.resize(parent.size());
   score.clear();
-  for (int v = 0; v < H; ++v) {
+  for (const auto& [e, v] : paired) {
+    const int r = findRoot(parent, e);
+    if (r == e) {  // a root comes before its region's other edges (the smaller index wins in unite)
+      slot[e] = static_cast<int>(score.size() / kStride);
+      score.resize(score.size() + kStride, 0);
+      score.back() = -1;
+    } else {
+      slot[e] = slot[r];
+    }
+  }
+  for (const auto& [e, v] : paired) {
     const StripeEdge* le = LE.row(v);
-    const int nl = LE.count(v);
-    for (int j = 0; j < RE.count(v); ++j) {
-      const int e = v * cap + j, i = sd.partner[e];
-      if (i < 0) continue;
-      const int r = findRoot(parent, e);
-      if (r == e) {  // roots come first in row-major order (the smaller index wins in unite)
-        slot[r] = static_cast<int>(score.size() / kStride);
-        score.resize(score.size() + kStride, 0);
-        score[score.size() - 1] = -1;
+    const int nl = LE.count(v), i = sd.partner[e], own = slot[e];
+    int* sc = score.data() + static_cast<size_t>(own) * kStride;
+    ++sc[kShifts];
+    if (sc[kShifts + 2] != v) {  // rows are visited in order
+      sc[kShifts + 2] = v;
+      ++sc[kShifts + 1];
+    }
+    const int* cand = sd.cands.data() + static_cast<size_t>(e) * Workspace::kMax;
+    const int* cand_end = cand + std::max(0, sd.ncand[e]);
+    for (int k = 0; k < kShifts; ++k) {
+      const int step = kShift[k] > 0 ? 1 : -1;
+      int q = i;
+      for (int left = std::abs(kShift[k]); left > 0;) {
+        q += step;
+        if (q < 0 || q >= nl) break;
+        if (le[q].type == le[i].type) --left;
       }
-      int* sc = score.data() + static_cast<size_t>(slot[r]) * kStride;
-      ++sc[kShifts];
-      if (sc[kShifts + 2] != v) {  // rows are visited in order
-        sc[kShifts + 2] = v;
-        ++sc[kShifts + 1];
-      }
-      const int* cand = sd.cands.data() + static_cast<size_t>(e) * Workspace::kMax;
-      for (int k = 0; k < kShifts; ++k) {
-        const int step = kShift[k] > 0 ? 1 : -1;
-        int q = i;
-        for (int left = std::abs(kShift[k]); left > 0;) {
-          q += step;
-          if (q < 0 || q >= nl) break;
-          if (le[q].type == le[i].type) --left;
-        }
-        if (q < 0 || q >= nl || std::find(cand, cand + std::max(0, sd.ncand[e]), q) == cand + std::max(0, sd.ncand[e]))
-          continue;
-        const int o = claim[static_cast<size_t>(v) * capL + q];
-        if (o < 0 || findRoot(parent, o) == r) ++sc[k];
-      }
+      if (q < 0 || q >= nl || std::find(cand, cand_end, q) == cand_end) continue;
+      const int o = claim[static_cast<size_t>(v) * capL + q];
+      if (o < 0 || slot[o] == own) ++sc[k];
     }
   }
   size_t dropped = 0;
-  for (int v = 0; v < H; ++v)
-    for (int j = 0; j < RE.count(v); ++j) {
-      const int e = v * cap + j;
-      if (sd.partner[e] < 0) continue;
-      claim[static_cast<size_t>(v) * capL + sd.partner[e]] = -1;
-      const int* sc = score.data() + static_cast<size_t>(slot[findRoot(parent, e)]) * kStride;
-      const int best_shift = *std::max_element(sc, sc + kShifts);
-      if (sc[kShifts] - best_shift < std::max(params_.min_margin_edges, params_.region_margin_per_row * sc[kShifts + 1])) {
-        sd.partner[e] = -1;
-        sd.fate[e] = kAmbiguous;
-        ++dropped;
-      }
+  for (const auto& [e, v] : paired) {
+    claim[static_cast<size_t>(v) * capL + sd.partner[e]] = -1;
+    const int* sc = score.data() + static_cast<size_t>(slot[e]) * kStride;
+    const int best_shift = *std::max_element(sc, sc + kShifts);
+    if (sc[kShifts] - best_shift < std::max(params_.min_margin_edges, params_.region_margin_per_row * sc[kShifts + 1])) {
+      sd.partner[e] = -1;
+      sd.fate[e] = kAmbiguous;
+      ++dropped;
     }
+  }
   return dropped;
 }
 

@@ -86,6 +86,10 @@ class StripeStereoReconstructor : public StereoReconstructor {
     std::vector<int> track_of_;
     std::vector<EdgeMatch> row_matches_;
     std::vector<int> region_, region_slot_, region_score_, claim_;  // checkRegions
+    struct Paired {
+      int e, row;
+    };
+    std::vector<Paired> paired_;
     std::vector<unsigned char> weak_;  // per right edge: a weak run end (markWeakEnds)
     std::vector<int> row_count_;
     std::vector<Stats> row_stats_;
