@@ -51,6 +51,7 @@ set(MOIRE_PCL_SOURCES
   src/reconstruction/moire_profilometry.cpp
   src/reconstruction/stripe_stereo_reconstructor.cpp
   src/reconstruction/gray_code_stereo.cpp
+  src/reconstruction/temporal_correlation_stereo.cpp
   src/reconstruction/stereo_reconstructor.cpp
   src/reconstruction/triangulation.cpp
   src/reconstruction/edge_curves.cpp

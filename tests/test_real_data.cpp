@@ -142,10 +142,10 @@ TEST(RealData, SingleShotBit6AndBit7CamerasOnly) {
                 "normal %.3f deg off\n",
                 shot, ws.stats().matched, 100 * a.withinRatio(), a.order_errors, 1e3 * plane.rms_m,
                 angleDeg(plane.coefficients, f.gray_plane.coefficients));
-    // A third to three quarters of the ~12 000 visible edges per shot: the per-curve decision
-    // (margin_fraction 0.5) leaves near-ties out; when it landed bit6 gave 3584 points, the
-    // others 5235-8789, all of them within 1 px.
-    EXPECT_GT(ws.stats().matched, 3000u);
+    // Measured: bit6 11 848 points (3575 before the neighbourhood check), bit6-inverse 8756,
+    // bit7 5967, bit7-inverse 5215, all within 1 px; 84-100 % of the edges the Gray code shows
+    // in both views.
+    EXPECT_GT(ws.stats().matched, 5000u);
     EXPECT_GT(a.compared, ws.stats().matched * 8 / 10);
     EXPECT_GE(a.withinRatio(), 0.95);
     EXPECT_EQ(a.order_errors, 0u);
@@ -155,24 +155,34 @@ TEST(RealData, SingleShotBit6AndBit7CamerasOnly) {
   }
 }
 
-TEST(RealData, WideWindowLeavesAmbiguousEdgesOutNotWrong) {
+// Six stripe periods of window (120 mm - 5 m): every edge has five or six same-type candidates.
+// Where the lit field ends, the neighbourhood check (the row's next edges at the same distances
+// in the other image) keeps the true partner alone; the row propagation and the region test carry
+// that over the wall. Measured: 11 848 of 12 004 right edges, all within 1 px. Without the check
+// almost every edge stays ambiguous (11 992 when it landed), and nothing is guessed either way.
+TEST(RealData, WideWindowIsResolvedFromWhereThePatternEndsAndNeverGuessed) {
   if (!haveData()) GTEST_SKIP() << kRoot << " is absent";
   const Fixture& f = fixture();
-  StripeStereoReconstructor::Params p;
-  p.min_depth_mm = 120;  // disparity 6 .. 267 px: many same-type candidates per edge
-  p.max_depth_mm = 5000;
-  const StripeStereoReconstructor rec(f.layout.rig(), p);
-  StripeStereoReconstructor::Workspace ws;
   const StereoFrame frame = f.layout.shot(kRoot, "bit6");
-  rec.match(frame.left[0], frame.right[0], ws);
-  const DisparityAgreement a = compareWithDisparity(ws.matches(), f.gray_disparity);
-  std::printf("window %.0f..%.0f px: %zu points, %zu ambiguous of %zu right edges, %zu stripe errors\n",
-              rec.minDisparity(), rec.maxDisparity(), ws.stats().matched, ws.stats().ambiguous,
-              ws.stats().right_edges, a.order_errors);
-  // Six stripe periods of window: almost nothing is unambiguous, and nothing is guessed.
-  EXPECT_EQ(a.order_errors, 0u);
-  EXPECT_GT(ws.stats().ambiguous, ws.stats().right_edges / 2);
-  if (ws.stats().matched > 0) EXPECT_GE(a.withinRatio(), 0.95);  // none at all is leaving them out
+  for (int edges : {3, 0}) {
+    SCOPED_TRACE(edges);
+    StripeStereoReconstructor::Params p;
+    p.min_depth_mm = 120;  // disparity 6 .. 267 px
+    p.max_depth_mm = 5000;
+    p.neighbourhood_edges = edges;
+    const StripeStereoReconstructor rec(f.layout.rig(), p);
+    StripeStereoReconstructor::Workspace ws;
+    rec.match(frame.left[0], frame.right[0], ws);
+    const DisparityAgreement a = compareWithDisparity(ws.matches(), f.gray_disparity);
+    std::printf("window %.0f..%.0f px, neighbourhood %d: %zu points, %zu ambiguous of %zu right edges, %zu stripe "
+                "errors\n",
+                rec.minDisparity(), rec.maxDisparity(), edges, ws.stats().matched, ws.stats().ambiguous,
+                ws.stats().right_edges, a.order_errors);
+    EXPECT_EQ(a.order_errors, 0u);
+    if (ws.stats().matched > 0) EXPECT_GE(a.withinRatio(), 0.99);
+    if (edges > 0) EXPECT_GT(ws.stats().matched, ws.stats().right_edges * 9 / 10);
+    else EXPECT_GT(ws.stats().ambiguous, ws.stats().right_edges / 2);
+  }
 }
 
 TEST(RealData, NormalisedShotWorksToo) {

@@ -195,5 +195,14 @@ TEST(StripeStereo, BadInputs) {
   StripeStereoReconstructor::Params r;
   r.region_margin_per_row = -1;
   EXPECT_THROW(StripeStereoReconstructor(s.setup.rig, r), ParameterError);
+  StripeStereoReconstructor::Params nb;
+  nb.neighbourhood_edges = -1;
+  EXPECT_THROW(StripeStereoReconstructor(s.setup.rig, nb), ParameterError);
+  nb = StripeStereoReconstructor::Params();
+  nb.neighbourhood_margin = 0;  // would drop every candidate, the best too
+  EXPECT_THROW(StripeStereoReconstructor(s.setup.rig, nb), ParameterError);
+  nb = StripeStereoReconstructor::Params();
+  nb.neighbourhood_tolerance = 1.0;
+  EXPECT_THROW(StripeStereoReconstructor(s.setup.rig, nb), ParameterError);
   EXPECT_THROW(normalizeStripes(s.frame.left[0], cv::Mat(), cv::Mat()), ImageError);
 }

@@ -15,7 +15,7 @@ DisparityAgreement compareWithDisparity(const std::vector<EdgeMatch>& matches, c
   auto ref = [&](int v, int u) {
     if (u < 0 || u >= disparity.cols || v < 0 || v >= disparity.rows) return std::nan("");
     const float d = disparity.at<float>(v, u);
-    return std::isfinite(d) && d > 0 ? double(d) : std::nan("");
+    return std::isfinite(d) ? double(d) : std::nan("");
   };
   for (const EdgeMatch& m : matches) {
     const int u0 = static_cast<int>(std::floor(m.x_left));

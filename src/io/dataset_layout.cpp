@@ -5,6 +5,9 @@
 #include "moire_pcl/io/image_io.h"
 
 #include <opencv2/core/persistence.hpp>
+#include <opencv2/core.hpp>
+
+#include <cmath>
 
 #include <algorithm>
 #include <cctype>
@@ -124,11 +127,26 @@ DatasetLayout DatasetLayout::load(const std::string& path) {
     const int h = static_cast<int>(number(f["image_height"], "image_height"));
     Eigen::Matrix3d K;
     K << number(f["fx"], "fx"), 0, number(f["cx"], "cx"), 0, number(f["fy"], "fy"), number(f["cy"], "cy"), 0, 0, 1;
+    // Cropped rectified pairs (the crop differing between the cameras) have their own cx each.
+    Eigen::Matrix3d K2 = K;
+    if (!f["cx_right"].empty()) K2(0, 2) = number(f["cx_right"], "cx_right");
     const double b = number(f["baseline_mm"], "baseline_mm");
-    l.rig_ = StereoMoireRig(CameraModel(K, {}, {w, h}), CameraModel(K, {}, {w, h}), Eigen::Matrix3d::Identity(),
+    l.rig_ = StereoMoireRig(CameraModel(K, {}, {w, h}), CameraModel(K2, {}, {w, h}), Eigen::Matrix3d::Identity(),
                             Eigen::Vector3d(-b, 0, 0));
     l.rig_.validate();
   }
+  const int W = l.rig_.left().imageSize().width;
+  for (auto [key, width] : {std::pair<const char*, int*>{"left_image_width", &l.left_width_},
+                            std::pair<const char*, int*>{"right_image_width", &l.right_width_}}) {
+    if (f[key].empty()) continue;
+    const double x = number(f[key], key);
+    if (!(x >= 1 && x <= W && x == std::floor(x)))
+      throw RigError(key, "must be a whole number of pixels in 1.." + std::to_string(W) + " (layout file)");
+    *width = static_cast<int>(x);
+  }
+  if (!f["sequence"].empty()) f["sequence"] >> l.sequence_;
+  if (!f["sequence"].empty() && l.sequence_.size() < 3)
+    throw IoError("layout '" + path + "': 'sequence' needs at least 3 frames");
   return l;
 }
 
@@ -153,27 +171,57 @@ int DatasetLayout::frameOf(const std::string& name) const {
   throw ParameterError("layout '" + name_ + "' has no shot '" + name + "' (named shots:" + known + ", or give a frame number)");
 }
 
+cv::Mat DatasetLayout::image(const std::string& root, int frame, bool left) const {
+  const std::string path = left ? leftPath(root, frame) : rightPath(root, frame);
+  cv::Mat m = readGrayImage(path);
+  const int width = left ? left_width_ : right_width_;
+  if (width > 0) {
+    if (m.cols != width)
+      throw ImageError("'" + path + "' is " + std::to_string(m.cols) + " px wide; the layout says " +
+                       std::to_string(width));
+    // Padded on the right to the rig's width by repeating the last column: no pixel moves (cx
+    // holds), and a constant row extension adds no edge.
+    const int pad = rig_.left().imageSize().width - width;
+    if (pad > 0) cv::copyMakeBorder(m, m, 0, 0, 0, pad, cv::BORDER_REPLICATE);
+  }
+  const cv::Size expected = rig_.left().imageSize();
+  if (m.size() != expected)
+    throw ImageError("'" + path + "' is " + std::to_string(m.cols) + "x" + std::to_string(m.rows) + " but the layout's cameras are " +
+                     std::to_string(expected.width) + "x" + std::to_string(expected.height));
+  return m;
+}
+
 StereoFrame DatasetLayout::shot(const std::string& root, const std::string& name, bool normalize) const {
   const int k = frameOf(name);
-  StereoFrame f = loadStereoFrame({leftPath(root, k)}, {rightPath(root, k)}, rig_.left().imageSize());
+  StereoFrame f;
+  f.left.push_back(image(root, k, true));
+  f.right.push_back(image(root, k, false));
+  if (f.left[0].depth() != f.right[0].depth())
+    throw ImageError("frame " + std::to_string(k) + ": the left and right images differ in bit depth");
   f.seq = static_cast<std::uint32_t>(k);
   if (normalize) {
     if (!hasWhiteBlack()) throw ParameterError("layout '" + name_ + "' has no white/black frames to normalise with");
-    f.left[0] = normalizeStripes(f.left[0], readGrayImage(leftPath(root, white_)), readGrayImage(leftPath(root, black_)));
-    f.right[0] = normalizeStripes(f.right[0], readGrayImage(rightPath(root, white_)), readGrayImage(rightPath(root, black_)));
+    f.left[0] = normalizeStripes(f.left[0], image(root, white_, true), image(root, black_, true));
+    f.right[0] = normalizeStripes(f.right[0], image(root, white_, false), image(root, black_, false));
   }
   return f;
+}
+
+std::vector<cv::Mat> DatasetLayout::sequence(const std::string& root, bool left) const {
+  if (!hasSequence()) throw ParameterError("layout '" + name_ + "' has no 'sequence' of frames");
+  std::vector<cv::Mat> s;
+  for (int k : sequence_) s.push_back(image(root, k, left));
+  return s;
 }
 
 GrayCodeSequence DatasetLayout::grayCode(const std::string& root, bool left) const {
   if (!hasGrayCode()) throw ParameterError("layout '" + name_ + "' has no Gray-code frames");
   GrayCodeSequence s;
-  auto path = [&](int k) { return left ? leftPath(root, k) : rightPath(root, k); };
-  for (int k : gray_normal_) s.normal.push_back(readGrayImage(path(k)));
-  for (int k : gray_inverse_) s.inverse.push_back(readGrayImage(path(k)));
+  for (int k : gray_normal_) s.normal.push_back(image(root, k, left));
+  for (int k : gray_inverse_) s.inverse.push_back(image(root, k, left));
   if (hasWhiteBlack()) {
-    s.white = readGrayImage(path(white_));
-    s.black = readGrayImage(path(black_));
+    s.white = image(root, white_, left);
+    s.black = image(root, black_, left);
   }
   return s;
 }

@@ -25,6 +25,10 @@ void StripeStereoParams::validate(int max_candidates_limit) const {
       !(min_vote_share > 0.5 && min_vote_share <= 1) || propagation_passes < 0)
     throw ParameterError("curve decisions: min_margin_edges, margin_fraction >= 0, min_votes >= 1, "
                          "min_vote_share in (0.5, 1], propagation_passes >= 0");
+  if (neighbourhood_edges < 0 || neighbourhood_edges > 16 || !(neighbourhood_tolerance >= 0 && neighbourhood_tolerance < 1) ||
+      neighbourhood_margin < 1)
+    throw ParameterError("neighbourhood check: neighbourhood_edges in 0..16, neighbourhood_tolerance in [0, 1), "
+                         "neighbourhood_margin >= 1");
   if (!(region_link_fraction > 0 && region_link_fraction <= 1) || !(region_margin_per_row >= 0))
     throw ParameterError("region test: region_link_fraction in (0, 1], region_margin_per_row >= 0");
 }
@@ -165,32 +169,77 @@ void StripeStereoReconstructor::match(const cv::Mat& left_in, const cv::Mat& rig
   ws.stats_ = s;
 }
 
+namespace {
+// How many of edge j's row neighbours (k = 1..K on either side, in `from`) have a same-type edge
+// at the same distance from candidate i in `to` (within max(1 px, tol * distance)).
+int neighbourhoodScore(const StripeEdge* from, int nf, int j, const StripeEdge* to, int nt, int i, int K, double tol) {
+  int m = 0;
+  for (int dir = -1; dir <= 1; dir += 2)
+    for (int k = 1; k <= K; ++k) {
+      const int jj = j + dir * k;
+      if (jj < 0 || jj >= nf) break;
+      const double dist = from[jj].x - from[j].x, t = std::max(1.0, tol * std::abs(dist));
+      const double want = to[i].x + dist;
+      for (int q = i + dir; q >= 0 && q < nt; q += dir) {
+        const double dx = to[q].x - want;
+        if (dir > 0 ? dx > t : dx < -t) break;
+        if (std::abs(dx) <= t && to[q].type == from[jj].type) {
+          ++m;
+          break;
+        }
+      }
+    }
+  return m;
+}
+}  // namespace
+
+bool StripeStereoReconstructor::isCandidate(const StripeEdge& from, const StripeEdge& to, double lo, double hi) const {
+  if (to.type != from.type || !(to.x - from.x >= lo && to.x - from.x <= hi)) return false;
+  // The paper's intensity check: a Lambertian point looks alike from both cameras.
+  const float ratio = static_cast<float>(params_.max_level_ratio);
+  return !(to.contrast > ratio * from.contrast || from.contrast > ratio * to.contrast || to.bright > ratio * from.bright ||
+           from.bright > ratio * to.bright);
+}
+
 void StripeStereoReconstructor::candidatesOfRow(int v, Side& sd) const {
   const StripeEdge* le = (*sd.to).row(v);
   const StripeEdge* re = (*sd.from).row(v);
   const int nl = (*sd.to).count(v), nr = (*sd.from).count(v);
   const size_t base = static_cast<size_t>(v) * (*sd.from).capacity();
-  const float ratio = static_cast<float>(params_.max_level_ratio);
+  const int K = params_.neighbourhood_edges;
+  constexpr int kScan = 64;  // candidates examined per edge (a window holding more is ambiguous anyway)
+  int found[kScan], score[kScan];
   for (int j = 0; j < nr; ++j) {
     const size_t e = base + j;
-    int* cand = sd.cands.data() + e * Workspace::kMax;
-    int n = 0, geometric = 0;
+    int n = 0;
     const StripeEdge& er = re[j];
     const double lo = er.x + sd.lo, hi = er.x + sd.hi;
     const StripeEdge* it = std::lower_bound(le, le + nl, lo, [](const StripeEdge& a, double x) { return a.x < x; });
     for (int i = static_cast<int>(it - le); i < nl && le[i].x <= hi; ++i) {
-      const StripeEdge& el = le[i];
-      if (el.type != er.type) continue;
-      ++geometric;
-      // The paper's intensity check: a Lambertian point looks alike from both cameras.
-      if (el.contrast > ratio * er.contrast || er.contrast > ratio * el.contrast || el.bright > ratio * er.bright ||
-          er.bright > ratio * el.bright)
-        continue;
-      if (n < Workspace::kMax) cand[n++] = i;
+      if (!isCandidate(er, le[i], sd.lo, sd.hi)) continue;
+      if (n == kScan) break;
+      found[n++] = i;
     }
-    sd.ncand[e] = geometric > params_.max_candidates ? -1 : n;
+    // The neighbourhood check: the row's next edges either side, at their distances from this
+    // one, in the other image too. Random widths and texture make that a code; a periodic pattern
+    // scores its aliases alike except where the pattern or the surface ends.
+    if (n > 1 && K > 0) {
+      int best = 0;
+      for (int c = 0; c < n; ++c) best = std::max(best, score[c] = neighbourhoodScore(re, nr, j, le, nl, found[c], K,
+                                                                                     params_.neighbourhood_tolerance));
+      if (best >= K) {
+        int kept = 0;
+        for (int c = 0; c < n; ++c)
+          if (score[c] > best - params_.neighbourhood_margin) found[kept++] = found[c];
+        n = kept;
+      }
+    }
+    int* cand = sd.cands.data() + e * Workspace::kMax;
+    const int stored = std::min(n, Workspace::kMax);
+    std::copy(found, found + stored, cand);
+    sd.ncand[e] = n > params_.max_candidates ? -1 : stored;
     sd.partner[e] = -1;
-    sd.fate[e] = n > 0 ? kAmbiguous : kNoCandidate;
+    sd.fate[e] = stored > 0 ? kAmbiguous : kNoCandidate;
   }
 }
 
@@ -425,8 +474,7 @@ size_t StripeStereoReconstructor::checkRegions(Workspace& ws) const {
       sc[kShifts + 2] = v;
       ++sc[kShifts + 1];
     }
-    const int* cand = sd.cands.data() + static_cast<size_t>(e) * Workspace::kMax;
-    const int* cand_end = cand + std::max(0, sd.ncand[e]);
+    const StripeEdge& er = RE.row(v)[e - v * cap];
     for (int k = 0; k < kShifts; ++k) {
       const int step = kShift[k] > 0 ? 1 : -1;
       int q = i;
@@ -435,7 +483,9 @@ size_t StripeStereoReconstructor::checkRegions(Workspace& ws) const {
         if (q < 0 || q >= nl) break;
         if (le[q].type == le[i].type) --left;
       }
-      if (q < 0 || q >= nl || std::find(cand, cand_end, q) == cand_end) continue;
+      // A candidate by window and intensity (the neighbourhood check would judge the shifted
+      // pair by the very row ends this test is about).
+      if (q < 0 || q >= nl || !isCandidate(er, le[q], sd.lo, sd.hi)) continue;
       const int o = claim[static_cast<size_t>(v) * capL + q];
       if (o < 0 || slot[o] == own) ++sc[k];
     }

@@ -18,7 +18,8 @@ struct DisparityAgreement {
   double withinRatio() const { return compared ? double(within_1px) / compared : 0.0; }
 };
 
-/// `disparity`: CV_32F, x_L - x_R on the rectified left grid, NaN (or <= 0) where unknown; the
+/// `disparity`: CV_32F, x_L - x_R on the rectified left grid (negative where the two cameras' cx
+/// differ enough), NaN where unknown; the
 /// edge's reference is interpolated linearly between the two pixels around x_left.
 DisparityAgreement compareWithDisparity(const std::vector<EdgeMatch>& matches, const cv::Mat& disparity,
                                         double order_error_px = 5.0);

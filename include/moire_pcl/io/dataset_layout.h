@@ -17,6 +17,12 @@
 ///   rig: rig.yml
 ///   # ... or a rectified pair given inline (cameras only, no projector)
 ///   image_width: 1280, image_height: 720, fx, fy, cx, cy, baseline_mm
+///   cx_right: 5.5                       # optional: the right camera's cx (cropped pairs)
+///   # optional: files narrower than image_width (crops that differ between the cameras) are
+///   # padded on the right by repeating their last column
+///   left_image_width: 623
+///   right_image_width: 553
+///   sequence: [ 0, 1, ... ]             # optional: a temporal pattern sequence (space-time stereo)
 #include "moire_pcl/common/stereo_frame.h"
 #include "moire_pcl/geometry/stereo_moire_rig.h"
 #include "moire_pcl/reconstruction/gray_code_stereo.h"
@@ -38,6 +44,7 @@ class DatasetLayout {
   const std::map<std::string, int>& shots() const { return shots_; }
   bool hasWhiteBlack() const { return white_ >= 0 && black_ >= 0; }
   bool hasGrayCode() const { return !gray_normal_.empty(); }
+  bool hasSequence() const { return !sequence_.empty(); }
 
   std::string leftPath(const std::string& root, int frame) const;
   std::string rightPath(const std::string& root, int frame) const;
@@ -46,13 +53,19 @@ class DatasetLayout {
   StereoFrame shot(const std::string& root, const std::string& name, bool normalize = false) const;
   /// The Gray-code sequence of one camera (with white/black when the layout has them).
   GrayCodeSequence grayCode(const std::string& root, bool left) const;
+  /// The frames of `sequence` of one camera. Throws ParameterError when there is none.
+  std::vector<cv::Mat> sequence(const std::string& root, bool left) const;
 
  private:
   int frameOf(const std::string& name) const;
+  /// One camera's image of a frame, padded to the rig's width when the layout says so; checked
+  /// against the rig's size (ImageError).
+  cv::Mat image(const std::string& root, int frame, bool left) const;
   std::string name_, left_, right_;
   int white_ = -1, black_ = -1;
   std::map<std::string, int> shots_;
-  std::vector<int> gray_normal_, gray_inverse_;
+  std::vector<int> gray_normal_, gray_inverse_, sequence_;
+  int left_width_ = 0, right_width_ = 0;  // file widths when narrower than the rig's (0: the rig's)
   StereoMoireRig rig_;
 };
 

@@ -97,7 +97,20 @@ struct StereoMoireParams {
 
 /// Cameras-only stripe stereo only.
 struct StripeStereoParams {
-  int max_candidates = 8;        ///< more same-type candidates than this: ambiguous at once
+  /// More candidates than this left by the intensity and neighbourhood checks: ambiguous at once.
+  int max_candidates = 8;
+  /// Neighbourhood check: a candidate keeps its place when the `neighbourhood_edges` next edges
+  /// of the row on either side have same-type partners at the same distances from it in the
+  /// other image (within max(1 px, `neighbourhood_tolerance` x the distance)) about as often as
+  /// for the best candidate: candidates scoring `neighbourhood_margin` or more below the best are
+  /// dropped, once the best scores at least `neighbourhood_edges`. Random stripe widths and
+  /// texture make the neighbourhood a code; periodic stripes score their aliases alike except
+  /// where the pattern or the surface ends. On the random family (periodic stripes, 640x480 seeds 1-60) median coverage
+  /// went from 36.9 % to 66.2 %, wrong median 1.80 -> 2.00 %, pooled 3.35 -> 4.90 %; seeds
+  /// 61-120: 34.4 -> 53.4 %, 1.97 -> 1.51 %, 10.4 -> 10.3 %. 0 disables it.
+  int neighbourhood_edges = 3;
+  double neighbourhood_tolerance = 0.15;
+  int neighbourhood_margin = 2;
   /// A right curve takes a left curve when it beats the runner-up (another left curve, or
   /// none) by this many rows and by `margin_fraction` of its supporting rows. Periodic stripes
   /// make near-ties common; on the random family (seeds 1-30) 0.15 gave 51.6 % coverage with

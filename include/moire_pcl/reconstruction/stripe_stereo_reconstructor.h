@@ -123,6 +123,9 @@ class StripeStereoReconstructor : public StereoReconstructor {
   void computeFrame(const StereoFrame& frame, StereoReconstructor::Workspace& ws) const override;
 
  private:
+  /// Edge `to` of the other image is a candidate partner of `from`: same type, x_to - x_from in
+  /// [lo, hi], and alike in contrast and brightness (max_level_ratio).
+  bool isCandidate(const StripeEdge& from, const StripeEdge& to, double lo, double hi) const;
   void candidatesOfRow(int v, Side& side) const;
   /// Curve-to-curve decisions over every curve's undecided edges; returns the decided count.
   size_t decideCurves(Side& side, Workspace& ws) const;
