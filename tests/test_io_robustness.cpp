@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 
 #include <opencv2/core/persistence.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <pcl/io/pcd_io.h>
 #include <pcl/io/ply_io.h>
 
@@ -316,6 +317,58 @@ TEST(DatasetLayoutPattern, NegativeFrameNumbersAreNotShots) {
   TempDir d;
   const DatasetLayout l = DatasetLayout::load(writeLayout(d, "l_%d.png"));
   EXPECT_THROW(l.shot(d.path(), "-3"), ParameterError);
+}
+
+// Cropped rectified pairs: the right camera's own cx, narrower right files padded on the right
+// by repeating their last column, and a frame sequence for space-time stereo.
+TEST(DatasetLayoutPattern, CroppedPairsArePaddedAndKeepTheirPrincipalPoints) {
+  TempDir d;
+  const std::string path = d.file("crop.yml");
+  {
+    cv::FileStorage f(path, cv::FileStorage::WRITE | cv::FileStorage::FORMAT_YAML);
+    f << "name" << "crop" << "left" << "l_%d.png" << "right" << "r_%d.png";
+    f << "image_width" << 64 << "image_height" << 48 << "fx" << 50.0 << "fy" << 50.0 << "cx" << -20.0 << "cx_right" << 12.5
+      << "cy" << 24.0 << "baseline_mm" << 10.0 << "right_image_width" << 40;
+    f << "sequence" << "[" << 0 << 1 << 2 << "]";
+    f.release();
+  }
+  const DatasetLayout l = DatasetLayout::load(path);
+  EXPECT_DOUBLE_EQ(l.rig().left().cx(), -20.0);
+  EXPECT_DOUBLE_EQ(l.rig().right().cx(), 12.5);
+  ASSERT_TRUE(l.hasSequence());
+  for (int k = 0; k < 3; ++k) {
+    cv::Mat left(48, 64, CV_8U, cv::Scalar(10 + k)), right(48, 40, CV_8U, cv::Scalar(0));
+    right.colRange(20, 40).setTo(100 + k);  // a bright last column: the padding repeats it
+    cv::imwrite(d.file("l_" + std::to_string(k) + ".png"), left);
+    cv::imwrite(d.file("r_" + std::to_string(k) + ".png"), right);
+  }
+  const StereoFrame f = l.shot(d.path(), "1");
+  ASSERT_EQ(f.right[0].size(), cv::Size(64, 48));
+  EXPECT_EQ(f.right[0].at<std::uint8_t>(5, 39), 101);
+  EXPECT_EQ(f.right[0].at<std::uint8_t>(5, 63), 101);  // padded, no step at the crop's end
+  EXPECT_EQ(f.right[0].at<std::uint8_t>(5, 0), 0);     // no pixel moved
+  const std::vector<cv::Mat> seq = l.sequence(d.path(), false);
+  ASSERT_EQ(seq.size(), 3u);
+  EXPECT_EQ(seq[2].at<std::uint8_t>(0, 50), 102);
+  // A right file of another width than the layout says is refused, naming the file.
+  cv::imwrite(d.file("r_1.png"), cv::Mat(48, 41, CV_8U, cv::Scalar(0)));
+  try {
+    l.shot(d.path(), "1");
+    ADD_FAILURE() << "a 41 px wide file was accepted";
+  } catch (const ImageError& e) {
+    EXPECT_NE(std::string(e.what()).find("r_1.png"), std::string::npos) << e.what();
+  }
+  // Widths beyond the cameras', and sequences too short to correlate, are refused at load.
+  for (const std::string bad : {"right_image_width: 65", "right_image_width: 0", "left_image_width: 12.5"}) {
+    std::ofstream(d.file("bad.yml")) << "%YAML:1.0\n---\nleft: \"l_%d.png\"\nright: \"r_%d.png\"\nimage_width: 64\n"
+                                        "image_height: 48\nfx: 50\nfy: 50\ncx: 32\ncy: 24\nbaseline_mm: 10\n"
+                                     << bad << "\n";
+    EXPECT_THROW(DatasetLayout::load(d.file("bad.yml")), RigError) << bad;
+  }
+  std::ofstream(d.file("short.yml")) << "%YAML:1.0\n---\nleft: \"l_%d.png\"\nright: \"r_%d.png\"\nimage_width: 64\n"
+                                        "image_height: 48\nfx: 50\nfy: 50\ncx: 32\ncy: 24\nbaseline_mm: 10\n"
+                                        "sequence: [ 0, 1 ]\n";
+  EXPECT_THROW(DatasetLayout::load(d.file("short.yml")), IoError);
 }
 
 // ---------------------------------------------------------------------------------------------

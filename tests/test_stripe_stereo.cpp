@@ -6,6 +6,7 @@
 #include "moire_pcl/fringe/gray_code_decoder.h"
 #include "moire_pcl/reconstruction/gray_code_stereo.h"
 #include "moire_pcl/reconstruction/stripe_stereo_reconstructor.h"
+#include "moire_pcl/reconstruction/temporal_correlation_stereo.h"
 #include "test_util.h"
 
 #include <gtest/gtest.h>
@@ -24,6 +25,21 @@ FringePattern grayBit(int b, bool inverse) {
   f.duty = 0.5;
   f.offset_px = std::ldexp(1.0, b) - 0.5 + (inverse ? 0.5 * f.period_px : 0.0);
   return f;
+}
+
+// True disparity f B / z on the left grid, NaN where the pixel is unlit or the right camera
+// cannot see its point.
+cv::Mat disparityTruth(const VirtualRig& vr, const StereoMoireRig& rig) {
+  const CameraGroundTruth gt = vr.groundTruth(CameraId::Left);
+  cv::Mat truth(gt.depth.size(), CV_32F, cv::Scalar(std::nanf("")));
+  const double fb = rig.left().fx() * rig.baseline();
+  for (int v = 0; v < truth.rows; ++v)
+    for (int u = 0; u < truth.cols; ++u) {
+      const cv::Vec3d X = gt.point.at<cv::Vec3d>(v, u);
+      if (gt.lit.at<std::uint8_t>(v, u) && vr.isVisible(CameraId::Right, {X[0], X[1], X[2]}))
+        truth.at<float>(v, u) = static_cast<float>(fb / gt.depth.at<double>(v, u));
+    }
+  return truth;
 }
 
 struct GrayScene {
@@ -49,15 +65,7 @@ struct GrayScene {
     right.white = vr.renderUniform(CameraId::Right, 1.0, 8);
     left.black = vr.renderUniform(CameraId::Left, 0.0, 9);
     right.black = vr.renderUniform(CameraId::Right, 0.0, 10);
-    const CameraGroundTruth gt = vr.groundTruth(CameraId::Left);
-    truth = cv::Mat(gt.depth.size(), CV_32F, cv::Scalar(std::nanf("")));
-    const double fb = setup.rig.left().fx() * setup.rig.baseline();
-    for (int v = 0; v < truth.rows; ++v)
-      for (int u = 0; u < truth.cols; ++u) {
-        const cv::Vec3d X = gt.point.at<cv::Vec3d>(v, u);
-        if (gt.lit.at<std::uint8_t>(v, u) && vr.isVisible(CameraId::Right, {X[0], X[1], X[2]}))
-          truth.at<float>(v, u) = static_cast<float>(fb / gt.depth.at<double>(v, u));
-      }
+    truth = disparityTruth(vr, setup.rig);
   }
 };
 
@@ -125,6 +133,63 @@ TEST(GrayCodeStereo, SubPixelDisparityAgainstTheTruth) {
   std::nth_element(ce.begin(), ce.begin() + ce.size() / 2, ce.end());
   EXPECT_LT(ce[ce.size() / 2], 0.3 * 9.0);
   EXPECT_GT(ce[ce.size() / 2], median);  // sub-pixel boundaries beat integer centroids
+}
+
+// Space-time stereo on a temporal sequence: 4-step sinusoids at three periods (12 frames per
+// camera), so that each column's profile over the frames is its own. Against the virtual rig's
+// truth, most lit pixels both cameras see are matched within half a pixel and almost none is far
+// off; a window that leaves the true disparity out finds nothing rather than an alias.
+TEST(TemporalCorrelationStereo, SpaceTimeDisparityAgainstTheTruth) {
+  SimulatedSetup setup = makePaperScene("paper-env2");
+  setup.imaging.supersampling = 1;  // the profiles need no sub-pixel edge rendering
+  std::vector<cv::Mat> l, r;
+  for (double period : {13.0, 47.0, 170.0}) {
+    StereoMoireRig rig = setup.rig;
+    ProjectorModel pm = rig.projector();
+    FringePattern f;
+    f.type = PatternType::Sinusoid;
+    f.period_px = period;
+    f.steps = 4;
+    pm.setPattern(f);
+    rig.setProjector(pm);
+    const VirtualRig vr(rig, setup.scene, setup.imaging);
+    for (int k = 0; k < 4; ++k) {
+      const std::uint64_t seed = 300 + 10 * static_cast<std::uint64_t>(period) + k;
+      l.push_back(vr.renderImage(CameraId::Left, k, seed));
+      r.push_back(vr.renderImage(CameraId::Right, k, seed + 5));
+    }
+  }
+  TemporalCorrelationStereo::Params p;
+  p.min_depth_mm = 300;
+  p.max_depth_mm = 1500;
+  const TemporalCorrelationStereo tc(setup.rig, p);
+  const cv::Mat d = tc.disparity(l, r);
+  const cv::Mat truth = disparityTruth(VirtualRig(setup.rig, setup.scene, setup.imaging), setup.rig);
+  size_t truth_n = 0, found = 0, close = 0, far = 0;
+  for (int v = 0; v < d.rows; ++v)
+    for (int u = 0; u < d.cols; ++u) {
+      const float t = truth.at<float>(v, u), e = d.at<float>(v, u);
+      if (!std::isfinite(t)) continue;
+      ++truth_n;
+      if (!std::isfinite(e)) continue;
+      ++found;
+      close += std::abs(e - t) <= 0.5f;
+      far += std::abs(e - t) > 2.0f;
+    }
+  std::printf("space-time stereo, %zu frames: %zu of %zu truth pixels, %zu within 0.5 px, %zu > 2 px off\n", l.size(),
+              found, truth_n, close, far);
+  ASSERT_GT(truth_n, 100000u);
+  EXPECT_GT(found, truth_n * 6 / 10);
+  EXPECT_GT(close, found * 9 / 10);
+  EXPECT_LT(far, found / 200);
+  // The scene lies at 500-900 mm; a window for 1.6-3 m holds none of it.
+  p.min_depth_mm = 1600;
+  p.max_depth_mm = 3000;
+  const cv::Mat none = TemporalCorrelationStereo(setup.rig, p).disparity(l, r);
+  EXPECT_LT(static_cast<size_t>(cv::countNonZero(none == none)), found / 100);  // NaN != NaN
+  EXPECT_THROW(tc.disparity(l, std::vector<cv::Mat>(r.begin(), r.begin() + 3)), ImageError);
+  p.min_ncc = 0;
+  EXPECT_THROW(TemporalCorrelationStereo(setup.rig, p), ParameterError);
 }
 
 TEST(StripeStereo, CamerasOnlyAgainstTheTruthAndTheGrayCode) {
