@@ -4,6 +4,8 @@
 //   moire_dataset --layout data/layouts/zzk-graycode-plane.yml --root DIR --list
 //   moire_dataset --layout ... --root DIR --shot bit6 --out bit6.pcd --compare
 //   moire_dataset --layout ... --root DIR --graycode --out gray.pcd --disparity-png d.png
+//   moire_dataset --layout data/layouts/vase-spacetime.yml --root DIR --shot 0 --compare \
+//       --min-depth 600 --max-depth 1000      # against space-time stereo of the layout's sequence
 #include "moire_pcl/common/exceptions.h"
 #include "moire_pcl/evaluation/disparity_comparison.h"
 #include "moire_pcl/io/atomic_file.h"
@@ -13,6 +15,7 @@
 #include "moire_pcl/measurement/plane_measurement.h"
 #include "moire_pcl/reconstruction/gray_code_stereo.h"
 #include "moire_pcl/reconstruction/stripe_stereo_reconstructor.h"
+#include "moire_pcl/reconstruction/temporal_correlation_stereo.h"
 
 #include <boost/program_options.hpp>
 
@@ -56,6 +59,7 @@ int run(const Options& o) {
   if (o.list) {
     std::cout << "layout " << layout.name() << ": " << (layout.rig().hasProjector() ? "projector calibrated" : "cameras only")
               << (layout.hasWhiteBlack() ? ", white/black frames" : "") << (layout.hasGrayCode() ? ", Gray code" : "")
+              << (layout.hasSequence() ? ", a frame sequence" : "")
               << "\nshots:";
     for (const auto& [name, k] : layout.shots()) std::cout << " " << name << "=" << k;
     std::cout << "\n";
@@ -76,10 +80,22 @@ int run(const Options& o) {
     outputs.add(path);
   };
 
-  // The Gray-code reference, when asked for or when it is the output.
+  // The reference, when asked for or when it is the output: the Gray code, or else space-time
+  // stereo over the layout's frame sequence (in the working range given).
   cv::Mat reference;
   pcl::PointCloud<pcl::PointXYZ>::Ptr ref_cloud;
-  const bool need_gray = o.graycode || o.compare;
+  const bool need_gray = o.graycode || (o.compare && layout.hasGrayCode());
+  const char* ref_name = "Gray code";
+  if (o.compare && !layout.hasGrayCode()) {
+    if (!layout.hasSequence())
+      throw ParameterError("--compare: layout '" + layout.name() + "' has neither a Gray code nor a frame sequence");
+    TemporalCorrelationStereo::Params tp;
+    tp.min_depth_mm = o.min_depth;
+    tp.max_depth_mm = o.max_depth;
+    reference = TemporalCorrelationStereo(layout.rig(), tp).disparity(layout.sequence(o.root, true), layout.sequence(o.root, false));
+    ref_name = "space-time stereo";
+    std::printf("space-time stereo: %d pixels with a disparity\n", cv::countNonZero(reference == reference));
+  }
   if (need_gray) {
     GrayCodeStereo::Params gp;
     if (o.centroid) gp.method = GrayCodeStereo::Params::Method::CodeCentroid;
@@ -116,9 +132,11 @@ int run(const Options& o) {
               rec.minDisparity(), rec.maxDisparity());
   if (o.compare) {
     const DisparityAgreement a = compareWithDisparity(ws.matches(), reference);
-    std::printf("vs Gray code: %zu compared, %.2f %% within 1 px, median |diff| %.3f px, mean %+.3f px, %zu whole-stripe "
+    std::printf("vs %s: %zu compared, %.2f %% within 1 px, median |diff| %.3f px, mean %+.3f px, %zu whole-stripe "
                 "errors (> 5 px)\n",
-                a.compared, 100 * a.withinRatio(), a.median_abs_px, a.mean_px, a.order_errors);
+                ref_name, a.compared, 100 * a.withinRatio(), a.median_abs_px, a.mean_px, a.order_errors);
+  }
+  if (o.compare && ref_cloud) {  // the Gray-code datasets here are walls: planes compared
     PlaneResult plane, ref_plane;
     reportPlane("single shot", cloud, plane);
     reportPlane("Gray code", ref_cloud, ref_plane);
@@ -164,7 +182,9 @@ int main(int argc, char** argv) {
       ("graycode", po::bool_switch(&o.graycode), "dense Gray-code stereo instead")
       ("centroid", po::bool_switch(&o.centroid), "Gray code: match code centroids (the classic integer method)")
       ("normalize", po::bool_switch(&o.normalize), "normalise the shot by the white/black frames")
-      ("compare", po::bool_switch(&o.compare), "compare with the Gray-code decode and fit planes")
+      ("compare", po::bool_switch(&o.compare),
+       "compare with the Gray-code decode and fit planes (or, without a Gray code, with space-time stereo of the "
+       "layout's frame sequence)")
       ("min-depth", po::value(&o.min_depth)->default_value(o.min_depth), "working range, mm")
       ("max-depth", po::value(&o.max_depth)->default_value(o.max_depth), "working range, mm")
       ("out,o", po::value(&o.out), "output cloud: .pcd (PCD) or .ply (PLY)")
