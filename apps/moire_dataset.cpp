@@ -86,9 +86,13 @@ int run(const Options& o) {
   pcl::PointCloud<pcl::PointXYZ>::Ptr ref_cloud;
   const bool need_gray = o.graycode || (o.compare && layout.hasGrayCode());
   const char* ref_name = "Gray code";
+  if (o.graycode && !layout.hasGrayCode()) throw ParameterError("--graycode: layout '" + layout.name() + "' has no Gray code");
   if (o.compare && !layout.hasGrayCode()) {
     if (!layout.hasSequence())
       throw ParameterError("--compare: layout '" + layout.name() + "' has neither a Gray code nor a frame sequence");
+    if (!o.residual_png.empty())
+      throw ParameterError("--residual-png needs a Gray-code reference (a plane is fitted to it); layout '" +
+                           layout.name() + "' has none");
     TemporalCorrelationStereo::Params tp;
     tp.min_depth_mm = o.min_depth;
     tp.max_depth_mm = o.max_depth;

@@ -67,11 +67,11 @@ TEST(FamilyQuality, QuickSubsetOfTheFamily) {
   EXPECT_LE(sm.pooled_wrong_ratio, 0.85 * ae.pooled_wrong_ratio);
   EXPECT_LE(sm.median_wrong_ratio, 0.85 * ae.median_wrong_ratio);
   EXPECT_GE(sm.median_coverage, ae.median_coverage - 0.01);
-  // Cameras only, measured: median coverage 78.4 %, wrong median 0.99 %, worst scene 4.3 %, pooled
-  // 1.33 % (without the region test: 78.5 %, 1.91 %, 10.1 %, 2.72 %; without the neighbourhood
+  // Cameras only, measured: median coverage 85.3 %, wrong median 0.67 %, worst scene 4.3 %, pooled
+  // 1.33 % (without the region test: 85.3 %, 1.12 %, 9.8 %, 2.52 %; without the neighbourhood
   // check: 54.2 %, 1.08 %, 5.0 %, 1.57 %).
   const FamilyDistribution& ss = r[1].distribution;
-  EXPECT_GE(ss.median_coverage, 0.70);
+  EXPECT_GE(ss.median_coverage, 0.78);
   EXPECT_LE(ss.pooled_wrong_ratio, 0.02);
   EXPECT_LE(ss.max_wrong_ratio, 0.06);
   // The row's neighbouring edges at the same distances tell a candidate from its aliases where the
@@ -93,8 +93,8 @@ TEST(FamilyQuality, QuickSubsetOfTheFamily) {
 // curves against it. Split where the disparity jumps by a period and compared with its shifted
 // copies, it is left out (StripeStereoParams::region_margin_per_row). Measured before the
 // neighbourhood check: 11 390 of 25 058 points wrong without the test, 110 of 13 799 with it.
-// With the check the scene keeps another period-off region the test does not catch: 10 533 of
-// 24 461 without the test, 4692 of 18 621 with it (the family's worst pooled contribution).
+// With the check the scene keeps another period-off region the test does not catch: 9746 of
+// 23 565 without the test, 4298 of 18 042 with it (the largest share of the family's wrong points).
 TEST(FamilyQuality, RegionsAStripePeriodOffAreLeftOutCamerasOnly) {
   const RenderedRandomScene scene = renderRandomScene(47, RandomFamilyParams::quick());
   StereoReconstructor::Params off;

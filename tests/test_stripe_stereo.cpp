@@ -187,6 +187,18 @@ TEST(TemporalCorrelationStereo, SpaceTimeDisparityAgainstTheTruth) {
   p.max_depth_mm = 3000;
   const cv::Mat none = TemporalCorrelationStereo(setup.rig, p).disparity(l, r);
   EXPECT_LT(static_cast<size_t>(cv::countNonZero(none == none)), found / 100);  // NaN != NaN
+  // 16-bit frames of the same levels read on the 8-bit scale: the same disparities.
+  std::vector<cv::Mat> l16(l.size()), r16(r.size());
+  for (size_t k = 0; k < l.size(); ++k) {
+    l[k].convertTo(l16[k], CV_16U, 257);
+    r[k].convertTo(r16[k], CV_16U, 257);
+  }
+  const cv::Mat d16 = tc.disparity(l16, r16);
+  EXPECT_EQ(cv::countNonZero(d16 == d16), cv::countNonZero(d == d));
+  EXPECT_LT(cv::norm(d16, d, cv::NORM_INF, d == d), 1e-3);
+  std::vector<cv::Mat> mixed = l;
+  mixed[1] = l16[1];
+  EXPECT_THROW(tc.disparity(mixed, r), ImageError);
   EXPECT_THROW(tc.disparity(l, std::vector<cv::Mat>(r.begin(), r.begin() + 3)), ImageError);
   p.min_ncc = 0;
   EXPECT_THROW(TemporalCorrelationStereo(setup.rig, p), ParameterError);

@@ -121,6 +121,7 @@ DatasetLayout DatasetLayout::load(const std::string& path) {
   if (l.gray_normal_.size() != l.gray_inverse_.size())
     throw IoError("layout '" + path + "': gray_normal and gray_inverse need the same length");
   if (!f["rig"].empty()) {
+    if (!f["cx_right"].empty()) throw RigError("cx_right", "is for inline cameras; a rig file gives M2 (layout file)");
     l.rig_ = StereoMoireRig::load((fs::path(path).parent_path() / static_cast<std::string>(f["rig"])).string());
   } else {
     const int w = static_cast<int>(number(f["image_width"], "image_width"));

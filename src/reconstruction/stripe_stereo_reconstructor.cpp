@@ -170,24 +170,41 @@ void StripeStereoReconstructor::match(const cv::Mat& left_in, const cv::Mat& rig
 }
 
 namespace {
-// How many of edge j's row neighbours (k = 1..K on either side, in `from`) have a same-type edge
-// at the same distance from candidate i in `to` (within max(1 px, tol * distance)).
-int neighbourhoodScore(const StripeEdge* from, int nf, int j, const StripeEdge* to, int nt, int i, int K, double tol) {
+// Whether `row` (n edges, sorted by x) has an edge of `type` within t of x, searching from
+// index `start` in direction `dir`.
+bool hasEdgeNear(const StripeEdge* row, int n, int start, int dir, double x, double t, EdgeType type) {
+  for (int q = start; q >= 0 && q < n; q += dir) {
+    const double dx = row[q].x - x;
+    if (dir > 0 ? dx > t : dx < -t) return false;
+    if (std::abs(dx) <= t && row[q].type == type) return true;
+  }
+  return false;
+}
+
+// Edge j of `from` against candidate i of `to`: of the K next edges either side of j, how many
+// have a same-type edge at the same distance from i (within max(1 px, tol * distance)), less how
+// many of the K next edges either side of i have none at the same distance from j, where that
+// distance stays inside the `from` image (width `from_width`).
+int neighbourhoodScore(const StripeEdge* from, int nf, int j, const StripeEdge* to, int nt, int i, int K, double tol,
+                       int from_width) {
   int m = 0;
   for (int dir = -1; dir <= 1; dir += 2)
     for (int k = 1; k <= K; ++k) {
       const int jj = j + dir * k;
       if (jj < 0 || jj >= nf) break;
       const double dist = from[jj].x - from[j].x, t = std::max(1.0, tol * std::abs(dist));
-      const double want = to[i].x + dist;
-      for (int q = i + dir; q >= 0 && q < nt; q += dir) {
-        const double dx = to[q].x - want;
-        if (dir > 0 ? dx > t : dx < -t) break;
-        if (std::abs(dx) <= t && to[q].type == from[jj].type) {
-          ++m;
-          break;
-        }
-      }
+      m += hasEdgeNear(to, nt, i + dir, dir, to[i].x + dist, t, from[jj].type);
+    }
+  // The other way round: where `to` has edges beside i that `from` lacks beside j (the pattern or
+  // the surface ends in `from`), i is an alias.
+  for (int dir = -1; dir <= 1; dir += 2)
+    for (int k = 1; k <= K; ++k) {
+      const int ii = i + dir * k;
+      if (ii < 0 || ii >= nt) break;
+      const double dist = to[ii].x - to[i].x, t = std::max(1.0, tol * std::abs(dist));
+      const double want = from[j].x + dist;
+      if (want < 0 || want > from_width - 1) break;
+      m -= !hasEdgeNear(from, nf, j + dir, dir, want, t, to[ii].type);
     }
   return m;
 }
@@ -207,17 +224,22 @@ void StripeStereoReconstructor::candidatesOfRow(int v, Side& sd) const {
   const int nl = (*sd.to).count(v), nr = (*sd.from).count(v);
   const size_t base = static_cast<size_t>(v) * (*sd.from).capacity();
   const int K = params_.neighbourhood_edges;
-  constexpr int kScan = 64;  // candidates examined per edge (a window holding more is ambiguous anyway)
+  const int width = rect_.imageSize().width;
+  constexpr int kScan = 64;  // candidates examined per edge; a window holding more is ambiguous
   int found[kScan], score[kScan];
   for (int j = 0; j < nr; ++j) {
     const size_t e = base + j;
     int n = 0;
+    bool overflow = false;
     const StripeEdge& er = re[j];
     const double lo = er.x + sd.lo, hi = er.x + sd.hi;
     const StripeEdge* it = std::lower_bound(le, le + nl, lo, [](const StripeEdge& a, double x) { return a.x < x; });
     for (int i = static_cast<int>(it - le); i < nl && le[i].x <= hi; ++i) {
       if (!isCandidate(er, le[i], sd.lo, sd.hi)) continue;
-      if (n == kScan) break;
+      if (n == kScan) {
+        overflow = true;
+        break;
+      }
       found[n++] = i;
     }
     // The neighbourhood check: the row's next edges either side, at their distances from this
@@ -225,8 +247,9 @@ void StripeStereoReconstructor::candidatesOfRow(int v, Side& sd) const {
     // scores its aliases alike except where the pattern or the surface ends.
     if (n > 1 && K > 0) {
       int best = 0;
-      for (int c = 0; c < n; ++c) best = std::max(best, score[c] = neighbourhoodScore(re, nr, j, le, nl, found[c], K,
-                                                                                     params_.neighbourhood_tolerance));
+      for (int c = 0; c < n; ++c)
+        best = std::max(best, score[c] = neighbourhoodScore(re, nr, j, le, nl, found[c], K, params_.neighbourhood_tolerance,
+                                                            width));
       if (best >= K) {
         int kept = 0;
         for (int c = 0; c < n; ++c)
@@ -237,7 +260,7 @@ void StripeStereoReconstructor::candidatesOfRow(int v, Side& sd) const {
     int* cand = sd.cands.data() + e * Workspace::kMax;
     const int stored = std::min(n, Workspace::kMax);
     std::copy(found, found + stored, cand);
-    sd.ncand[e] = n > params_.max_candidates ? -1 : stored;
+    sd.ncand[e] = overflow || n > params_.max_candidates ? -1 : stored;
     sd.partner[e] = -1;
     sd.fate[e] = stored > 0 ? kAmbiguous : kNoCandidate;
   }
@@ -408,9 +431,11 @@ size_t StripeStereoReconstructor::checkRegions(Workspace& ws) const {
       const int e = v * cap + j;
       if (sd.partner[e] < 0) continue;
       parent[e] = e;
-      claim[static_cast<size_t>(v) * capL + sd.partner[e]] = e;
       paired.push_back({e, v});
     }
+  auto& score = ws.region_score_;
+  score.reserve(paired.size() * 7);  // at most one region per pair: nothing below allocates
+  for (const auto& [e, v] : paired) claim[static_cast<size_t>(v) * capL + sd.partner[e]] = e;
   auto unite = [&](int a, int b) {
     a = findRoot(parent, a);
     b = findRoot(parent, b);
@@ -453,7 +478,7 @@ size_t StripeStereoReconstructor::checkRegions(Workspace& ws) const {
   constexpr int kShifts = 4;
   static constexpr int kShift[kShifts] = {-2, -1, 1, 2};
   constexpr int kStride = kShifts + 3;  // per region: the shifts' counts, pairs, rows, last row
-  auto& score = ws.region_score_;
+  static_assert(kStride == 7, "score.reserve above");
   score.clear();
   for (const auto& [e, v] : paired) {
     const int r = findRoot(parent, e);

@@ -99,15 +99,17 @@ struct StereoMoireParams {
 struct StripeStereoParams {
   /// More candidates than this left by the intensity and neighbourhood checks: ambiguous at once.
   int max_candidates = 8;
-  /// Neighbourhood check: a candidate keeps its place when the `neighbourhood_edges` next edges
-  /// of the row on either side have same-type partners at the same distances from it in the
-  /// other image (within max(1 px, `neighbourhood_tolerance` x the distance)) about as often as
-  /// for the best candidate: candidates scoring `neighbourhood_margin` or more below the best are
-  /// dropped, once the best scores at least `neighbourhood_edges`. Random stripe widths and
-  /// texture make the neighbourhood a code; periodic stripes score their aliases alike except
-  /// where the pattern or the surface ends. On the random family (periodic stripes, 640x480 seeds 1-60) median coverage
-  /// went from 36.9 % to 66.2 %, wrong median 1.80 -> 2.00 %, pooled 3.35 -> 4.90 %; seeds
-  /// 61-120: 34.4 -> 53.4 %, 1.97 -> 1.51 %, 10.4 -> 10.3 %. 0 disables it.
+  /// Neighbourhood check: the `neighbourhood_edges` next edges of the row on either side of an
+  /// edge should have same-type partners at the same distances from a candidate in the other
+  /// image (within max(1 px, `neighbourhood_tolerance` x the distance)), and the candidate's own
+  /// neighbours partners at the same distances from the edge (where those fall inside the image).
+  /// A candidate scores the first count less the misses of the second; those scoring
+  /// `neighbourhood_margin` or more below the best are dropped, once the best scores at least
+  /// `neighbourhood_edges`. Random stripe widths and texture make the neighbourhood a code;
+  /// periodic stripes score their aliases alike except where the pattern or a surface ends. On
+  /// the random family (periodic stripes, 640x480 seeds 1-60) median coverage went from 36.9 % to
+  /// 71.4 %, wrong median 1.80 -> 1.44 %, pooled 3.35 -> 3.34 %; seeds 61-120: 34.4 -> 56.8 %,
+  /// 1.97 -> 1.33 %, 10.4 -> 8.9 %. 0 disables it.
   int neighbourhood_edges = 3;
   double neighbourhood_tolerance = 0.15;
   int neighbourhood_margin = 2;
