@@ -20,6 +20,14 @@
 
 using namespace moire_pcl;
 
+namespace {
+// One quick-family scene scored with the default parameters and with `off` (a test switched off).
+std::vector<SceneScore> onAndOff(std::uint64_t seed, FamilyRig rig, const StereoReconstructor::Params& off) {
+  const RenderedRandomScene scene = renderRandomScene(seed, RandomFamilyParams::quick());
+  return scoreScene(scene, {rigMethod(rig), rigMethod(rig, off)});
+}
+}  // namespace
+
 TEST(FamilyQuality, QuickSubsetOfTheFamily) {
   FamilyEvaluationParams p;
   p.family = RandomFamilyParams::quick();
@@ -96,11 +104,9 @@ TEST(FamilyQuality, QuickSubsetOfTheFamily) {
 // With the check the scene keeps another period-off region the test does not catch: 9746 of
 // 23 565 without the test, 4298 of 18 042 with it (the largest share of the family's wrong points).
 TEST(FamilyQuality, RegionsAStripePeriodOffAreLeftOutCamerasOnly) {
-  const RenderedRandomScene scene = renderRandomScene(47, RandomFamilyParams::quick());
   StereoReconstructor::Params off;
   off.stripe_stereo.region_margin_per_row = 0;
-  const std::vector<SceneScore> s =
-      scoreScene(scene, {rigMethod(FamilyRig::CamerasOnly), rigMethod(FamilyRig::CamerasOnly, off)});
+  const std::vector<SceneScore> s = onAndOff(47, FamilyRig::CamerasOnly, off);
   ASSERT_EQ(s.size(), 2u);
   std::printf("region test on: %zu points, %zu wrong; off: %zu points, %zu wrong\n", s[0].points, s[0].wrong,
               s[1].points, s[1].wrong);
@@ -116,11 +122,9 @@ TEST(FamilyQuality, RegionsAStripePeriodOffAreLeftOutCamerasOnly) {
 // at ~970 mm read at ~800 mm): measured 2859 of 15896 points wrong without the test, 1032 of
 // 14069 with it.
 TEST(FamilyQuality, PartsOfACurveThatPreferAnotherPlaneAreDecidedOnTheirOwn) {
-  const RenderedRandomScene scene = renderRandomScene(105, RandomFamilyParams::quick());
   StereoReconstructor::Params off;
   off.stereo_moire.segment_margin_fraction = 0;
-  const std::vector<SceneScore> s =
-      scoreScene(scene, {rigMethod(FamilyRig::Calibrated), rigMethod(FamilyRig::Calibrated, off)});
+  const std::vector<SceneScore> s = onAndOff(105, FamilyRig::Calibrated, off);
   ASSERT_EQ(s.size(), 2u);
   std::printf("segment test on: %zu points, %zu wrong, coverage %.1f %%; off: %zu points, %zu wrong, %.1f %%\n",
               s[0].points, s[0].wrong, 100 * s[0].coverage, s[1].points, s[1].wrong, 100 * s[1].coverage);
