@@ -41,11 +41,8 @@ void StripeStereoReconstructor::Params::validate() const {
 StripeStereoReconstructor::StripeStereoReconstructor(const StereoMoireRig& rig, const Params& params)
     : StereoReconstructor(rig, params), params_(params) {
   params.StripeStereoParams::validate(Workspace::kMax);
-  dcx_ = tri_.dcx();
-  // x_L - x_R = f B / z - dcx
-  const double fb = tri_.fb();
-  d_min_ = fb / params.max_depth_mm - dcx_;
-  d_max_ = fb / params.min_depth_mm - dcx_;
+  d_min_ = tri_.depthDisparity(params.max_depth_mm);
+  d_max_ = tri_.depthDisparity(params.min_depth_mm);
 }
 
 std::string StripeStereoReconstructor::methodName() const { return "stripe stereo (eq. 4 depth)"; }
@@ -210,8 +207,8 @@ int neighbourhoodScore(const StripeEdge* from, int nf, int j, const StripeEdge* 
 }
 }  // namespace
 
-bool StripeStereoReconstructor::isCandidate(const StripeEdge& from, const StripeEdge& to, double lo, double hi) const {
-  if (to.type != from.type || !(to.x - from.x >= lo && to.x - from.x <= hi)) return false;
+bool StripeStereoReconstructor::isAlike(const StripeEdge& from, const StripeEdge& to) const {
+  if (to.type != from.type) return false;
   // The paper's intensity check: a Lambertian point looks alike from both cameras.
   const float ratio = static_cast<float>(params_.max_level_ratio);
   return !(to.contrast > ratio * from.contrast || from.contrast > ratio * to.contrast || to.bright > ratio * from.bright ||
@@ -235,7 +232,7 @@ void StripeStereoReconstructor::candidatesOfRow(int v, Side& sd) const {
     const double lo = er.x + sd.lo, hi = er.x + sd.hi;
     const StripeEdge* it = std::lower_bound(le, le + nl, lo, [](const StripeEdge& a, double x) { return a.x < x; });
     for (int i = static_cast<int>(it - le); i < nl && le[i].x <= hi; ++i) {
-      if (!isCandidate(er, le[i], sd.lo, sd.hi)) continue;
+      if (!isAlike(er, le[i])) continue;  // the loop bounds hold the window
       if (n == kScan) {
         overflow = true;
         break;
@@ -510,7 +507,7 @@ size_t StripeStereoReconstructor::checkRegions(Workspace& ws) const {
       }
       // A candidate by window and intensity (the neighbourhood check would judge the shifted
       // pair by the very row ends this test is about).
-      if (q < 0 || q >= nl || !isCandidate(er, le[q], sd.lo, sd.hi)) continue;
+      if (q < 0 || q >= nl || !(le[q].x - er.x >= sd.lo && le[q].x - er.x <= sd.hi) || !isAlike(er, le[q])) continue;
       const int o = claim[static_cast<size_t>(v) * capL + q];
       if (o < 0 || slot[o] == own) ++sc[k];
     }

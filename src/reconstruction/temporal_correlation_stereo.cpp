@@ -22,8 +22,8 @@ TemporalCorrelationStereo::TemporalCorrelationStereo(const StereoMoireRig& rig, 
     : params_(params), rect_(rig, params.rectification) {
   params.validate();
   const Triangulation tri(rect_);
-  d_min_ = tri.fb() / params.max_depth_mm - tri.dcx();
-  d_max_ = tri.fb() / params.min_depth_mm - tri.dcx();
+  d_min_ = tri.depthDisparity(params.max_depth_mm);
+  d_max_ = tri.depthDisparity(params.min_depth_mm);
 }
 
 namespace {

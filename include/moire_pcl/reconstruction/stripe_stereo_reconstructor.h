@@ -123,9 +123,10 @@ class StripeStereoReconstructor : public StereoReconstructor {
   void computeFrame(const StereoFrame& frame, StereoReconstructor::Workspace& ws) const override;
 
  private:
-  /// Edge `to` of the other image is a candidate partner of `from`: same type, x_to - x_from in
-  /// [lo, hi], and alike in contrast and brightness (max_level_ratio).
-  bool isCandidate(const StripeEdge& from, const StripeEdge& to, double lo, double hi) const;
+  /// Edge `to` of the other image can be the partner of `from` as far as the edges themselves
+  /// tell: the same type, alike in contrast and brightness (max_level_ratio). The window is the
+  /// caller's.
+  bool isAlike(const StripeEdge& from, const StripeEdge& to) const;
   void candidatesOfRow(int v, Side& side) const;
   /// Curve-to-curve decisions over every curve's undecided edges; returns the decided count.
   size_t decideCurves(Side& side, Workspace& ws) const;
@@ -139,7 +140,7 @@ class StripeStereoReconstructor : public StereoReconstructor {
   void finishRow(int v, Workspace& ws) const;
 
   Params params_;
-  double d_min_ = 0, d_max_ = 0, dcx_ = 0;
+  double d_min_ = 0, d_max_ = 0;
 };
 
 }  // namespace moire_pcl

@@ -44,6 +44,8 @@ class Triangulation {
   /// edges carry them) or from a rectified disparity x_L - x_R.
   double stereoInverseDepth(float x_left, float x_right) const { return disparityInverseDepth(x_left - x_right); }
   double disparityInverseDepth(double disparity_px) const { return (disparity_px + dcx_) / fb_; }
+  /// Its inverse: the rectified disparity x_L - x_R of a point at depth z (a working range's window).
+  double depthDisparity(double z_mm) const { return fb_ / z_mm - dcx_; }
   /// The right camera ray of column `x_right` in row `v` meets the plane at this inverse depth.
   static double planeInverseDepth(const RectifiedLightPlane& c, double x_right, int v) {
     const double pR = c.a + c.b * v;
