@@ -27,6 +27,8 @@ void StereoMoireParams::validate() const {
   if (!(curve_bias_sigmas >= 0) || !(max_curve_bias_fraction >= 0) ||
       !(max_false_plane_rate > 0 && max_false_plane_rate <= 1))
     throw ParameterError("curve bias test: curve_bias_sigmas, max_curve_bias_fraction >= 0, max_false_plane_rate in (0, 1]");
+  if (!(region_min_margin_edges >= 0) || !(region_margin_fraction >= 0))
+    throw ParameterError("region vote: region_min_margin_edges, region_margin_fraction >= 0");
 }
 
 StereoMoireReconstructor::StereoMoireReconstructor(const StereoMoireRig& rig) : StereoMoireReconstructor(rig, Params()) {}
@@ -108,7 +110,8 @@ std::string StereoMoireReconstructor::searchSummary() const {
 std::string StereoMoireReconstructor::summary(const StereoReconstructor::Workspace& base) const {
   const Stats& s = dynamic_cast<const Workspace&>(base).stats();
   std::ostringstream o;
-  o << "edges: " << s.left_edges << " left, " << s.right_edges << " right; matched " << s.matched << ", ambiguous "
+  o << "edges: " << s.left_edges << " left, " << s.right_edges << " right; matched " << s.matched << " ("
+    << s.region_edges << " by region vote), ambiguous "
     << s.ambiguous << ", unconfirmed " << s.unconfirmed << ", out of range " << s.out_of_range << ", order conflicts "
     << s.order_conflicts << ", shared " << s.shared_conflicts << ", off-plane curves " << s.biased_curves
     << ", weak run ends " << s.weak_ends << "; noise " << s.noise_left_gl << "/" << s.noise_right_gl << " gl";
@@ -121,7 +124,16 @@ void StereoMoireReconstructor::computeFrame(const StereoFrame& frame, StereoReco
 }
 
 namespace {
-constexpr unsigned char kOutOfRange = 0, kUnconfirmed = 1, kAmbiguous = 2, kBiased = 3, kMatched = 4, kWeakEnd = 5;
+constexpr unsigned char kOutOfRange = 0, kUnconfirmed = 1, kAmbiguous = 2, kBiased = 3, kMatched = 4, kWeakEnd = 5,
+                        kRegion = 6;  // labelled by the region vote, not yet checked against its curve
+// Region vote: two curves join when at least this many of the row links between them, and this
+// share of them, agree on the order step.
+constexpr int kMinRowLinks = 3;
+constexpr double kResolvableSigmas = 1.5;
+constexpr double kRowLinkShare = 0.8;
+// Virtual edges past the left image's border (candidatesOfRow): not closer to it than an edge
+// the detector finds, and a stripe period that drifts by 2 % a period (perspective, slant).
+constexpr double kVirtualMarginPx = 2.0, kVirtualDrift = 0.02;
 
 // Residual cost of a candidate under the frame's noise model, r^2 / 2(s^2 + m^2): it explains
 // its edge when the cost is below the gate's g^2 / 2.
@@ -193,6 +205,8 @@ void StereoMoireReconstructor::match(const cv::Mat& left_in, const cv::Mat& righ
     noise.bias2 = noise.model2;
   }
   s.decided_curves = assignOrders(ws, noise, false);
+  // What stays ambiguous is decided region by region where the region's evidence allows.
+  s.region_edges = voteRegions(ws, noise);
   // Rows carry decided orders into ambiguous neighbours; every newly decided curve is an anchor
   // for the next pass.
   ws.proposal_.assign(N, -1);
@@ -309,20 +323,14 @@ void StereoMoireReconstructor::candidatesOfRow(int v, Workspace& ws) const {
     if (xmax < 0 || xmin > W1) continue;  // every prediction falls outside the left image
     ws.fate_[e] = kUnconfirmed;
     int n = 0;
-    const StripeEdge* first = std::lower_bound(le, le + nl, xmin, [](const StripeEdge& a, double x) { return a.x < x; });
-    for (int i = static_cast<int>(first - le); i < nl && le[i].x <= xmax; ++i) {
-      const StripeEdge& el = le[i];
-      if (el.type != er.type) continue;
-      // The paper's intensity check: a Lambertian point looks alike from both cameras.
-      if (el.contrast > ratio * er.contrast || er.contrast > ratio * el.contrast || el.bright > ratio * er.bright ||
-          er.bright > ratio * el.bright)
-        continue;
-      const double sl = gainL / el.slope;
-      const int t0 = firstAtLeast((el.x - xr + dcx_) / fb);
+    // Evidence of a left edge at xl (variance sl2 of its position; index i, -1 for a virtual one)
+    // for the one or two planes either side of its stereo inverse depth.
+    auto evidence = [&](double xl, double sl2, int i) {
+      const int t0 = firstAtLeast((xl - xr + dcx_) / fb);
       for (int t = std::max(t_lo, t0 - 1); t <= std::min(t_hi, t0); ++t) {
         const int k = plane(t);
         const PlaneCoeffs& c = planes[k];
-        const double res = el.x - (xr - dcx_ + fb * wk(k));
+        const double res = xl - (xr - dcx_ + fb * wk(k));
         // Distance to the next fringe order's prediction (the curve-bias test weighs offsets
         // against it). Evidence for neighbouring orders is kept even when they are closer than
         // the edges' uncertainty: the likelihood then finds no margin, and the curve is left out.
@@ -331,7 +339,7 @@ void StereoMoireReconstructor::candidatesOfRow(int v, Workspace& ws) const {
           if (nb >= 0 && nb < K) spacing = std::min(spacing, fb * std::abs(wk(nb) - wk(k)));
         if (std::abs(res) > rmax) continue;
         const double g = c.qL * c.inv_qR;  // d x_L,pred / d x_R
-        Workspace::Candidate cd{static_cast<float>(res), static_cast<float>(sl * sl + g * g * sr * sr),
+        Workspace::Candidate cd{static_cast<float>(res), static_cast<float>(sl2 + g * g * sr * sr),
                                 static_cast<float>(std::isfinite(spacing) ? spacing : 1e6), k, i};
         // One candidate per plane (the nearer left edge), at most kC (the nearest ones).
         int slot = -1;
@@ -348,6 +356,47 @@ void StereoMoireReconstructor::candidatesOfRow(int v, Workspace& ws) const {
           if (std::abs(cand[worst].residual) > std::abs(cd.residual)) slot = worst;
         }
         if (slot >= 0) cand[slot] = cd;
+      }
+    };
+    const StripeEdge* first = std::lower_bound(le, le + nl, xmin, [](const StripeEdge& a, double x) { return a.x < x; });
+    for (int i = static_cast<int>(first - le); i < nl && le[i].x <= xmax; ++i) {
+      const StripeEdge& el = le[i];
+      if (el.type != er.type) continue;
+      // The paper's intensity check: a Lambertian point looks alike from both cameras.
+      if (el.contrast > ratio * er.contrast || er.contrast > ratio * el.contrast || el.bright > ratio * er.bright ||
+          er.bright > ratio * el.bright)
+        continue;
+      const double sl = gainL / el.slope;
+      evidence(el.x, sl * sl, i);
+    }
+    // Beyond the left image's border. Where the window reaches past it, the true partner may lie
+    // there, and an alias of it a period inside then fits alone (no other plane has evidence):
+    // the stripes are continued past the border by their last period there, as virtual edges
+    // that compete for the curve like real ones but are never matched. Only where the stripes
+    // run up to the border (the last same-type period ends within two periods of it).
+    for (int side = 0; side < 2; ++side) {
+      if (side == 0 ? xmax <= W1 - kVirtualMarginPx : xmin >= kVirtualMarginPx) continue;
+      const int dir = side == 0 ? -1 : 1;  // direction of the scan for the last two edges
+      int a = -1, b = -1;
+      for (int i = side == 0 ? nl - 1 : 0; i >= 0 && i < nl; i += dir)
+        if (le[i].type == er.type) {
+          if (b < 0) b = i;
+          else {
+            a = i;
+            break;
+          }
+        }
+      if (a < 0) continue;
+      const double period = std::abs(le[b].x - le[a].x), last = le[b].x;
+      const double gap = side == 0 ? W1 - last : last;
+      if (!(period > 0) || gap > 2 * period) continue;
+      const double sl = gainL / le[b].slope;
+      for (int q = 1; q <= 4; ++q) {
+        const double xv = last - dir * q * period;
+        if (side == 0 ? xv > xmax : xv < xmin) break;
+        if (side == 0 ? xv < W1 - kVirtualMarginPx : xv > kVirtualMarginPx) continue;  // would have been seen
+        const double drift = kVirtualDrift * q * period;
+        evidence(xv, sl * sl + drift * drift, -1);
       }
     }
     ws.ncand_[e] = static_cast<unsigned char>(n);
@@ -389,7 +438,8 @@ size_t StereoMoireReconstructor::assignOrders(Workspace& ws, const Noise& noise,
   return decided;
 }
 
-void StereoMoireReconstructor::markOutvoted(Workspace& ws, const int* edges, int n, int plane, const Noise& noise) const {
+void StereoMoireReconstructor::markOutvoted(Workspace& ws, const int* edges, int n, int plane, const Noise& noise,
+                                            bool real_only) const {
   // A curve that crosses a depth edge can carry its plane onto the other surface, where an alias
   // of that surface's own plane happens to continue it: the whole curve then fits, and nothing
   // splits. But the part beyond the edge fits its own plane better. For each other plane with
@@ -404,7 +454,7 @@ void StereoMoireReconstructor::markOutvoted(Workspace& ws, const int* edges, int
   auto costOf = [&](int q, int pl) {
     const Workspace::Candidate* cand = ws.cands_.data() + static_cast<size_t>(edges[q]) * kC;
     for (int c = 0; c < ws.ncand_[edges[q]]; ++c)
-      if (cand[c].plane == pl) return std::min(cout, residualCost(cand[c], noise.model2));
+      if (cand[c].plane == pl && !(real_only && cand[c].left < 0)) return std::min(cout, residualCost(cand[c], noise.model2));
     return cout;
   };
   auto& others = ws.others_;
@@ -412,7 +462,8 @@ void StereoMoireReconstructor::markOutvoted(Workspace& ws, const int* edges, int
   for (int q = 0; q < n; ++q) {
     const Workspace::Candidate* cand = ws.cands_.data() + static_cast<size_t>(edges[q]) * kC;
     for (int c = 0; c < ws.ncand_[edges[q]]; ++c)
-      if (cand[c].plane != plane && std::find(others.begin(), others.end(), cand[c].plane) == others.end())
+      if (cand[c].plane != plane && !(real_only && cand[c].left < 0) &&
+          std::find(others.begin(), others.end(), cand[c].plane) == others.end())
         others.push_back(cand[c].plane);
   }
   for (int other : others) {
@@ -553,6 +604,10 @@ void StereoMoireReconstructor::decideRun(Workspace& ws, const int* edges, int n,
       if (cand[c].plane != B.plane) continue;
       const double r = cand[c].residual;
       if (residualCost(cand[c], noise.model2) >= cout) break;
+      if (cand[c].left < 0) {  // its partner lies past the left image's border
+        ws.fate_[e] = kOutOfRange;
+        break;
+      }
       ws.label_[e] = static_cast<signed char>(c);
       ws.fate_[e] = kMatched;
       if (estimate && B.n >= 5) {
@@ -592,8 +647,7 @@ void StereoMoireReconstructor::proposeRow(int v, Workspace& ws, const Noise& noi
         if (code / 65536 != (re[j].type == EdgeType::Rising ? 1 : 0)) break;  // types disagree: not one surface
         const Workspace::Candidate* cand = ws.cands_.data() + e * kC;
         for (int c = 0; c < ws.ncand_[e]; ++c)
-          if (cand[c].plane == code % 65536 &&
-              residualCost(cand[c], noise.model2) < cout)
+          if (cand[c].plane == code % 65536 && cand[c].left >= 0 && residualCost(cand[c], noise.model2) < cout)
             ws.proposal_[e] = static_cast<signed char>(c);
       }
     }
@@ -614,9 +668,12 @@ size_t StereoMoireReconstructor::acceptProposals(Workspace& ws, const Noise& noi
       if (ws.curves_.up(head) >= 0) continue;
       ws.curves_.curveFrom(head, ws.chain_);
       votes.clear();
-      int total = 0;
-      for (int e : ws.chain_) {
+      int total = 0, first = -1, last = -1;
+      for (int q = 0; q < static_cast<int>(ws.chain_.size()); ++q) {
+        const int e = ws.chain_[q];
         if (ws.proposal_[e] < 0) continue;
+        if (first < 0) first = q;
+        last = q;
         const int plane = ws.cands_[static_cast<size_t>(e) * kC + ws.proposal_[e]].plane;
         ws.proposal_[e] = -1;
         auto it = std::find_if(votes.begin(), votes.end(), [&](const Workspace::Vote& x) { return x.plane == plane; });
@@ -629,12 +686,14 @@ size_t StereoMoireReconstructor::acceptProposals(Workspace& ws, const Noise& noi
                                        [](const Workspace::Vote& a, const Workspace::Vote& b) { return a.n < b.n; });
       if (B.n < params_.min_votes || B.n < params_.min_vote_share * total) continue;
       markOutvoted(ws, ws.chain_.data(), static_cast<int>(ws.chain_.size()), B.plane, noise);
-      for (size_t q = 0; q < ws.chain_.size(); ++q) {
+      // Only the part of the curve between its first and last proposal: beyond, the curve may
+      // have crossed onto another surface where an alias of the plane continues it.
+      for (int q = first; q <= last; ++q) {
         const int e = ws.chain_[q];
         if (ws.fate_[e] != kAmbiguous || ws.excl_[q]) continue;
         const Workspace::Candidate* cand = ws.cands_.data() + static_cast<size_t>(e) * kC;
         for (int c = 0; c < ws.ncand_[e]; ++c)
-          if (cand[c].plane == B.plane && residualCost(cand[c], noise.model2) < cout) {
+          if (cand[c].plane == B.plane && cand[c].left >= 0 && residualCost(cand[c], noise.model2) < cout) {
             ws.label_[e] = static_cast<signed char>(c);
             ws.fate_[e] = kMatched;
             break;
@@ -643,6 +702,336 @@ size_t StereoMoireReconstructor::acceptProposals(Workspace& ws, const Noise& noi
       ++decided;
     }
   return decided;
+}
+
+namespace {
+// Union-find with an order offset per link: after find(), offset[a] is a's order less its root's.
+int findRegion(std::vector<int>& parent, std::vector<int>& offset, int a) {
+  int root = a, acc = 0;
+  while (parent[root] != root) {
+    acc += offset[root];
+    root = parent[root];
+  }
+  while (parent[a] != root) {  // path compression, keeping the offsets to the root
+    const int next = parent[a], o = offset[a];
+    parent[a] = root;
+    offset[a] = acc;
+    acc -= o;
+    a = next;
+  }
+  return root;
+}
+}  // namespace
+
+size_t StereoMoireReconstructor::voteRegions(Workspace& ws, const Noise& noise) const {
+  if (!(params_.region_margin_fraction > 0)) return 0;
+  const StripeEdges& RE = ws.right_edges_;
+  const int H = RE.rows(), cap = RE.capacity();
+  const size_t N = static_cast<size_t>(H) * cap;
+  constexpr int kC = Workspace::kMaxCandidates;
+  constexpr int kNone = std::numeric_limits<int>::min();
+  const double cout = 0.5 * params_.gate_sigmas * params_.gate_sigmas;
+  auto typeOf = [&](size_t e) { return RE.row(static_cast<int>(e / cap))[e % cap].type == EdgeType::Rising ? 1 : 0; };
+  auto rankOf = [&](size_t e, int c) { return rank_[typeOf(e)][ws.cands_[e * kC + c].plane]; };
+
+  // Regions: union-find over the decided and the ambiguous edges, with each edge's order offset
+  // to its root; `order` holds a root's order where a decided edge fixes it (kNone otherwise).
+  auto& parent = ws.region_parent_;
+  auto& offset = ws.region_offset_;
+  auto& order = ws.region_order_;
+  parent.assign(N, -1);
+  offset.assign(N, 0);
+  order.assign(N, kNone);
+  bool any = false;
+  for (size_t e = 0; e < N; ++e) {
+    if (e % cap >= static_cast<size_t>(RE.count(static_cast<int>(e / cap)))) continue;
+    bool undecided = ws.fate_[e] == kAmbiguous && ws.ncand_[e] > 0;
+    if (undecided) {
+      // Only where neighbouring orders lie kResolvableSigmas apart in the left image: closer, an
+      // edge's two candidates (the planes either side of its depth) need not hold its own order,
+      // and a region's order steps stand for nothing.
+      const Workspace::Candidate* cand = ws.cands_.data() + e * kC;
+      for (int c = 0; c < ws.ncand_[e] && undecided; ++c)
+        undecided = cand[c].spacing >= kResolvableSigmas * std::sqrt(cand[c].sigma2 + noise.model2);
+    }
+    if (!undecided && ws.label_[e] < 0) continue;
+    parent[e] = static_cast<int>(e);
+    if (!undecided) order[e] = rankOf(e, ws.label_[e]);
+    any |= undecided;
+  }
+  if (!any) return 0;
+  // The candidates an edge stands for in the votes: a decided edge its own, an undecided one each
+  // inside the gate; with `all`, every one inside the gate (the links' test). f(candidate, rank,
+  // residual cost).
+  auto each = [&](size_t e, auto&& f, bool all) {
+    const Workspace::Candidate* cand = ws.cands_.data() + e * kC;
+    const int t = typeOf(e);
+    const bool one = ws.label_[e] >= 0 && !all;
+    const int c0 = one ? ws.label_[e] : 0, c1 = one ? c0 + 1 : ws.ncand_[e];
+    for (int c = c0; c < c1; ++c) {
+      const double cost = residualCost(cand[c], noise.model2);
+      if (cost < cout) f(cand[c], rank_[t][cand[c].plane], cost);
+    }
+  };
+  // Links, order(b) - order(a) = d. A link that would contradict a cycle or the decided edges of
+  // the two regions is dropped: it crossed a depth edge.
+  auto unite = [&](int a, int b, int d) {
+    const int ra = findRegion(parent, offset, a), rb = findRegion(parent, offset, b);
+    if (ra == rb) return;
+    const int o = d + offset[a] - offset[b];  // order(rb) - order(ra)
+    if (order[ra] != kNone && order[rb] != kNone && order[rb] != order[ra] + o) return;
+    parent[rb] = ra;
+    offset[rb] = o;
+    if (order[ra] == kNone && order[rb] != kNone) order[ra] = order[rb] - o;
+    return;
+  };
+  // A link holds when every order of the edge with fewer continues on the other: on one surface
+  // all aliases continue alike, across a depth edge rarely all. Across the row the next edge lies
+  // on the next light plane (either type), its left partner further right; along the curve on
+  // the same plane.
+  auto& links = ws.region_links_;  // per edge: 1 linked to the next in the row, 2 to the next on the curve
+  links.assign(N, 0);
+  // Hypotheses are left edges (each brings the one or two planes either side of its depth): a
+  // hypothesis of e continues on f when f has a candidate on the next left edge (row) or the same
+  // one's row below (curve) whose plane is d positions on. Virtual candidates are not counted.
+  auto linked = [&](size_t e, size_t f, int d, bool row) {
+    int lefts_e[kC], lefts_f[kC], na = 0, nb = 0, pairs = 0;
+    each(e, [&](const Workspace::Candidate& x, int, double) {
+      if (x.left >= 0 && std::find(lefts_e, lefts_e + na, x.left) == lefts_e + na) lefts_e[na++] = x.left;
+    }, true);
+    each(f, [&](const Workspace::Candidate& y, int, double) {
+      if (y.left >= 0 && std::find(lefts_f, lefts_f + nb, y.left) == lefts_f + nb) lefts_f[nb++] = y.left;
+    }, true);
+    for (int h = 0; h < na; ++h) {
+      bool cont = false;
+      each(e, [&](const Workspace::Candidate& x, int rx, double) {
+        if (x.left != lefts_e[h]) return;
+        each(f, [&](const Workspace::Candidate& y, int ry, double) {
+          cont |= ry == rx + d && y.left >= 0 && (!row || y.left == x.left + 1);
+        }, true);
+      }, true);
+      pairs += cont;
+    }
+    return pairs >= 1 && pairs >= std::min(na, nb);
+  };
+  // First the curves (their edges one after the other), then the row links between two curves,
+  // which must agree: at least kMinRowLinks of them and kRowLinkShare of those between the two
+  // give the same order step. One row that crosses a depth edge where an alias continues the
+  // surface does not join the two; strongest first.
+  for (int v = 0; v + 1 < H; ++v)
+    for (int j = 0; j < RE.count(v); ++j) {
+      const size_t e = static_cast<size_t>(v) * cap + j;
+      const int d = ws.curves_.down(e);
+      const size_t f = static_cast<size_t>(v + 1) * cap + d;
+      if (parent[e] >= 0 && d >= 0 && parent[f] >= 0 && linked(e, f, 0, false)) {
+        unite(static_cast<int>(e), static_cast<int>(f), 0);
+        links[e] |= 2;
+      }
+    }
+  auto& steps = ws.region_steps_;
+  steps.clear();
+  for (int v = 0; v < H; ++v)
+    for (int j = 0; j + 1 < RE.count(v); ++j) {
+      const size_t e = static_cast<size_t>(v) * cap + j;
+      if (parent[e] < 0 || parent[e + 1] < 0 || !linked(e, e + 1, 1, true)) continue;
+      links[e] |= 1;
+      const int ra = findRegion(parent, offset, static_cast<int>(e)), rb = findRegion(parent, offset, static_cast<int>(e + 1));
+      if (ra == rb) continue;
+      const int step = 1 + offset[e] - offset[e + 1];  // order(rb) - order(ra)
+      steps.push_back(ra < rb ? Workspace::RegionStep{ra, rb, step, 1} : Workspace::RegionStep{rb, ra, -step, 1});
+    }
+  std::sort(steps.begin(), steps.end(), [](const Workspace::RegionStep& x, const Workspace::RegionStep& y) {
+    return x.a != y.a ? x.a < y.a : x.b != y.b ? x.b < y.b : x.step < y.step;
+  });
+  size_t kept = 0;
+  for (size_t a = 0; a < steps.size();) {
+    size_t b = a, best = a;
+    int total = 0, best_n = 0;
+    while (b < steps.size() && steps[b].a == steps[a].a && steps[b].b == steps[a].b) {
+      size_t c = b;
+      while (c < steps.size() && steps[c].a == steps[b].a && steps[c].b == steps[b].b && steps[c].step == steps[b].step) ++c;
+      const int n = static_cast<int>(c - b);
+      total += n;
+      if (n > best_n) best_n = n, best = b;
+      b = c;
+    }
+    if (best_n >= kMinRowLinks && best_n >= kRowLinkShare * total) steps[kept++] = {steps[best].a, steps[best].b, steps[best].step, best_n};
+    a = b;
+  }
+  steps.resize(kept);
+  std::stable_sort(steps.begin(), steps.end(), [](const Workspace::RegionStep& x, const Workspace::RegionStep& y) { return x.n > y.n; });
+  for (const auto& st : steps) unite(st.a, st.b, st.step);
+  for (size_t e = 0; e < N; ++e)  // row links the regions kept
+    if ((links[e] & 1) && !(findRegion(parent, offset, static_cast<int>(e)) == findRegion(parent, offset, static_cast<int>(e + 1)) &&
+                            offset[e + 1] - offset[e] == 1))
+      links[e] &= ~1;
+
+  // Votes: each candidate for the region order it implies, weighted by its evidence (the gate's
+  // cost less its own). `votes` holds (group, order, evidence) of one kind of group at a time.
+  auto& votes = ws.region_votes_;
+  auto& undecided = ws.region_undecided_;  // per root (then per part root): undecided edges
+  // decide(group, best order, its evidence, the runner-up's, of(order), paired margin, common edges)
+  auto tally = [&](auto&& decide) {
+    std::sort(votes.begin(), votes.end(), [](const Workspace::RegionVote& x, const Workspace::RegionVote& y) {
+      return x.root != y.root ? x.root < y.root : x.order != y.order ? x.order < y.order : x.edge < y.edge;
+    });
+    for (size_t a = 0; a < votes.size();) {
+      const int g = votes[a].root;
+      const size_t begin = a;
+      double best = 0, second = 0;
+      int best_order = kNone;
+      size_t best_at = a, second_at = a, best_end = a, second_end = a;
+      while (a < votes.size() && votes[a].root == g) {
+        const int o = votes[a].order;
+        const size_t at = a;
+        double sum = 0;
+        for (; a < votes.size() && votes[a].root == g && votes[a].order == o; ++a) sum += votes[a].evidence;
+        if (sum > best) {
+          second = best, second_at = best_at, second_end = best_end;
+          best = sum, best_order = o, best_at = at, best_end = a;
+        } else if (sum > second) {
+          second = sum, second_at = at, second_end = a;
+        }
+      }
+      // The paired margin: the best against the runner-up on the edges both explain (a win that
+      // comes from edges only the best explains is an occlusion's or a border's, not evidence).
+      double paired = 0;
+      int common = 0;
+      for (size_t p = best_at, q = second_at; second_end > second_at && p < best_end && q < second_end;) {
+        if (votes[p].edge < votes[q].edge) ++p;
+        else if (votes[q].edge < votes[p].edge) ++q;
+        else paired += votes[p++].evidence - votes[q++].evidence, ++common;
+      }
+      // Of one order: its evidence, and whether its real candidates' mean residual is off the
+      // frame's centre beyond the spread of curve biases (the alias of a surface whose true
+      // order is hidden, occluded or missing fits with the constant offset of its vernier).
+      auto of = [&](int o) {
+        double sum = 0, sw = 0, swr = 0;
+        for (size_t q = begin; q < a; ++q)
+          if (votes[q].order == o) sum += votes[q].evidence, sw += votes[q].w, swr += votes[q].wr;
+        const double bias = sw > 0 ? swr / sw - noise.bias_center : 0.0;
+        const bool off = noise.bias_test && sw > 0 &&
+                         std::abs(bias) > params_.curve_bias_sigmas * std::sqrt(1.0 / sw + noise.bias2);
+        return std::make_pair(sum, off);
+      };
+      decide(g, best_order, best, second, of, paired, common);
+    }
+  };
+  auto vote = [&](int group, int o, int edge, const Workspace::Candidate& c, double cost) {
+    const float w = c.left >= 0 ? 1.0f / static_cast<float>(c.sigma2 + noise.model2) : 0.0f;
+    return Workspace::RegionVote{group, o, edge, static_cast<float>(cout - cost), w, w * c.residual};
+  };
+  votes.clear();
+  undecided.assign(N, 0);
+  for (size_t e = 0; e < N; ++e)
+    if (parent[e] >= 0 && ws.label_[e] < 0) ++undecided[findRegion(parent, offset, static_cast<int>(e))];
+  for (size_t e = 0; e < N; ++e) {
+    if (parent[e] < 0) continue;
+    const int root = findRegion(parent, offset, static_cast<int>(e)), off = offset[e];
+    if (undecided[root] == 0) continue;
+    each(e, [&](const Workspace::Candidate& c, int r, double cost) { votes.push_back(vote(root, r - off, static_cast<int>(e), c, cost)); }, false);
+  }
+  // A region takes its best order when that beats the runner-up by the margin and agrees with
+  // its decided edges; `order` is then the region's order, kNone where it is not decided.
+  tally([&](int root, int best_order, double best, double second, auto&& of, double paired, int common) {
+    const bool clear =
+        (best - second) / cout >= std::max(params_.region_min_margin_edges, params_.region_margin_fraction * undecided[root]) &&
+        (common < params_.paired_support_fraction * undecided[root] ||
+         paired / cout >= params_.region_min_margin_edges);
+    order[root] = clear && (order[root] == kNone || order[root] == best_order) && !of(best_order).second ? best_order
+                                                                                                        : kNone;
+  });
+
+  // The undecided parts of a decided region (linked among themselves), each on its own: a part
+  // whose own evidence prefers another order than the region's by the margin a curve's part
+  // needs (markOutvoted) joined it across a depth edge, and is left out. Virtual candidates are
+  // no evidence here: the region has decided what lies past the border.
+  auto& part = ws.region_part_;
+  auto& part_offset = ws.region_part_offset_;  // parts share their region's offsets: all 0
+  part.assign(N, -1);
+  part_offset.assign(N, 0);
+  for (size_t e = 0; e < N; ++e)
+    if (parent[e] >= 0 && ws.label_[e] < 0 && order[parent[e]] != kNone) part[e] = static_cast<int>(e);
+  auto joinParts = [&](int a, int b) {
+    a = findRegion(part, part_offset, a);
+    b = findRegion(part, part_offset, b);
+    if (a != b) part[std::max(a, b)] = std::min(a, b);
+  };
+  for (int v = 0; v < H; ++v)
+    for (int j = 0; j < RE.count(v); ++j) {
+      const size_t e = static_cast<size_t>(v) * cap + j;
+      if (part[e] < 0) continue;
+      if ((links[e] & 1) && part[e + 1] >= 0) joinParts(static_cast<int>(e), static_cast<int>(e + 1));
+      if (links[e] & 2) {
+        const size_t f = static_cast<size_t>(v + 1) * cap + ws.curves_.down(e);
+        if (part[f] >= 0) joinParts(static_cast<int>(e), static_cast<int>(f));
+      }
+    }
+  votes.clear();
+  undecided.assign(N, 0);
+  for (size_t e = 0; e < N; ++e) {
+    if (part[e] < 0) continue;
+    const int p = findRegion(part, part_offset, static_cast<int>(e));
+    ++undecided[p];
+    each(e, [&](const Workspace::Candidate& c, int r, double cost) {
+      if (c.left >= 0) votes.push_back(vote(p, r - offset[e], static_cast<int>(e), c, cost));
+    }, false);
+  }
+  auto& outvoted = ws.region_outvoted_;  // per part root
+  outvoted.assign(N, 0);
+  tally([&](int p, int, double best, double, auto&& of, double, int) {
+    const auto own = of(order[parent[p]]);
+    outvoted[p] = own.second ||
+                  (best - own.first) / cout >= std::max(params_.min_margin_edges, params_.segment_margin_fraction * undecided[p]);
+  });
+
+  // Labels: the candidate of the region's order, inside the gate and inside the left image; then
+  // each curve's own evidence checks them, as in the curve decisions.
+  size_t labelled = 0;
+  for (size_t e = 0; e < N; ++e) {
+    if (part[e] < 0 || outvoted[part[e]]) continue;  // (part[e] is its part's root now)
+    const int want = order[parent[e]];
+    const Workspace::Candidate* cand = ws.cands_.data() + e * kC;
+    for (int c = 0; c < ws.ncand_[e]; ++c)
+      if (rankOf(e, c) - offset[e] == want && cand[c].left >= 0 && residualCost(cand[c], noise.model2) < cout) {
+        ws.label_[e] = static_cast<signed char>(c);
+        ws.fate_[e] = kRegion;
+        ++labelled;
+        break;
+      }
+  }
+  for (int v = 0; v < H; ++v)
+    for (int j = 0; j < RE.count(v); ++j) {
+      const size_t head = static_cast<size_t>(v) * cap + j;
+      if (ws.curves_.up(head) >= 0) continue;
+      ws.curves_.curveFrom(head, ws.chain_);
+      const int n = static_cast<int>(ws.chain_.size());
+      for (int a = 0; a < n;) {
+        const int ea = ws.chain_[a];
+        if (ws.fate_[ea] != kRegion) {
+          ++a;
+          continue;
+        }
+        const int plane = ws.cands_[static_cast<size_t>(ea) * kC + ws.label_[ea]].plane;
+        int b = a;
+        while (b < n && ws.fate_[ws.chain_[b]] == kRegion &&
+               ws.cands_[static_cast<size_t>(ws.chain_[b]) * kC + ws.label_[ws.chain_[b]]].plane == plane)
+          ++b;
+        markOutvoted(ws, ws.chain_.data() + a, b - a, plane, noise, true);
+        for (int q = a; q < b; ++q) {
+          const int e = ws.chain_[q];
+          if (ws.excl_[q - a]) {
+            ws.label_[e] = -1;
+            ws.fate_[e] = kAmbiguous;
+            --labelled;
+          } else {
+            ws.fate_[e] = kMatched;
+          }
+        }
+        a = b;
+      }
+    }
+  return labelled;
 }
 
 void StereoMoireReconstructor::pointsOfRow(int v, Workspace& ws) const {

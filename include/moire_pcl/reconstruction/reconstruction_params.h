@@ -91,6 +91,20 @@ struct StereoMoireParams {
   int min_votes = 3;
   double min_vote_share = 0.8;
   int propagation_passes = 4;
+  /// Region vote, after the curve decisions and their propagation, for what stays ambiguous.
+  /// Edges link into regions across the row (the next edge on the next light plane) and along
+  /// their curves (one plane) where every candidate order of the one continues on the other,
+  /// which fixes each edge's order relative to its region's; a link that contradicts the
+  /// region's decided edges is dropped. Every candidate then votes for the region order it
+  /// implies, with its evidence (the gate's cost less its residual cost). Where orders alias a
+  /// period apart in the left image (short baselines, fine stripes) a curve cannot tell them
+  /// apart, but over a region the alias's offset from its edges varies while the true order's
+  /// stays within the noise. A region takes the best order when it beats the runner-up by
+  /// `region_min_margin_edges` and `region_margin_fraction` of its undecided edges (in edges'
+  /// worth) and agrees with its decided edges; an undecided part whose own evidence prefers
+  /// another order (as markOutvoted measures it) is left out. 0 disables the vote.
+  double region_min_margin_edges = 25;
+  double region_margin_fraction = 0.05;
   /// Throws ParameterError for values outside the documented domains.
   void validate() const;
 };

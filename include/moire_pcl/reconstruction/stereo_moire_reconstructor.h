@@ -67,6 +67,7 @@ class StereoMoireReconstructor : public StereoReconstructor {
     std::size_t weak_ends = 0;        ///< left out as weak run ends (EdgeCurveParams::min_end_slope_ratio)
     std::size_t curves = 0;           ///< right-image edge curves of two or more edges
     std::size_t decided_curves = 0;   ///< of those (and of their split-off parts), given a plane
+    std::size_t region_edges = 0;     ///< edges given their plane by the region vote
     float noise_left_gl = 0, noise_right_gl = 0;  ///< measured image noise
     float model_sigma_px = 0;    ///< measured model error of a left-edge prediction (beyond noise)
     float curve_bias_sigma_px = 0;  ///< measured spread of curve mean residuals on decided curves
@@ -109,6 +110,22 @@ class StereoMoireReconstructor : public StereoReconstructor {
       int plane, n;
     };
     std::vector<Vote> votes_;
+    // Region vote (voteRegions): per right edge, union-find parent (-1: not in a region) and
+    // order offset to it; per root, its order (or none), undecided edges, links; the undecided
+    // parts of decided regions and whether their own evidence outvotes the region.
+    std::vector<int> region_parent_, region_offset_, region_order_, region_undecided_;
+    std::vector<unsigned char> region_links_;  // 1: linked to the next edge of the row, 2: of the curve
+    std::vector<int> region_part_, region_part_offset_;
+    std::vector<char> region_outvoted_;
+    struct RegionVote {
+      int root, order, edge;
+      float evidence, w, wr;  // gate's cost less its own; 1 / variance and residual / variance (real ones)
+    };
+    std::vector<RegionVote> region_votes_;
+    struct RegionStep {
+      int a, b, step, n;  // regions a < b, order(b) - order(a), row links that say so
+    };
+    std::vector<RegionStep> region_steps_;
     std::vector<EdgeMatch> row_matches_;  // rows x capacity
     std::vector<int> row_count_;
     Stats stats_;
@@ -172,11 +189,14 @@ class StereoMoireReconstructor : public StereoReconstructor {
   void decideRun(Workspace& ws, const int* edges, int n, const Noise& noise, bool estimate, size_t& decided) const;
   /// Marks in ws.excl_ the parts of edges[0..n) that prefer another plane than `plane` by the
   /// margin (see the .cpp); they are not labelled with `plane`.
-  void markOutvoted(Workspace& ws, const int* edges, int n, int plane, const Noise& noise) const;
+  /// With `real_only`, virtual candidates (past the left image's border) are no evidence.
+  void markOutvoted(Workspace& ws, const int* edges, int n, int plane, const Noise& noise, bool real_only = false) const;
   /// Order propagation (Params::propagation_passes): proposals of one row, then their
   /// acceptance per curve; returns the number of curves decided.
   void proposeRow(int v, Workspace& ws, const Noise& noise) const;
   size_t acceptProposals(Workspace& ws, const Noise& noise) const;
+  /// The region vote (StereoMoireParams::region_margin_fraction); returns the edges decided.
+  size_t voteRegions(Workspace& ws, const Noise& noise) const;
   void pointsOfRow(int v, Workspace& ws) const;
 
   Params params_;
