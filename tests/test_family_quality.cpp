@@ -133,6 +133,40 @@ TEST(FamilyQuality, PartsOfACurveThatPreferAnotherPlaneAreDecidedOnTheirOwn) {
   EXPECT_GT(s[0].coverage, 0.85 * s[1].coverage);
 }
 
+// Fine stripes on a short baseline (family seed 161: a plane, 8.7 px stripes, b 11.8 mm, the
+// projector 176 mm aside): fringe orders alias about one stripe period apart in the left image,
+// the alias's offset from the left edges is 0.1-0.4 px, and no curve can tell the orders apart, so
+// without the region vote the whole scene is left out (measured: no point). Over the region the
+// alias's offset varies and the true order's does not: measured 97.8 % coverage, 0.81 % of the
+// points wrong, all within 2 px of the plane's outline (above the 0.5 % for every scene).
+TEST(FamilyQuality, OrdersNoCurveCanTellApartAreDecidedByTheirRegion) {
+  StereoReconstructor::Params off;
+  off.stereo_moire.region_margin_fraction = 0;
+  const std::vector<SceneScore> s = onAndOff(161, FamilyRig::Calibrated, off);
+  ASSERT_EQ(s.size(), 2u);
+  std::printf("region vote on: %zu points, %zu wrong, coverage %.1f %%; off: %zu points, %.1f %%\n", s[0].points,
+              s[0].wrong, 100 * s[0].coverage, s[1].points, 100 * s[1].coverage);
+  ASSERT_LT(s[1].coverage, 0.05);  // the scene is ambiguous curve by curve
+  EXPECT_GE(s[0].coverage, 0.90);
+  EXPECT_LE(s[0].wrong, s[0].points / 80);
+}
+
+// A right edge whose true partner lies past the left image's border, with an alias one stripe
+// inside it that fits alone: family seed 30 (13.5 px stripes, a wall tilted 24 deg beside the
+// right border). Without the virtual edges past the border (StereoMoireParams::border_periods)
+// whole curves took the alias.
+TEST(FamilyQuality, PartnersPastTheLeftBorderDoNotLeaveTheirAliasAlone) {
+  StereoReconstructor::Params off;
+  off.stereo_moire.border_periods = 0;
+  const std::vector<SceneScore> s = onAndOff(30, FamilyRig::Calibrated, off);
+  ASSERT_EQ(s.size(), 2u);
+  std::printf("border continued: %zu points, %zu wrong, coverage %.1f %%; not: %zu points, %zu wrong, %.1f %%\n",
+              s[0].points, s[0].wrong, 100 * s[0].coverage, s[1].points, s[1].wrong, 100 * s[1].coverage);
+  ASSERT_GT(s[1].wrong, s[1].points / 20);  // the failure is there without them
+  EXPECT_LT(s[0].wrong, s[1].wrong / 3);
+  EXPECT_LE(s[0].wrong, s[0].points / 50);
+}
+
 // The sinusoid form of the same ten scenes (N-step phase shifting, 4 steps; periods 8-32 px so
 // that at least 20 fringes cross the view): a point per pixel, judged by its fringe order. The
 // bounds guard what is measured (median coverage 98.0 % of the pixels both cameras see lit and

@@ -286,6 +286,13 @@ TEST(StereoMoire, BadInputsThrowTypedErrors) {
   StereoMoireReconstructor::Params q;
   q.segment_margin_fraction = -0.1;
   EXPECT_THROW(StereoMoireReconstructor(s.setup.rig, q), ParameterError);
+  for (int which = 0; which < 3; ++which) {  // the region vote's and the border's domains
+    q = StereoMoireReconstructor::Params();
+    if (which == 0) q.region_min_margin_edges = -1;
+    if (which == 1) q.region_margin_fraction = std::numeric_limits<double>::quiet_NaN();
+    if (which == 2) q.border_periods = -1;
+    EXPECT_THROW(StereoMoireReconstructor(s.setup.rig, q), ParameterError) << which;
+  }
   q = StereoMoireReconstructor::Params();
   q.curves.min_end_slope_ratio = 1.5;  // a ratio above 1 would drop every run end
   EXPECT_THROW(StereoMoireReconstructor(s.setup.rig, q), ParameterError);

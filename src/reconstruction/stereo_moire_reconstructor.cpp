@@ -29,6 +29,7 @@ void StereoMoireParams::validate() const {
     throw ParameterError("curve bias test: curve_bias_sigmas, max_curve_bias_fraction >= 0, max_false_plane_rate in (0, 1]");
   if (!(region_min_margin_edges >= 0) || !(region_margin_fraction >= 0))
     throw ParameterError("region vote: region_min_margin_edges, region_margin_fraction >= 0");
+  if (border_periods < 0 || border_periods > 64) throw ParameterError("border_periods must be in [0, 64]");
 }
 
 StereoMoireReconstructor::StereoMoireReconstructor(const StereoMoireRig& rig) : StereoMoireReconstructor(rig, Params()) {}
@@ -374,7 +375,7 @@ void StereoMoireReconstructor::candidatesOfRow(int v, Workspace& ws) const {
     // the stripes are continued past the border by their last period there, as virtual edges
     // that compete for the curve like real ones but are never matched. Only where the stripes
     // run up to the border (the last same-type period ends within two periods of it).
-    for (int side = 0; side < 2; ++side) {
+    for (int side = 0; side < 2 && params_.border_periods > 0; ++side) {
       if (side == 0 ? xmax <= W1 - kVirtualMarginPx : xmin >= kVirtualMarginPx) continue;
       const int dir = side == 0 ? -1 : 1;  // direction of the scan for the last two edges
       int a = -1, b = -1;
@@ -391,7 +392,7 @@ void StereoMoireReconstructor::candidatesOfRow(int v, Workspace& ws) const {
       const double gap = side == 0 ? W1 - last : last;
       if (!(period > 0) || gap > 2 * period) continue;
       const double sl = gainL / le[b].slope;
-      for (int q = 1; q <= 4; ++q) {
+      for (int q = 1; q <= params_.border_periods; ++q) {
         const double xv = last - dir * q * period;
         if (side == 0 ? xv > xmax : xv < xmin) break;
         if (side == 0 ? xv < W1 - kVirtualMarginPx : xv > kVirtualMarginPx) continue;  // would have been seen
@@ -739,27 +740,31 @@ size_t StereoMoireReconstructor::voteRegions(Workspace& ws, const Noise& noise) 
   auto& parent = ws.region_parent_;
   auto& offset = ws.region_offset_;
   auto& order = ws.region_order_;
+  // Only where neighbouring orders lie kResolvableSigmas apart in the left image: closer, an
+  // edge's two candidates (the planes either side of its depth) need not hold its own order, and
+  // a region's order steps stand for nothing.
+  auto undecidedEdge = [&](size_t e) {
+    if (ws.fate_[e] != kAmbiguous || ws.ncand_[e] == 0) return false;
+    const Workspace::Candidate* cand = ws.cands_.data() + e * kC;
+    for (int c = 0; c < ws.ncand_[e]; ++c)
+      if (cand[c].spacing < kResolvableSigmas * std::sqrt(cand[c].sigma2 + noise.model2)) return false;
+    return true;
+  };
+  bool any = false;  // most frames of a well-posed rig have nothing to vote on: no pass over N then
+  for (int v = 0; v < H && !any; ++v)
+    for (int j = 0; j < RE.count(v) && !any; ++j) any = undecidedEdge(static_cast<size_t>(v) * cap + j);
+  if (!any) return 0;
   parent.assign(N, -1);
   offset.assign(N, 0);
   order.assign(N, kNone);
-  bool any = false;
-  for (size_t e = 0; e < N; ++e) {
-    if (e % cap >= static_cast<size_t>(RE.count(static_cast<int>(e / cap)))) continue;
-    bool undecided = ws.fate_[e] == kAmbiguous && ws.ncand_[e] > 0;
-    if (undecided) {
-      // Only where neighbouring orders lie kResolvableSigmas apart in the left image: closer, an
-      // edge's two candidates (the planes either side of its depth) need not hold its own order,
-      // and a region's order steps stand for nothing.
-      const Workspace::Candidate* cand = ws.cands_.data() + e * kC;
-      for (int c = 0; c < ws.ncand_[e] && undecided; ++c)
-        undecided = cand[c].spacing >= kResolvableSigmas * std::sqrt(cand[c].sigma2 + noise.model2);
+  for (int v = 0; v < H; ++v)
+    for (int j = 0; j < RE.count(v); ++j) {
+      const size_t e = static_cast<size_t>(v) * cap + j;
+      const bool undecided = undecidedEdge(e);
+      if (!undecided && ws.label_[e] < 0) continue;
+      parent[e] = static_cast<int>(e);
+      if (!undecided) order[e] = rankOf(e, ws.label_[e]);
     }
-    if (!undecided && ws.label_[e] < 0) continue;
-    parent[e] = static_cast<int>(e);
-    if (!undecided) order[e] = rankOf(e, ws.label_[e]);
-    any |= undecided;
-  }
-  if (!any) return 0;
   // The candidates an edge stands for in the votes: a decided edge its own, an undecided one each
   // inside the gate; with `all`, every one inside the gate (the links' test). f(candidate, rank,
   // residual cost).
@@ -934,12 +939,17 @@ size_t StereoMoireReconstructor::voteRegions(Workspace& ws, const Noise& noise) 
   // A region takes its best order when that beats the runner-up by the margin and agrees with
   // its decided edges; `order` is then the region's order, kNone where it is not decided.
   tally([&](int root, int best_order, double best, double second, auto&& of, double paired, int common) {
-    const bool clear =
-        (best - second) / cout >= std::max(params_.region_min_margin_edges, params_.region_margin_fraction * undecided[root]) &&
-        (common < params_.paired_support_fraction * undecided[root] ||
-         paired / cout >= params_.region_min_margin_edges);
-    order[root] = clear && (order[root] == kNone || order[root] == best_order) && !of(best_order).second ? best_order
-                                                                                                        : kNone;
+    const double need = std::max(params_.region_min_margin_edges, params_.region_margin_fraction * undecided[root]);
+    if (order[root] != kNone) {
+      // Decided edges fix the order; the region's evidence must not contradict them.
+      const auto anchor = of(order[root]);
+      if (anchor.second || (best_order != order[root] && (best - anchor.first) / cout >= need)) order[root] = kNone;
+      return;
+    }
+    const bool clear = (best - second) / cout >= need &&
+                       (common < params_.paired_support_fraction * undecided[root] ||
+                        paired / cout >= params_.region_min_margin_edges);
+    order[root] = clear && !of(best_order).second ? best_order : kNone;
   });
 
   // The undecided parts of a decided region (linked among themselves), each on its own: a part
@@ -1018,9 +1028,21 @@ size_t StereoMoireReconstructor::voteRegions(Workspace& ws, const Noise& noise) 
                ws.cands_[static_cast<size_t>(ws.chain_[b]) * kC + ws.label_[ws.chain_[b]]].plane == plane)
           ++b;
         markOutvoted(ws, ws.chain_.data() + a, b - a, plane, noise, true);
+        // The curve-bias test on the run: a shadow or silhouette edge keeps its offset.
+        double sw = 0, swr = 0;
+        for (int q = a; q < b; ++q) {
+          const Workspace::Candidate& c = ws.cands_[static_cast<size_t>(ws.chain_[q]) * kC + ws.label_[ws.chain_[q]]];
+          const double w = 1.0 / (c.sigma2 + noise.model2);
+          sw += w, swr += w * c.residual;
+        }
+        const bool biased = noise.bias_test && std::abs(swr / sw - noise.bias_center) >
+                                                   params_.curve_bias_sigmas * std::sqrt(1.0 / sw + noise.bias2);
+        // The run's first and last edge are left out as well: where a region's run ends on its
+        // curve, a silhouette or a shadow boundary usually cuts the stripe (family seeds 1-120:
+        // 10 % fewer wrong points for 0.5 % fewer points).
         for (int q = a; q < b; ++q) {
           const int e = ws.chain_[q];
-          if (ws.excl_[q - a]) {
+          if (biased || ws.excl_[q - a] || q == a || q == b - 1) {
             ws.label_[e] = -1;
             ws.fate_[e] = kAmbiguous;
             --labelled;

@@ -104,7 +104,13 @@ struct StereoMoireParams {
   /// worth) and agrees with its decided edges; an undecided part whose own evidence prefers
   /// another order (as markOutvoted measures it) is left out. 0 disables the vote.
   double region_min_margin_edges = 25;
-  double region_margin_fraction = 0.05;
+  double region_margin_fraction = 0.03;
+  /// Where a right edge's window reaches past the left image's border, its true partner may lie
+  /// there and an alias a period inside then fit alone: the left row's stripes are continued past
+  /// the border by their last period, up to this many periods, as virtual edges that compete for
+  /// the order like real ones and are never matched (only where the stripes run up to the
+  /// border). 0 disables.
+  int border_periods = 4;
   /// Throws ParameterError for values outside the documented domains.
   void validate() const;
 };

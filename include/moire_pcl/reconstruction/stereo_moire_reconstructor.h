@@ -16,7 +16,12 @@
 ///    curves no plane explains, or whose mean residual is off the plane beyond the frame's
 ///    measured spread of curve biases (shadow and silhouette edges), are left out, never guessed.
 ///    Edges of a decided curve that its plane does not explain are split off and decided again.
-/// 4. Rejectors per row: uniqueness, one plane not twice in a row, ordering (C2); an edge seen by
+///    Where the window reaches past the left image's border, the stripes are continued there as
+///    virtual edges (evidence for a hidden partner, never matched).
+/// 4. Region vote: what the curves leave ambiguous (orders that alias a stripe period apart in
+///    the left image) is decided per region of linked edges, whose candidates vote for the
+///    region's order; then order propagation along rows from the decided edges.
+/// 5. Rejectors per row: uniqueness, one plane not twice in a row, ordering (C2); an edge seen by
 ///    one camera only finds no evidence (C3, occlusion).
 ///
 /// On a row-aligned rig both the predicted left position and the inverse depth are affine in
