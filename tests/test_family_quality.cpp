@@ -21,10 +21,18 @@
 using namespace moire_pcl;
 
 namespace {
-// One quick-family scene scored with the default parameters and with `off` (a test switched off).
-std::vector<SceneScore> onAndOff(std::uint64_t seed, FamilyRig rig, const StereoReconstructor::Params& off) {
+struct OnOff {
+  SceneScore on, off;
+};
+// One quick-family scene scored with the default parameters and with `off` (the test `what`
+// switched off); prints both.
+OnOff onAndOff(std::uint64_t seed, FamilyRig rig, const StereoReconstructor::Params& off, const char* what) {
   const RenderedRandomScene scene = renderRandomScene(seed, RandomFamilyParams::quick());
-  return scoreScene(scene, {rigMethod(rig), rigMethod(rig, off)});
+  const std::vector<SceneScore> s = scoreScene(scene, {rigMethod(rig), rigMethod(rig, off)});
+  const OnOff r{s.at(0), s.at(1)};
+  std::printf("%s on: %zu points, %zu wrong, coverage %.1f %%; off: %zu points, %zu wrong, %.1f %%\n", what, r.on.points,
+              r.on.wrong, 100 * r.on.coverage, r.off.points, r.off.wrong, 100 * r.off.coverage);
+  return r;
 }
 }  // namespace
 
@@ -106,13 +114,10 @@ TEST(FamilyQuality, QuickSubsetOfTheFamily) {
 TEST(FamilyQuality, RegionsAStripePeriodOffAreLeftOutCamerasOnly) {
   StereoReconstructor::Params off;
   off.stripe_stereo.region_margin_per_row = 0;
-  const std::vector<SceneScore> s = onAndOff(47, FamilyRig::CamerasOnly, off);
-  ASSERT_EQ(s.size(), 2u);
-  std::printf("region test on: %zu points, %zu wrong; off: %zu points, %zu wrong\n", s[0].points, s[0].wrong,
-              s[1].points, s[1].wrong);
-  ASSERT_GT(s[1].wrong, s[1].points / 5);  // the failure is there without the test
-  EXPECT_LT(s[0].wrong, s[1].wrong / 2);
-  EXPECT_GT(s[0].points - s[0].wrong, (s[1].points - s[1].wrong) * 9 / 10);  // the correct points stay
+  const OnOff s = onAndOff(47, FamilyRig::CamerasOnly, off, "region test");
+  ASSERT_GT(s.off.wrong, s.off.points / 5);  // the failure is there without the test
+  EXPECT_LT(s.on.wrong, s.off.wrong / 2);
+  EXPECT_GT(s.on.points - s.on.wrong, (s.off.points - s.off.wrong) * 9 / 10);  // the correct points stay
 }
 
 // A curve that crosses a depth edge where the far surface's alias (three orders off, about one
@@ -124,13 +129,10 @@ TEST(FamilyQuality, RegionsAStripePeriodOffAreLeftOutCamerasOnly) {
 TEST(FamilyQuality, PartsOfACurveThatPreferAnotherPlaneAreDecidedOnTheirOwn) {
   StereoReconstructor::Params off;
   off.stereo_moire.segment_margin_fraction = 0;
-  const std::vector<SceneScore> s = onAndOff(105, FamilyRig::Calibrated, off);
-  ASSERT_EQ(s.size(), 2u);
-  std::printf("segment test on: %zu points, %zu wrong, coverage %.1f %%; off: %zu points, %zu wrong, %.1f %%\n",
-              s[0].points, s[0].wrong, 100 * s[0].coverage, s[1].points, s[1].wrong, 100 * s[1].coverage);
-  ASSERT_GT(s[1].wrong, 1000u);  // the failure is there without the test
-  EXPECT_LT(s[0].wrong, s[1].wrong / 2);
-  EXPECT_GT(s[0].coverage, 0.85 * s[1].coverage);
+  const OnOff s = onAndOff(105, FamilyRig::Calibrated, off, "segment test");
+  ASSERT_GT(s.off.wrong, 1000u);  // the failure is there without the test
+  EXPECT_LT(s.on.wrong, s.off.wrong / 2);
+  EXPECT_GT(s.on.coverage, 0.85 * s.off.coverage);
 }
 
 // Fine stripes on a short baseline (family seed 161: a plane, 8.7 px stripes, b 11.8 mm, the
@@ -142,13 +144,10 @@ TEST(FamilyQuality, PartsOfACurveThatPreferAnotherPlaneAreDecidedOnTheirOwn) {
 TEST(FamilyQuality, OrdersNoCurveCanTellApartAreDecidedByTheirRegion) {
   StereoReconstructor::Params off;
   off.stereo_moire.region_margin_fraction = 0;
-  const std::vector<SceneScore> s = onAndOff(161, FamilyRig::Calibrated, off);
-  ASSERT_EQ(s.size(), 2u);
-  std::printf("region vote on: %zu points, %zu wrong, coverage %.1f %%; off: %zu points, %.1f %%\n", s[0].points,
-              s[0].wrong, 100 * s[0].coverage, s[1].points, 100 * s[1].coverage);
-  ASSERT_LT(s[1].coverage, 0.05);  // the scene is ambiguous curve by curve
-  EXPECT_GE(s[0].coverage, 0.90);
-  EXPECT_LE(s[0].wrong, s[0].points / 80);
+  const OnOff s = onAndOff(161, FamilyRig::Calibrated, off, "region vote");
+  ASSERT_LT(s.off.coverage, 0.05);  // the scene is ambiguous curve by curve
+  EXPECT_GE(s.on.coverage, 0.90);
+  EXPECT_LE(s.on.wrong, s.on.points / 80);
 }
 
 // A right edge whose true partner lies past the left image's border, with an alias one stripe
@@ -158,13 +157,10 @@ TEST(FamilyQuality, OrdersNoCurveCanTellApartAreDecidedByTheirRegion) {
 TEST(FamilyQuality, PartnersPastTheLeftBorderDoNotLeaveTheirAliasAlone) {
   StereoReconstructor::Params off;
   off.stereo_moire.border_periods = 0;
-  const std::vector<SceneScore> s = onAndOff(30, FamilyRig::Calibrated, off);
-  ASSERT_EQ(s.size(), 2u);
-  std::printf("border continued: %zu points, %zu wrong, coverage %.1f %%; not: %zu points, %zu wrong, %.1f %%\n",
-              s[0].points, s[0].wrong, 100 * s[0].coverage, s[1].points, s[1].wrong, 100 * s[1].coverage);
-  ASSERT_GT(s[1].wrong, s[1].points / 20);  // the failure is there without them
-  EXPECT_LT(s[0].wrong, s[1].wrong / 3);
-  EXPECT_LE(s[0].wrong, s[0].points / 50);
+  const OnOff s = onAndOff(30, FamilyRig::Calibrated, off, "virtual border edges");
+  ASSERT_GT(s.off.wrong, s.off.points / 20);  // the failure is there without them
+  EXPECT_LT(s.on.wrong, s.off.wrong / 3);
+  EXPECT_LE(s.on.wrong, s.on.points / 50);
 }
 
 // The sinusoid form of the same ten scenes (N-step phase shifting, 4 steps; periods 8-32 px so
