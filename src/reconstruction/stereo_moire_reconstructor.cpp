@@ -128,10 +128,11 @@ namespace {
 constexpr unsigned char kOutOfRange = 0, kUnconfirmed = 1, kAmbiguous = 2, kBiased = 3, kMatched = 4, kWeakEnd = 5,
                         kRegion = 6;  // labelled by the region vote, not yet checked against its curve
 // Region vote: two curves join when at least this many of the row links between them, and this
-// share of them, agree on the order step.
+// share of them, agree on the order step; an undecided edge takes part when its neighbouring
+// orders lie this many sigmas apart in the left image.
 constexpr int kMinRowLinks = 3;
-constexpr double kResolvableSigmas = 1.5;
 constexpr double kRowLinkShare = 0.8;
+constexpr double kResolvableSigmas = 1.5;
 // Virtual edges past the left image's border (candidatesOfRow): not closer to it than an edge
 // the detector finds, and a stripe period that drifts by 2 % a period (perspective, slant).
 constexpr double kVirtualMarginPx = 2.0, kVirtualDrift = 0.02;
