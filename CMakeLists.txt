@@ -36,16 +36,93 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(Boost REQUIRED COMPONENTS program_options)
 
 # ---------------------------------------------------------------------------------------------
-# The library
-set(MOIRE_PCL_SOURCES
+# The library: one target per module (folder), as PCL has one per component, each linking only
+# the modules below it, so that an include of a higher module's header fails to link (shared
+# builds link with --no-undefined) and fails the `layering` test (tests/layering.cmake, which
+# reads the graph written below). moire_pcl (moire_pcl::moire_pcl) is all of them.
+#   common       exceptions, edge types, rig bounds, atomic file writes
+#   fringe       image-only analysis: stripe edges, phase shifting, Gray code (no geometry)
+#   geometry     cameras, projector, light planes, rectification, the rig and its file
+#   io           images, clouds, frame sources, datasets (no reconstruction, no renderer)
+#   reconstruction   images + rig -> cloud (the paper's matcher, stereo, dense, moire)
+#   simulation   the virtual rig (scenes, rendering) and its frame source
+#   filters, measurement   PCL-style filters; RANSAC shape measurement
+#   grabber      pcl::Grabber: a frame source composed with a reconstructor
+#   calibration  from images to a rig file
+#   evaluation   ground truth, the paper's experiments, the scene family
+set(MOIRE_PCL_MODULES)
+set(MOIRE_PCL_SOURCES)  # every module's sources (fuzz/ picks its part from it)
+set(MOIRE_PCL_MODULE_GRAPH "")
+function(moire_pcl_add_module name)
+  cmake_parse_arguments(PARSE_ARGV 1 arg "" "" "SOURCES;DEPENDS")
+  set(target moire_pcl_${name})
+  if(arg_SOURCES)
+    add_library(${target} ${arg_SOURCES})
+    set(scope PUBLIC)
+    set_target_properties(${target} PROPERTIES VERSION ${PROJECT_VERSION}
+      SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR})
+    if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+      target_compile_options(${target} PRIVATE -Wall -Wextra -Wno-unused-parameter)
+      # A shared module must find every symbol in the modules it declares (sanitized builds are
+      # static: their runtime lives in the executable).
+      if(BUILD_SHARED_LIBS AND NOT CMAKE_BUILD_TYPE STREQUAL "Sanitize")
+        target_link_options(${target} PRIVATE -Wl,--no-undefined)
+      endif()
+    endif()
+  else()
+    add_library(${target} INTERFACE)
+    set(scope INTERFACE)
+  endif()
+  add_library(moire_pcl::${name} ALIAS ${target})
+  set_target_properties(${target} PROPERTIES EXPORT_NAME ${name})
+  foreach(dep ${arg_DEPENDS})
+    target_link_libraries(${target} ${scope} moire_pcl_${dep})
+  endforeach()
+  set(MOIRE_PCL_MODULES ${MOIRE_PCL_MODULES} ${name} PARENT_SCOPE)
+  set(MOIRE_PCL_SOURCES ${MOIRE_PCL_SOURCES} ${arg_SOURCES} PARENT_SCOPE)
+  set(MOIRE_PCL_MODULE_GRAPH "${MOIRE_PCL_MODULE_GRAPH}${name}: ${arg_DEPENDS}\n" PARENT_SCOPE)
+endfunction()
+
+moire_pcl_add_module(common SOURCES src/common/atomic_file.cpp)
+# moire_pcl/version.h, generated from the project version.
+configure_file(cmake/version.h.in ${CMAKE_CURRENT_BINARY_DIR}/include/moire_pcl/version.h @ONLY)
+target_include_directories(moire_pcl_common PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+# The public headers use C++17 (std::optional, structured bindings): users are raised to it too.
+target_compile_features(moire_pcl_common PUBLIC cxx_std_17)
+# Only the PCL components the library uses (their include directories and definitions come with
+# the targets): not ${PCL_LIBRARIES}, which adds VTK, Qt and OpenNI to every program. PUBLIC:
+# the headers include PCL's io, filters and common headers, and the templates' impl/*.hpp
+# (PCL_NO_PRECOMPILE) those of sample_consensus, segmentation, features and search.
+target_link_libraries(moire_pcl_common PUBLIC ${MOIRE_PCL_PCL_TARGETS} ${OpenCV_LIBS} Eigen3::Eigen)
+
+moire_pcl_add_module(fringe DEPENDS common SOURCES
+  src/fringe/stripe_edge_detector.cpp
+  src/fringe/phase_shift_decoder.cpp
+  src/fringe/temporal_phase_unwrapper.cpp
+  src/fringe/gray_code_decoder.cpp)
+# The phase decoder's row loops vectorize only when sqrt need not set errno and float compares
+# may be turned into selects (no FP exceptions are ever read here); not -ffast-math: NaN and
+# rounding stay IEEE.
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  set_source_files_properties(src/fringe/phase_shift_decoder.cpp PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")
+endif()
+moire_pcl_add_module(geometry DEPENDS common SOURCES
   src/geometry/camera_model.cpp
   src/geometry/projector_model.cpp
   src/geometry/stereo_moire_rig.cpp
   src/geometry/rectification.cpp
-  src/geometry/projector_column_triangulator.cpp
-  src/fringe/stripe_edge_detector.cpp
-  src/fringe/phase_shift_decoder.cpp
-  src/fringe/temporal_phase_unwrapper.cpp
+  src/geometry/projector_column_triangulator.cpp)
+moire_pcl_add_module(io DEPENDS fringe geometry SOURCES
+  src/io/image_io.cpp
+  src/io/cloud_io.cpp
+  src/io/frame_source.cpp
+  src/io/dataset.cpp
+  src/io/dataset_layout.cpp
+  src/io/video_capture_source.cpp)
+moire_pcl_add_module(reconstruction DEPENDS fringe geometry SOURCES
   src/reconstruction/phase_stereo_reconstructor.cpp
   src/reconstruction/stereo_moire_reconstructor.cpp
   src/reconstruction/moire_profilometry.cpp
@@ -54,63 +131,40 @@ set(MOIRE_PCL_SOURCES
   src/reconstruction/temporal_correlation_stereo.cpp
   src/reconstruction/stereo_reconstructor.cpp
   src/reconstruction/triangulation.cpp
-  src/reconstruction/edge_curves.cpp
-  src/fringe/gray_code_decoder.cpp
+  src/reconstruction/edge_curves.cpp)
+moire_pcl_add_module(simulation DEPENDS geometry io SOURCES
   src/simulation/scene.cpp
   src/simulation/virtual_rig.cpp
   src/simulation/paper_scenes.cpp
   src/simulation/calibration_targets.cpp
   src/simulation/random_scenes.cpp
+  src/simulation/simulated_source.cpp)
+moire_pcl_add_module(filters DEPENDS geometry SOURCES src/filters/filters.cpp)
+moire_pcl_add_module(measurement DEPENDS common SOURCES
+  src/measurement/plane_measurement.cpp
+  src/measurement/cylinder_measurement.cpp
+  src/measurement/width_measurement.cpp
+  src/measurement/shape_measurement.cpp)
+moire_pcl_add_module(grabber DEPENDS io reconstruction SOURCES
+  src/grabber/grabber_base.cpp
+  src/grabber/stereo_moire_grabber.cpp
+  src/grabber/stereo_moire_file_grabber.cpp)
+moire_pcl_add_module(calibration DEPENDS fringe geometry io reconstruction SOURCES
   src/calibration/stereo_calibrator.cpp
-  src/calibration/projector_calibrator.cpp
+  src/calibration/projector_calibrator.cpp)
+moire_pcl_add_module(evaluation DEPENDS io reconstruction simulation measurement SOURCES
   src/evaluation/ground_truth_evaluator.cpp
   src/evaluation/disparity_comparison.cpp
   src/evaluation/paper_experiments.cpp
   src/evaluation/family_evaluation.cpp
-  src/evaluation/experiment_report.cpp
-  src/measurement/plane_measurement.cpp
-  src/measurement/cylinder_measurement.cpp
-  src/measurement/width_measurement.cpp
-  src/measurement/shape_measurement.cpp
-  src/io/atomic_file.cpp
-  src/io/image_io.cpp
-  src/io/cloud_io.cpp
-  src/io/frame_source.cpp
-  src/io/dataset.cpp
-  src/io/dataset_layout.cpp
-  src/io/simulated_source.cpp
-  src/io/video_capture_source.cpp
-  src/io/grabber_base.cpp
-  src/io/stereo_moire_grabber.cpp
-  src/io/stereo_moire_file_grabber.cpp
-  src/filters/filters.cpp
-)
-# The phase decoder's row loops vectorize only when sqrt need not set errno and float compares
-# may be turned into selects (no FP exceptions are ever read here); not -ffast-math: NaN and
-# rounding stay IEEE.
-if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
-  set_source_files_properties(src/fringe/phase_shift_decoder.cpp PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")
-endif()
-add_library(moire_pcl ${MOIRE_PCL_SOURCES})
+  src/evaluation/experiment_report.cpp)
+
+# All modules: what apps, tests and most consumers link.
+add_library(moire_pcl INTERFACE)
 add_library(moire_pcl::moire_pcl ALIAS moire_pcl)
-set_target_properties(moire_pcl PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR})
-# moire_pcl/version.h, generated from the project version.
-configure_file(cmake/version.h.in ${CMAKE_CURRENT_BINARY_DIR}/include/moire_pcl/version.h @ONLY)
-target_include_directories(moire_pcl PUBLIC
-  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
-  $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}/include>
-  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-# The public headers use C++17 (std::optional, structured bindings): users are raised to it too.
-target_compile_features(moire_pcl PUBLIC cxx_std_17)
-# Only the PCL components the library uses (their include directories and definitions come with
-# the targets): not ${PCL_LIBRARIES}, which adds VTK, Qt and OpenNI to every program. PUBLIC:
-# the headers include PCL's io, filters and common headers, and the templates' impl/*.hpp
-# (PCL_NO_PRECOMPILE) those of sample_consensus, segmentation, features and search.
-target_link_libraries(moire_pcl PUBLIC
-  ${MOIRE_PCL_PCL_TARGETS} ${OpenCV_LIBS} Eigen3::Eigen)
-if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
-  target_compile_options(moire_pcl PRIVATE -Wall -Wextra -Wno-unused-parameter)
-endif()
+foreach(m ${MOIRE_PCL_MODULES})
+  target_link_libraries(moire_pcl INTERFACE moire_pcl_${m})
+endforeach()
 
 # ---------------------------------------------------------------------------------------------
 # The optional ROS 1 component (docs/ros.md): moire_pcl_ros (cloud, images and rig as ROS
@@ -136,7 +190,7 @@ if(MOIRE_PCL_HAVE_ROS)
   add_library(moire_pcl_ros src/ros/ros_frames.cpp src/ros/ros1_messages.cpp src/ros/ros1_bag_writer.cpp)
   add_library(moire_pcl::moire_pcl_ros ALIAS moire_pcl_ros)
   # PUBLIC: ros1_messages.h shows ROS's message types.
-  target_link_libraries(moire_pcl_ros PUBLIC moire_pcl moire_pcl_ros_deps)
+  target_link_libraries(moire_pcl_ros PUBLIC moire_pcl_geometry moire_pcl_ros_deps)
   target_compile_definitions(moire_pcl_ros PUBLIC MOIRE_PCL_HAVE_ROS=1)
   if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
     target_compile_options(moire_pcl_ros PRIVATE -Wall -Wextra -Wno-unused-parameter)
@@ -146,6 +200,10 @@ if(MOIRE_PCL_HAVE_ROS)
     install(TARGETS moire_pcl_ros LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
   endif()
 endif()
+
+# The module graph the layering test checks the includes against (the ROS component's module is
+# declared here too, built or not: its sources are checked either way).
+file(WRITE ${CMAKE_BINARY_DIR}/moire_pcl_modules.txt "${MOIRE_PCL_MODULE_GRAPH}ros: geometry\n")
 
 # ---------------------------------------------------------------------------------------------
 if(MOIRE_PCL_BUILD_APPS)
@@ -179,7 +237,9 @@ endif()
 # project"; tested by the package.consumer test)
 include(CMakePackageConfigHelpers)
 set(MOIRE_PCL_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/moire_pcl)
-install(TARGETS moire_pcl EXPORT moire_pclTargets
+set(_moire_pcl_module_targets ${MOIRE_PCL_MODULES})
+list(TRANSFORM _moire_pcl_module_targets PREPEND moire_pcl_)
+install(TARGETS moire_pcl ${_moire_pcl_module_targets} EXPORT moire_pclTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
   RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 # The ROS headers are left out: moire_pcl_ros is built for this tree's apps and tests, not yet

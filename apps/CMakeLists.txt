@@ -10,6 +10,6 @@ install(TARGETS moire_scan moire_grab moire_calibrate moire_measure moire_experi
 if(TARGET moire_pcl_ros)
   target_link_libraries(moire_grab PRIVATE moire_pcl_ros)
   add_executable(moire_ros_node moire_ros_node.cpp)
-  target_link_libraries(moire_ros_node PRIVATE moire_pcl_ros Boost::program_options)
+  target_link_libraries(moire_ros_node PRIVATE moire_pcl moire_pcl_ros Boost::program_options)
   install(TARGETS moire_ros_node RUNTIME DESTINATION bin)
 endif()

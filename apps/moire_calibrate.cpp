@@ -4,7 +4,7 @@
 #include "moire_pcl/calibration/projector_calibrator.h"
 #include "moire_pcl/calibration/stereo_calibrator.h"
 #include "moire_pcl/common/exceptions.h"
-#include "moire_pcl/io/atomic_file.h"
+#include "moire_pcl/common/atomic_file.h"
 #include "moire_pcl/io/image_io.h"
 
 #include "option_checks.h"

@@ -8,7 +8,7 @@
 //       --min-depth 600 --max-depth 1000      # against space-time stereo of the layout's sequence
 #include "moire_pcl/common/exceptions.h"
 #include "moire_pcl/evaluation/disparity_comparison.h"
-#include "moire_pcl/io/atomic_file.h"
+#include "moire_pcl/common/atomic_file.h"
 #include "moire_pcl/io/cloud_io.h"
 #include "moire_pcl/io/dataset_layout.h"
 #include "moire_pcl/io/image_io.h"

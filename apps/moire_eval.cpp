@@ -4,7 +4,7 @@
 // See ../shared/CONVENTIONS.md "Command line".
 #include "moire_pcl/common/exceptions.h"
 #include "moire_pcl/evaluation/family_evaluation.h"
-#include "moire_pcl/io/atomic_file.h"
+#include "moire_pcl/common/atomic_file.h"
 #include "moire_pcl/io/image_io.h"
 
 #include "option_checks.h"

@@ -5,8 +5,8 @@
 #include "moire_pcl/io/cloud_io.h"
 #include "moire_pcl/io/dataset.h"
 #include "moire_pcl/io/image_io.h"
-#include "moire_pcl/io/simulated_source.h"
-#include "moire_pcl/io/stereo_moire_grabber.h"
+#include "moire_pcl/simulation/simulated_source.h"
+#include "moire_pcl/grabber/stereo_moire_grabber.h"
 #include "moire_pcl/io/video_capture_source.h"
 #include "moire_pcl/simulation/paper_scenes.h"
 #ifdef MOIRE_PCL_HAVE_ROS

@@ -3,7 +3,7 @@
 // mm (text, or --json). See ../shared/CONVENTIONS.md "Command line".
 #include "moire_pcl/common/exceptions.h"
 #include "moire_pcl/geometry/stereo_moire_rig.h"
-#include "moire_pcl/io/atomic_file.h"
+#include "moire_pcl/common/atomic_file.h"
 #include "moire_pcl/io/cloud_io.h"
 #include "moire_pcl/io/image_io.h"
 #include "moire_pcl/measurement/shape_measurement.h"

@@ -4,8 +4,8 @@
 #include "moire_pcl/common/exceptions.h"
 #include "moire_pcl/io/dataset.h"
 #include "moire_pcl/io/frame_source.h"
-#include "moire_pcl/io/simulated_source.h"
-#include "moire_pcl/io/stereo_moire_grabber.h"
+#include "moire_pcl/simulation/simulated_source.h"
+#include "moire_pcl/grabber/stereo_moire_grabber.h"
 #include "moire_pcl/ros/ros1_messages.h"
 #include "moire_pcl/simulation/paper_scenes.h"
 

@@ -3,7 +3,7 @@
 #include "moire_pcl/common/exceptions.h"
 #include "moire_pcl/evaluation/ground_truth_evaluator.h"
 #include "moire_pcl/fringe/gray_code_decoder.h"
-#include "moire_pcl/io/atomic_file.h"
+#include "moire_pcl/common/atomic_file.h"
 #include "moire_pcl/io/cloud_io.h"
 #include "moire_pcl/io/image_io.h"
 #include "moire_pcl/reconstruction/moire_profilometry.h"

@@ -10,7 +10,7 @@
 // BM_Stripes2Cores and BM_Grabber are meant to run unpinned (the script does so).
 #include "moire_pcl/evaluation/ground_truth_evaluator.h"
 #include "moire_pcl/fringe/stripe_edge_detector.h"
-#include "moire_pcl/io/stereo_moire_grabber.h"
+#include "moire_pcl/grabber/stereo_moire_grabber.h"
 #include "moire_pcl/reconstruction/stereo_reconstructor.h"
 #include "moire_pcl/simulation/paper_scenes.h"
 #include "moire_pcl/simulation/random_scenes.h"

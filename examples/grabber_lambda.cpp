@@ -1,7 +1,7 @@
 // The smallest user program: a grabber on the virtual rig, a lambda that receives the clouds.
 // It includes only the library's public headers (this is the snippet shown in the README).
-#include <moire_pcl/io/simulated_source.h>
-#include <moire_pcl/io/stereo_moire_grabber.h>
+#include <moire_pcl/simulation/simulated_source.h>
+#include <moire_pcl/grabber/stereo_moire_grabber.h>
 #include <moire_pcl/simulation/paper_scenes.h>
 
 #include <cmath>

@@ -4,8 +4,8 @@
 //
 //   moire_mapping --frames 12 --out map.bt
 #include "moire_pcl/common/exceptions.h"
-#include "moire_pcl/io/simulated_source.h"
-#include "moire_pcl/io/stereo_moire_grabber.h"
+#include "moire_pcl/simulation/simulated_source.h"
+#include "moire_pcl/grabber/stereo_moire_grabber.h"
 
 #include <boost/program_options.hpp>
 #include <octomap/octomap.h>

@@ -8,7 +8,7 @@ endif()
 # and the cloud reader, taken from the library's own list so that a new file in those folders is
 # fuzzed too. The rest (the scene renderer above all) would cost minutes to compile instrumented.
 set(MOIRE_FUZZ_SOURCES ${MOIRE_PCL_SOURCES})
-list(FILTER MOIRE_FUZZ_SOURCES INCLUDE REGEX "^src/(geometry|fringe|reconstruction)/|^src/io/(atomic_file|cloud_io)\\.cpp$")
+list(FILTER MOIRE_FUZZ_SOURCES INCLUDE REGEX "^src/(geometry|fringe|reconstruction)/|^src/common/|^src/io/cloud_io\\.cpp$")
 list(FILTER MOIRE_FUZZ_SOURCES EXCLUDE REGEX "gray_code|moire_profilometry")  # no target reaches them
 list(TRANSFORM MOIRE_FUZZ_SOURCES PREPEND ${PROJECT_SOURCE_DIR}/)
 

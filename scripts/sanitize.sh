@@ -7,7 +7,7 @@
 #         runs; then those tests and that battery.
 #   tsan  ThreadSanitizer: the library and the grabber tests.
 # Instrumented code is built with clang (it compiles these sources about twice as fast as GCC
-# does with the same instrumentation: 19 s against 35 s of CPU for src/io/stereo_moire_grabber.cpp
+# does with the same instrumentation: 19 s against 35 s of CPU for src/grabber/stereo_moire_grabber.cpp
 # at -O1 with ASan+UBSan), at -O1 with line tables only (-g1), and only the targets the checks
 # need, so that the whole CI stays within its time limit on two cores. Any report fails the run.
 #   bash scripts/sanitize.sh [asan|tsan|all|ci]     (default: all)

@@ -217,6 +217,15 @@ add_dependencies(sanitize_asan_ci_targets ${MOIRE_ASAN_CI_TESTS} moire_scan moir
 string(REPLACE ";" "\n" _asan_ci_tests "${MOIRE_ASAN_CI_TESTS}")
 file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/asan_ci_tests.txt "${_asan_ci_tests}\n")
 
+# Layering (issue 13): no module includes a header of a module it does not depend on
+# (tests/layering.cmake), and the check does fail on such an include.
+set(_layering_args -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DGRAPH=${PROJECT_BINARY_DIR}/moire_pcl_modules.txt)
+add_test(NAME layering COMMAND ${CMAKE_COMMAND} ${_layering_args} -P ${CMAKE_CURRENT_SOURCE_DIR}/layering.cmake)
+add_test(NAME layering.detects_an_upward_include COMMAND ${CMAKE_COMMAND} ${_layering_args}
+  -DINJECT=fringe:moire_pcl/geometry/light_plane.h -P ${CMAKE_CURRENT_SOURCE_DIR}/layering.cmake)
+set_tests_properties(layering.detects_an_upward_include PROPERTIES
+  PASS_REGULAR_EXPRESSION "\\(injected\\) \\(module fringe\\) includes moire_pcl/geometry/light_plane.h, of module geometry")
+
 # The installed package as a downstream project uses it (issue 13, packaging): cmake --install
 # into a scratch prefix, a CXX-only consumer (tests/package_consumer) configured, built and run
 # against it. package_consumer.cmake says what is checked. RUN_SERIAL: it builds with two jobs.

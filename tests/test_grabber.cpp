@@ -3,9 +3,9 @@
 // conditions with timeouts.
 #include "moire_pcl/common/exceptions.h"
 #include "moire_pcl/io/dataset.h"
-#include "moire_pcl/io/simulated_source.h"
-#include "moire_pcl/io/stereo_moire_file_grabber.h"
-#include "moire_pcl/io/stereo_moire_grabber.h"
+#include "moire_pcl/simulation/simulated_source.h"
+#include "moire_pcl/grabber/stereo_moire_file_grabber.h"
+#include "moire_pcl/grabber/stereo_moire_grabber.h"
 #include "moire_pcl/io/video_capture_source.h"
 #include "moire_pcl/reconstruction/stripe_stereo_reconstructor.h"
 #include "test_util.h"

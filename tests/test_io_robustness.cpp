@@ -1,7 +1,7 @@
 // Robustness of the file I/O: atomic whole-file writes, unreadable and hostile clouds, cloud
 // formats by extension, layout patterns.
 #include "moire_pcl/common/exceptions.h"
-#include "moire_pcl/io/atomic_file.h"
+#include "moire_pcl/common/atomic_file.h"
 #include "moire_pcl/io/cloud_io.h"
 #include "moire_pcl/io/dataset_layout.h"
 #include "hostile_inputs.h"

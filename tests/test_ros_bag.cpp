@@ -2,8 +2,8 @@
 // --rosbag runs, on the virtual rig, read back with rosbag's C++ API; moire_grab --rosbag and
 // moire_ros_node as a user runs them. No ROS master is needed (none is started).
 #include "moire_pcl/common/exceptions.h"
-#include "moire_pcl/io/simulated_source.h"
-#include "moire_pcl/io/stereo_moire_grabber.h"
+#include "moire_pcl/simulation/simulated_source.h"
+#include "moire_pcl/grabber/stereo_moire_grabber.h"
 #include "moire_pcl/ros/ros1_bag_writer.h"
 #include "moire_pcl/ros/ros1_messages.h"
 #include "moire_pcl/ros/ros_frames.h"

@@ -3,7 +3,7 @@
 // what this call wrote.
 #include "moire_pcl/common/exceptions.h"
 #include "moire_pcl/evaluation/paper_experiments.h"
-#include "moire_pcl/io/atomic_file.h"
+#include "moire_pcl/common/atomic_file.h"
 #include "moire_pcl/io/image_io.h"
 #include "moire_pcl/simulation/paper_scenes.h"
 

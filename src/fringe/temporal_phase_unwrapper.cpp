@@ -1,7 +1,7 @@
 #include "moire_pcl/fringe/temporal_phase_unwrapper.h"
 
 #include "moire_pcl/common/exceptions.h"
-#include "moire_pcl/geometry/rig_limits.h"
+#include "moire_pcl/common/rig_limits.h"
 
 #include <opencv2/core/utility.hpp>
 

@@ -1,7 +1,7 @@
 #include "moire_pcl/geometry/stereo_moire_rig.h"
 
 #include "moire_pcl/common/exceptions.h"
-#include "moire_pcl/io/atomic_file.h"
+#include "moire_pcl/common/atomic_file.h"
 
 #include <Eigen/LU>
 #include <opencv2/core/persistence.hpp>

@@ -1,7 +1,7 @@
 #include "moire_pcl/io/cloud_io.h"
 
 #include "moire_pcl/common/exceptions.h"
-#include "moire_pcl/io/atomic_file.h"
+#include "moire_pcl/common/atomic_file.h"
 
 #include <pcl/common/io.h>
 #include <pcl/conversions.h>

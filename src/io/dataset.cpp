@@ -1,7 +1,7 @@
 #include "moire_pcl/io/dataset.h"
 
 #include "moire_pcl/common/exceptions.h"
-#include "moire_pcl/io/atomic_file.h"
+#include "moire_pcl/common/atomic_file.h"
 #include "moire_pcl/io/image_io.h"
 
 #include <opencv2/core/persistence.hpp>

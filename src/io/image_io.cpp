@@ -1,7 +1,7 @@
 #include "moire_pcl/io/image_io.h"
 
 #include "moire_pcl/common/exceptions.h"
-#include "moire_pcl/io/atomic_file.h"
+#include "moire_pcl/common/atomic_file.h"
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>

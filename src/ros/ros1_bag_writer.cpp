@@ -1,7 +1,7 @@
 #include "moire_pcl/ros/ros1_bag_writer.h"
 
 #include "moire_pcl/common/exceptions.h"
-#include "moire_pcl/io/atomic_file.h"
+#include "moire_pcl/common/atomic_file.h"
 #include "moire_pcl/ros/ros1_messages.h"
 
 #include <pcl/common/io.h>  // copyPointCloud

@@ -11,7 +11,10 @@ set(CMAKE_CXX_EXTENSIONS OFF)
 find_package(moire_pcl REQUIRED)
 
 add_executable(consumer consumer.cpp header_only_pcl.cpp header_only_moire.cpp)
-target_link_libraries(consumer PRIVATE moire_pcl::moire_pcl)
+# The modules it uses, not all of them (moire_pcl::moire_pcl): the exported module targets must
+# bring what their headers need, each with the modules below it.
+target_link_libraries(consumer PRIVATE moire_pcl::grabber moire_pcl::simulation moire_pcl::filters
+                      moire_pcl::measurement)
 target_compile_definitions(consumer PRIVATE EXPECTED_VERSION="${moire_pcl_VERSION}")
 # Header-only instantiation for point types the library is not compiled for, one file per define.
 set_source_files_properties(header_only_pcl.cpp PROPERTIES COMPILE_DEFINITIONS PCL_NO_PRECOMPILE)

@@ -11,9 +11,9 @@
 #include "consumer.h"
 
 #include <moire_pcl/filters/reference_plane_filter.h>
-#include <moire_pcl/io/simulated_source.h>
-#include <moire_pcl/io/stereo_moire_file_grabber.h>
-#include <moire_pcl/io/stereo_moire_grabber.h>
+#include <moire_pcl/simulation/simulated_source.h>
+#include <moire_pcl/grabber/stereo_moire_file_grabber.h>
+#include <moire_pcl/grabber/stereo_moire_grabber.h>
 #include <moire_pcl/measurement/cylinder_measurement.h>
 #include <moire_pcl/measurement/plane_measurement.h>
 #include <moire_pcl/measurement/shape_measurement.h>

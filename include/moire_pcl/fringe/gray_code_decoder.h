@@ -9,6 +9,13 @@
 
 namespace moire_pcl {
 
+/// The images of one Gray-code scan of one camera: MSB first, normal and inverse per bit,
+/// optional white/black frames.
+struct GrayCodeSequence {
+  std::vector<cv::Mat> normal, inverse;
+  cv::Mat white, black;
+};
+
 /// One code boundary in an image row: where the code changes from `code_before` to
 /// `code_before + 1` (or - 1), at sub-pixel column `x` (the zero crossing of the flipping bit's
 /// normal - inverse difference).

@@ -2,7 +2,7 @@
 /// \file Stripe edges along image rows: sub-pixel position, type, contrast. Image-only (no
 /// geometry). An edge is where the intensity crosses the midpoint of its *local* dark and bright
 /// levels, so albedo, shading and ambient light move the levels but not the edge.
-#include "moire_pcl/geometry/light_plane.h"  // EdgeType only
+#include "moire_pcl/common/edge_type.h"
 
 #include <opencv2/core.hpp>
 

@@ -1,16 +1,13 @@
 #pragma once
 /// \file A projector light plane: the plane through the projector centre and one stripe edge.
+#include "moire_pcl/common/edge_type.h"
+
 #include <Eigen/Core>
 
 #include <cmath>
 #include <limits>
 
 namespace moire_pcl {
-
-/// Edge type of a stripe edge, seen along increasing projector column (or image x).
-enum class EdgeType : signed char { Falling = -1, Rising = +1 };
-
-inline EdgeType flip(EdgeType t) { return t == EdgeType::Rising ? EdgeType::Falling : EdgeType::Rising; }
 
 /// One light plane, in the left-camera frame, millimetres.
 /// `coefficients` = (a, b, c, d) with a unit normal; the normal is oriented so that points on the

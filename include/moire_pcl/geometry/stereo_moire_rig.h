@@ -4,7 +4,7 @@
 #include "moire_pcl/geometry/camera_model.h"
 #include "moire_pcl/geometry/light_plane.h"
 #include "moire_pcl/geometry/projector_model.h"
-#include "moire_pcl/geometry/rig_limits.h"
+#include "moire_pcl/common/rig_limits.h"
 
 #include <Eigen/Core>
 

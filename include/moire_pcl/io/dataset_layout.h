@@ -25,7 +25,7 @@
 ///   sequence: [ 0, 1, ... ]             # optional: a temporal pattern sequence (space-time stereo)
 #include "moire_pcl/common/stereo_frame.h"
 #include "moire_pcl/geometry/stereo_moire_rig.h"
-#include "moire_pcl/reconstruction/gray_code_stereo.h"
+#include "moire_pcl/fringe/gray_code_decoder.h"
 
 #include <map>
 #include <string>

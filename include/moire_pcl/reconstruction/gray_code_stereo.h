@@ -18,13 +18,6 @@
 
 namespace moire_pcl {
 
-/// The images of one Gray-code scan of one camera: MSB first, normal and inverse per bit,
-/// optional white/black frames.
-struct GrayCodeSequence {
-  std::vector<cv::Mat> normal, inverse;
-  cv::Mat white, black;
-};
-
 class GrayCodeStereo {
  public:
   struct Params {

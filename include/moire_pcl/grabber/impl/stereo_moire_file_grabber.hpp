@@ -1,5 +1,5 @@
 #pragma once
-#include "moire_pcl/io/stereo_moire_file_grabber.h"
+#include "moire_pcl/grabber/stereo_moire_file_grabber.h"
 
 namespace moire_pcl {
 

@@ -1,4 +1,4 @@
-#include "moire_pcl/io/stereo_moire_grabber.h"
+#include "moire_pcl/grabber/stereo_moire_grabber.h"
 
 #include "moire_pcl/common/exceptions.h"
 

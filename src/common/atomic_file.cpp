@@ -1,4 +1,4 @@
-#include "moire_pcl/io/atomic_file.h"
+#include "moire_pcl/common/atomic_file.h"
 
 #include "moire_pcl/common/exceptions.h"
 

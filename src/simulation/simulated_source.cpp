@@ -1,4 +1,4 @@
-#include "moire_pcl/io/simulated_source.h"
+#include "moire_pcl/simulation/simulated_source.h"
 
 #include "moire_pcl/common/exceptions.h"
 #include "moire_pcl/simulation/paper_scenes.h"

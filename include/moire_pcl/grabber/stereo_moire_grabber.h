@@ -21,8 +21,8 @@
 /// process. stop() and the destructor join both threads, also with slots still connected.
 #include "moire_pcl/common/stereo_frame.h"
 #include "moire_pcl/io/frame_source.h"
-#include "moire_pcl/io/grabber_base.h"
-#include "moire_pcl/io/latest_queue.h"
+#include "moire_pcl/grabber/grabber_base.h"
+#include "moire_pcl/grabber/latest_queue.h"
 #include "moire_pcl/reconstruction/stereo_reconstructor.h"
 
 #include <pcl/common/time.h>

@@ -6,7 +6,7 @@
 /// be connected at any time from any thread (GrabberBase::registerCallback).
 #include "moire_pcl/common/precompile.h"  // PCL_NO_PRECOMPILE -> MOIRE_PCL_NO_PRECOMPILE
 #include "moire_pcl/io/dataset.h"
-#include "moire_pcl/io/grabber_base.h"
+#include "moire_pcl/grabber/grabber_base.h"
 #include "moire_pcl/reconstruction/stereo_reconstructor.h"
 
 #include <pcl/PCLPointCloud2.h>
@@ -117,5 +117,5 @@ class StereoMoireFileGrabber : public StereoMoireFileGrabberBase, public pcl::Fi
 }  // namespace moire_pcl
 
 #ifdef MOIRE_PCL_NO_PRECOMPILE  // or PCL_NO_PRECOMPILE: common/precompile.h
-#include "moire_pcl/io/impl/stereo_moire_file_grabber.hpp"
+#include "moire_pcl/grabber/impl/stereo_moire_file_grabber.hpp"
 #endif

@@ -1,4 +1,4 @@
-#include "moire_pcl/io/grabber_base.h"
+#include "moire_pcl/grabber/grabber_base.h"
 
 #include "moire_pcl/common/exceptions.h"
 

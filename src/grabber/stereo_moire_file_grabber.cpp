@@ -1,7 +1,7 @@
-#include "moire_pcl/io/stereo_moire_file_grabber.h"
+#include "moire_pcl/grabber/stereo_moire_file_grabber.h"
 
 #include "moire_pcl/common/exceptions.h"
-#include "moire_pcl/io/impl/stereo_moire_file_grabber.hpp"
+#include "moire_pcl/grabber/impl/stereo_moire_file_grabber.hpp"
 
 #include <pcl/conversions.h>
 #include <pcl/point_types.h>
