@@ -178,6 +178,54 @@ TEST(RigFile, UnreadableFiles) {
   EXPECT_THROW(StereoMoireRig::loadFromString(length_error), IoError);
 }
 
+// OpenCV 4.6's YAML parser loops forever on the first three (fuzz/fuzz_rig_file found the first;
+// checked with a bare cv::FileStorage): after the first top-level collection it skips three
+// characters and never moves past a '-' that does not begin "---". The last two it refuses with
+// "Key may not start with '-'"; the same rule refuses them here, naming the line. Without the
+// check the first three hang until the test's timeout.
+TEST(RigFile, YamlThatHangsOpenCVsParserIsRefusedNamingTheLine) {
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"%YAML:1.\n----u\ni\ni", "line 2: \"---\" must stand alone"},
+      {"%YAML:1.0\n---\n   - u\ni\n-i\n", "line 3: the first key must start in column 0"},
+      {"%YAML:1.0\n---\na: 1\n...\n-x\n", "line 5: nothing may follow"},
+      {"%YAML:1.0\n---\na: 1\n-x\n", "line 4: a line in column 0 must start with a key, not '-'"},
+      {"%YAML:1.0\n---\na: 1\n---\nb: 2\n", "line 4: a second document"},
+  };
+  TempDir dir;
+  for (const auto& [text, why] : cases) {
+    SCOPED_TRACE(text);
+    for (const bool from_file : {false, true}) {
+      try {
+        if (from_file) {
+          std::ofstream(dir.file("hang.yml"), std::ios::binary) << text;
+          StereoMoireRig::load(dir.file("hang.yml"));
+        } else {
+          StereoMoireRig::loadFromString(text);
+        }
+        ADD_FAILURE() << "accepted";
+      } catch (const IoError& e) {
+        EXPECT_NE(std::string(e.what()).find(why), std::string::npos) << e.what();
+      }
+    }
+  }
+}
+
+// What the structure check lets through: comments, blank lines, a byte order mark and a closing
+// "..." around the documented form; JSON and XML go to OpenCV unchecked (here a JSON rig without
+// the image size fails on that key, not on its structure).
+TEST(RigFile, TheStructureCheckAcceptsTheDocumentedForm) {
+  std::string text = kRig;
+  text.insert(text.find("---\n") + 4, "# written by hand\n\n  # an indented comment\n");
+  text = "\xEF\xBB\xBF" + text + "\n# the end\n...\n\n# after it, comments only\n";
+  EXPECT_EQ(StereoMoireRig::loadFromString(text).left().imageSize(), StereoMoireRig::loadFromString(kRig).left().imageSize());
+  try {
+    StereoMoireRig::loadFromString("{ \"units\": \"mm\" }");
+    FAIL() << "expected a RigError";
+  } catch (const RigError& e) {
+    EXPECT_EQ(e.key(), "image_width");
+  }
+}
+
 TEST(RigFile, LoadFromStringReadsWhatLoadReads) {
   TempDir dir;
   std::ofstream(dir.file("rig.yml")) << kRig;

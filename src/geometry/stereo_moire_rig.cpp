@@ -7,9 +7,12 @@
 #include <opencv2/core/persistence.hpp>
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <fstream>
+#include <string_view>
 #include <limits>
 #include <sstream>
 
@@ -482,6 +485,81 @@ StereoMoireRig readRig(const cv::FileStorage& fs) {
 
 namespace {
 
+// The structure of a YAML rig text, checked before OpenCV parses it. OpenCV 4.6's YAML parser
+// loops forever when, after its first top-level collection, it meets a line that starts with '-'
+// but is not "---" (fuzz/fuzz_rig_file found "%YAML:1.\n----u\ni\ni": "---" with a sequence on
+// its own line, which ends at the next less indented line, where the parser skips three
+// characters and then never moves past the '-'). A rig file is one map whose keys start in
+// column 0 (what OpenCV writes, and docs/rig-file.md): then the first collection ends only at the
+// end of the text, or at a "..." line after which nothing may follow, and the loop is never
+// reached. So: directives ('%'), then at most one "---" alone on its line, then keys in column 0
+// with their values on the same or more indented lines, and after a "..." only blank lines and
+// comments. XML and JSON (first character '<' or '{') go to OpenCV unchecked: their parsers are
+// not the YAML one. Throws IoError naming the line.
+void checkYamlRigStructure(const std::string& text, const std::string& what) {
+  std::size_t begin = 0;
+  if (text.compare(0, 3, "\xEF\xBB\xBF") == 0) begin = 3;  // UTF-8 byte order mark
+  const std::size_t first = text.find_first_not_of(" \t\r\n", begin);
+  if (first != std::string::npos && (text[first] == '<' || text[first] == '{')) return;
+  enum class Part { Head, Document, Content, End } part = Part::Head;
+  int line_no = 0;
+  for (std::size_t pos = begin; pos < text.size();) {
+    const std::size_t eol = std::min(text.find('\n', pos), text.size());
+    ++line_no;
+    const std::string_view line(text.data() + pos, eol - pos);
+    pos = eol + 1;
+    const std::size_t lead = line.find_first_not_of(' ');
+    if (lead == std::string_view::npos || line[lead] == '#' || line[lead] == '\r') continue;  // blank, comment
+    const auto fail = [&](const std::string& why) {
+      throw IoError("cannot parse " + what + ": line " + std::to_string(line_no) + ": " + why +
+                    " (a rig file is one map of keys starting in column 0; docs/rig-file.md)");
+    };
+    const bool marker_alone = [&] {  // "---" or "..." with nothing after it but spaces or a comment
+      const std::size_t rest = line.find_first_not_of(" \r", 3);
+      return rest == std::string_view::npos || line[rest] == '#';
+    }();
+    if (part == Part::End) fail("nothing may follow the document's end marker \"...\"");
+    if (lead == 0 && line[0] == '%') {
+      if (part != Part::Head) fail("a directive ('%') after the document began");
+      continue;
+    }
+    if (lead == 0 && line.substr(0, 3) == "---") {
+      if (part == Part::Content) fail("a second document (\"---\"): a rig file is one");
+      if (part == Part::Document) fail("a second \"---\"");
+      if (!marker_alone) fail("\"---\" must stand alone on its line");
+      part = Part::Document;
+      continue;
+    }
+    if (lead == 0 && line.substr(0, 3) == "...") {
+      if (!marker_alone) fail("\"...\" must stand alone on its line");
+      part = Part::End;
+      continue;
+    }
+    if (part != Part::Content) {  // the first line of the map
+      if (lead != 0) fail("the first key must start in column 0");
+      part = Part::Content;
+    }
+    if (lead == 0 && !(std::isalnum(static_cast<unsigned char>(line[0])) || line[0] == '_'))
+      fail(std::string("a line in column 0 must start with a key, not '") + line[0] + "'");
+  }
+}
+
+// The whole rig file, for the structure check; IoError when it cannot be read or is larger than
+// any rig file (rig_limits::kMaxRigFileBytes).
+std::string readRigText(const std::string& path, const std::string& what) {
+  std::ifstream f(path, std::ios::binary | std::ios::ate);
+  if (!f) throw IoError("cannot open " + what);
+  const std::streamoff size = f.tellg();
+  if (size < 0) throw IoError("cannot read " + what);
+  if (size > rig_limits::kMaxRigFileBytes)
+    throw IoError(what + " is " + std::to_string(size) + " bytes, more than the " +
+                  std::to_string(rig_limits::kMaxRigFileBytes) + " a rig file may hold");
+  std::string text(static_cast<std::size_t>(size), '\0');
+  f.seekg(0);
+  if (!f.read(text.data(), size)) throw IoError("cannot read " + what);
+  return text;
+}
+
 // Opens `fs` with `open` and reads the rig, `what` naming the source in the messages. OpenCV's
 // parser throws more than cv::Exception: "%YAML:1.\n o:3\n :" makes FileStorage::open throw
 // std::length_error (found by fuzz/fuzz_rig_file). Whatever is not the library's own error
@@ -504,12 +582,15 @@ StereoMoireRig parseRig(const std::string& what, Open open) {
 }  // namespace
 
 StereoMoireRig StereoMoireRig::load(const std::string& path) {
-  return parseRig("rig file '" + path + "'", [&](cv::FileStorage& fs) { return fs.open(path, cv::FileStorage::READ); });
+  const std::string what = "rig file '" + path + "'";
+  checkYamlRigStructure(readRigText(path, what), what);
+  return parseRig(what, [&](cv::FileStorage& fs) { return fs.open(path, cv::FileStorage::READ); });
 }
 
 StereoMoireRig StereoMoireRig::loadFromString(const std::string& text) {
   // Said plainly, rather than what FileStorage makes of an empty string.
   if (text.empty()) throw IoError("cannot parse rig text: it is empty");
+  checkYamlRigStructure(text, "rig text");
   return parseRig("rig text", [&](cv::FileStorage& fs) {
     return fs.open(text, cv::FileStorage::READ | cv::FileStorage::MEMORY);
   });

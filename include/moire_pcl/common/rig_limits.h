@@ -13,6 +13,7 @@ constexpr int kMaxLightPlanes = 100000;    ///< pattern edges (two per period) o
 constexpr double kMaxOffsetPx = 1e6;       ///< |pattern_offset|
 constexpr int kMinSteps = 3, kMaxSteps = 64;  ///< pattern_steps (phase shifting)
 constexpr double kMaxDistanceMm = 1e6;     ///< reference plane distance from the left camera (1 km)
+constexpr long long kMaxRigFileBytes = 64LL << 20;  ///< a rig file (100 000 light planes take ~12 MB)
 }  // namespace rig_limits
 
 }  // namespace moire_pcl
