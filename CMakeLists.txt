@@ -159,6 +159,14 @@ moire_pcl_add_module(evaluation DEPENDS io reconstruction simulation measurement
   src/evaluation/family_evaluation.cpp
   src/evaluation/experiment_report.cpp)
 
+# Sanitizer builds (scripts/sanitize.sh) are -O1. The renderer's ray casting is small Eigen
+# expressions that only inlining makes fast: at -O1 under ASan it took nearly all of the
+# instrumented tests' time (test_stripe_stereo 10 min). Those two files are built at -O2, still
+# instrumented.
+if(CMAKE_BUILD_TYPE STREQUAL "Sanitize")
+  set_source_files_properties(src/simulation/scene.cpp src/simulation/virtual_rig.cpp PROPERTIES COMPILE_OPTIONS "-O2;-mllvm;-inline-threshold=2000")
+endif()
+
 # All modules: what apps, tests and most consumers link.
 add_library(moire_pcl INTERFACE)
 add_library(moire_pcl::moire_pcl ALIAS moire_pcl)

@@ -1,7 +1,7 @@
 // Writes the seed corpus of the fuzz targets (fuzz/corpus/<target>/, fuzz/README.md):
 //   rig_file/        the hand-written rig of tests/hostile_inputs.h, rigs saved by the library
 //                    (light planes, cameras only, distortion), a sinusoid projector and the
-//                    hostile rigs of the battery;
+//                    hostile rigs and rig texts of the battery;
 //   pcd/             small valid clouds in the three encodings and the battery's hostile PCD files
 //                    (all but the few of more than 16 kB);
 //   reconstruction/  frames of a plane and of a box on it rendered for the target's rig (every
@@ -49,6 +49,7 @@ void rigSeeds(const fs::path& dir) {
   planes.setLightPlanes(small.lightPlanes());
   saved("light_planes.yml", planes);
   for (const auto& r : test::hostileRigs()) writeFile(dir / ("hostile_" + r.name + ".yml"), r.text());
+  for (const auto& r : test::hostileRigTexts()) writeFile(dir / ("hostile_" + r.name + ".yml"), r.text);
 }
 
 void pcdSeeds(const fs::path& dir) {

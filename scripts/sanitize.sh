@@ -1,16 +1,19 @@
 #!/usr/bin/env bash
-# Sanitizer checks (issue 13). On this 2-core machine `all` took 22.4 min (ASan+UBSan build 311 s,
-# its tests 791 s, TSan build 179 s, its tests 61 s; clean), too long beside the rest of CI;
-# .ci/run runs `ci`: the ASan list's file, rig and cloud tests and the CLI battery, then TSan.
+# Sanitizer checks (issue 13); .ci/run runs `all`.
 #   asan  AddressSanitizer + UndefinedBehaviorSanitizer: the library, the unit tests of the code
-#         that reads files, reconstructs and runs threads, and the apps the hostile-input battery
-#         runs; then those tests and that battery.
+#         that reads files, renders, reconstructs and runs threads (tests/CMakeLists.txt,
+#         MOIRE_ASAN_TESTS), and the apps the hostile-input battery runs; then those tests, two at a
+#         time, and that battery.
 #   tsan  ThreadSanitizer: the library and the grabber tests.
+#   all   asan, then tsan.
+#   extended  asan with the library-level binaries CI leaves out as well (test_family_quality,
+#         test_reconstruction, ...; MOIRE_ASAN_EXTENDED_TESTS): by hand, about 15 min more here.
 # Instrumented code is built with clang (it compiles these sources about twice as fast as GCC
 # does with the same instrumentation: 19 s against 35 s of CPU for src/grabber/stereo_moire_grabber.cpp
-# at -O1 with ASan+UBSan), at -O1 with line tables only (-g1), and only the targets the checks
+# at -O1 with ASan+UBSan), at -O1 with line tables only (-g1), the renderer's two files at -O2
+# with a higher inlining threshold (CMakeLists.txt says why), and only the targets the checks
 # need, so that the whole CI stays within its time limit on two cores. Any report fails the run.
-#   bash scripts/sanitize.sh [asan|tsan|all|ci]     (default: all)
+#   bash scripts/sanitize.sh [asan|tsan|all|extended]     (default: all)
 #   JOBS=2 ASAN_DIR=build-asan TSAN_DIR=build-tsan  (the defaults)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -40,7 +43,6 @@ elapsed() { echo "[sanitize] $1: $(( $(date +%s) - $2 )) s"; }
 # The unit tests (tests/CMakeLists.txt, MOIRE_ASAN_TESTS; target sanitize_asan_targets builds
 # them and the apps the battery runs) run as whole binaries, one process each rendering its scenes
 # once, not case by case through CTest.
-# ci: the part of the list .ci/run affords (tests/CMakeLists.txt, MOIRE_ASAN_CI_TESTS).
 ASAN_TARGET=sanitize_asan_targets
 ASAN_LIST=asan_tests.txt
 asan_tests() { cat "$ASAN_DIR/tests/$ASAN_LIST"; }
@@ -57,10 +59,19 @@ run_asan() {
   cmake --build "$ASAN_DIR" -j"$JOBS" --target "$ASAN_TARGET"
   elapsed "ASan+UBSan build" "$t0"
   t0=$(date +%s)
-  for t in $(asan_tests); do
-    echo "[sanitize] asan $t"
-    (cd "$ASAN_DIR/tests" && "../bin/$t" --gtest_brief=1)
-  done
+  # JOBS binaries at a time, each into its own log, shown when it fails (a report aborts it).
+  mkdir -p "$ASAN_DIR/logs"
+  local failed=0
+  asan_tests | xargs -P "$JOBS" -I{} bash -c '
+    t0=$(date +%s)
+    if (cd "$1/tests" && "../bin/$2" --gtest_brief=1) >"$1/logs/$2.log" 2>&1; then
+      echo "[sanitize] asan $2: passed, $(( $(date +%s) - t0 )) s"
+    else
+      echo "[sanitize] asan $2: FAILED, the last lines of $1/logs/$2.log:" >&2
+      tail -n 80 "$1/logs/$2.log" >&2
+      exit 1
+    fi' _ "$ASAN_DIR" {} || failed=1
+  [ "$failed" = 0 ] || { echo "[sanitize] ASan+UBSan: a test failed" >&2; exit 1; }
   # The hostile-input battery through the apps (the two cases of apps not built here excluded).
   ctest --test-dir "$ASAN_DIR" -R '^cli\.' -E '^cli\.moire_(experiments|calibrate)\.' --output-on-failure -j"$JOBS"
   elapsed "ASan+UBSan tests" "$t0"
@@ -83,11 +94,10 @@ case "$what" in
   asan) run_asan ;;
   tsan) run_tsan ;;
   all) run_asan; run_tsan ;;
-  ci)
-    ASAN_TARGET=sanitize_asan_ci_targets
-    ASAN_LIST=asan_ci_tests.txt
+  extended)
+    ASAN_TARGET=sanitize_asan_extended_targets
+    ASAN_LIST=asan_extended_tests.txt
     run_asan
-    run_tsan
     ;;
-  *) echo "usage: $0 [asan|tsan|all|ci]" >&2; exit 2 ;;
+  *) echo "usage: $0 [asan|tsan|all|extended]" >&2; exit 2 ;;
 esac

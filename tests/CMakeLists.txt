@@ -5,14 +5,19 @@ set(MOIRE_TEST_TIMEOUT 600)
 set(MOIRE_REAL_DATA_DIR "${CMAKE_SOURCE_DIR}/../shared/data/real" CACHE PATH
     "Folder of the real stereo data sets (../shared/data/real)")
 
-# moire_test(name [TIMEOUT seconds]): one gtest binary, each case its own CTest test.
+# moire_test(name [TIMEOUT seconds] [MODULES module...]): one gtest binary, each case its own
+# CTest test, linking the library's modules it names (with those below them), or all of them.
 function(moire_test name)
-  cmake_parse_arguments(PARSE_ARGV 1 arg "" "TIMEOUT" "")
+  cmake_parse_arguments(PARSE_ARGV 1 arg "" "TIMEOUT" "MODULES")
   if(NOT arg_TIMEOUT)
     set(arg_TIMEOUT ${MOIRE_TEST_TIMEOUT})
   endif()
+  set(modules moire_pcl)
+  if(arg_MODULES)
+    list(TRANSFORM arg_MODULES PREPEND moire_pcl_ OUTPUT_VARIABLE modules)
+  endif()
   add_executable(${name} ${name}.cpp)
-  target_link_libraries(${name} PRIVATE moire_pcl GTest::gtest GTest::gtest_main)
+  target_link_libraries(${name} PRIVATE ${modules} GTest::gtest GTest::gtest_main)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(${name} PRIVATE
     MOIRE_SHARED_DATA_DIR="${MOIRE_REAL_DATA_DIR}"
@@ -29,7 +34,8 @@ moire_test(test_virtual_rig)
 moire_test(test_reconstruction)
 moire_test(test_moire_scan)
 add_dependencies(test_moire_scan moire_scan)
-moire_test(test_grabber)
+# Only the modules it uses: the ThreadSanitizer build (scripts/sanitize.sh) compiles no more.
+moire_test(test_grabber MODULES grabber simulation)
 moire_test(test_filters)
 moire_test(test_grab_apps)
 add_dependencies(test_grab_apps moire_grab)
@@ -165,6 +171,17 @@ foreach(case_message
     ${_hostile}/box.pcd --rig ${_hostile}/${case}.yml --out ${_cli_out}/rig_${case}.txt
     LEAVES_NO ${_cli_out}/rig_${case}.txt FIXTURE hostile_inputs)
 endforeach()
+# Rig texts that would hang OpenCV's YAML parser (hostile_inputs.h, hostileRigTexts).
+foreach(case_message
+    "yaml_hang_found|line 2: .---. must stand alone"
+    "yaml_hang_after_end|line 5: nothing may follow the document's end marker")
+  string(REPLACE "|" ";" cm "${case_message}")
+  list(GET cm 0 case)
+  list(GET cm 1 message)
+  moire_cli_rejects(cli.moire_measure.rig.${case} moire_measure "${message}" EXIT 1
+    ${_hostile}/box.pcd --rig ${_hostile}/${case}.yml --out ${_cli_out}/rig_${case}.txt
+    LEAVES_NO ${_cli_out}/rig_${case}.txt FIXTURE hostile_inputs)
+endforeach()
 moire_cli_rejects(cli.moire_scan.rig.period_1e-9 moire_scan "rig: 'pattern_period': must be at least 1" EXIT 1
   --rig ${_hostile}/period_1e-9.yml --left ${_hostile}/none.png --right ${_hostile}/none.png --out ${_cli_out}/p.pcd
   LEAVES_NO ${_cli_out}/p.pcd FIXTURE hostile_inputs)
@@ -195,27 +212,27 @@ moire_cli_rejects(cli.moire_scan.out_extension_none moire_scan "unknown extensio
 moire_cli_rejects(cli.moire_dataset.out_extension_txt moire_dataset "unknown extension '.txt'" EXIT 2
   --layout ${_cli_out}/none.yml --root ${_cli_out} --shot 1 --out ${_cli_out}/shot.txt LEAVES_NO ${_cli_out}/shot.txt)
 
-# What scripts/sanitize.sh checks under ASan+UBSan: these unit tests and the apps the CLI battery
-# runs, as one target so that make builds them in parallel (a list of --target goals would be
-# built one after the other). test_reconstruction is left out: under ASan it ran for over 11 min
-# of CPU (its reconstruction paths run here through test_grabber, test_stripe_stereo and
-# test_virtual_rig).
-set(MOIRE_ASAN_TESTS test_geometry test_rig_file test_io_robustness test_stripe_edge_detector test_virtual_rig
-    test_stripe_stereo test_grabber test_filters test_measurement)
+# What scripts/sanitize.sh checks under ASan+UBSan (CI runs it): these unit tests, longest first
+# (it runs two at a time), and the apps the CLI battery runs, as one target so that make builds
+# them in parallel (a list of --target goals would be built one after the other). Here, two at a
+# time: 208 s in all, test_stripe_stereo 123 s the longest. The other binaries (`sanitize.sh
+# extended` adds them) cost more than CI's time limit leaves: under ASan, test_family_quality took
+# 566 s and test_reconstruction 257 s; their reconstruction paths run here through test_grabber,
+# test_stripe_stereo and test_virtual_rig, and in fuzz_reconstruction.
+set(MOIRE_ASAN_TESTS test_stripe_stereo test_stripe_edge_detector test_grabber test_virtual_rig test_filters
+    test_measurement test_rig_file test_geometry test_io_robustness)
 add_custom_target(sanitize_asan_targets)
 add_dependencies(sanitize_asan_targets ${MOIRE_ASAN_TESTS} moire_scan moire_measure moire_dataset moire_grab make_hostile_inputs)
 string(REPLACE ";" "\n" _asan_tests "${MOIRE_ASAN_TESTS}")
 file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/asan_tests.txt "${_asan_tests}\n")
-# The part CI runs (scripts/sanitize.sh ci): the code that reads files and rig numbers and
-# measures clouds, whose bad input the CLI battery also feeds the apps: 32 s under ASan here,
-# where test_stripe_edge_detector, test_virtual_rig, test_stripe_stereo and test_grabber take
-# 1-4 min each (their threads are TSan's part of the CI run).
-set(MOIRE_ASAN_CI_TESTS test_geometry test_rig_file test_io_robustness test_filters test_measurement)
-add_custom_target(sanitize_asan_ci_targets)
-add_dependencies(sanitize_asan_ci_targets ${MOIRE_ASAN_CI_TESTS} moire_scan moire_measure moire_dataset moire_grab
-                 make_hostile_inputs)
-string(REPLACE ";" "\n" _asan_ci_tests "${MOIRE_ASAN_CI_TESTS}")
-file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/asan_ci_tests.txt "${_asan_ci_tests}\n")
+# `sanitize.sh extended`: the library-level binaries CI leaves out, then the list above.
+set(MOIRE_ASAN_EXTENDED_TESTS test_family_quality test_reconstruction test_phase_stereo test_calibration
+    test_temporal_unwrapping test_random_scenes ${MOIRE_ASAN_TESTS})
+add_custom_target(sanitize_asan_extended_targets)
+add_dependencies(sanitize_asan_extended_targets ${MOIRE_ASAN_EXTENDED_TESTS} moire_scan moire_measure moire_dataset
+                 moire_grab make_hostile_inputs)
+string(REPLACE ";" "\n" _asan_extended_tests "${MOIRE_ASAN_EXTENDED_TESTS}")
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/asan_extended_tests.txt "${_asan_extended_tests}\n")
 
 # Layering (issue 13): no module includes a header of a module it does not depend on
 # (tests/layering.cmake), and the check does fail on such an include.

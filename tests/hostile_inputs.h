@@ -248,4 +248,25 @@ inline std::vector<HostileRig> hostileRigs() {
   };
 }
 
+/// Rig texts whose structure the reader refuses before OpenCV parses them. OpenCV 4.6's YAML
+/// parser loops forever on the first three (fuzz/fuzz_rig_file found the first; checked with a
+/// bare cv::FileStorage): after the first top-level collection it skips three characters and
+/// never moves past a '-' that does not begin "---". The last two it refuses itself ("Key may not
+/// start with '-'"); the same rule refuses them here, naming the line.
+struct HostileRigText {
+  std::string name;  ///< file stem
+  std::string text;
+  std::string why;   ///< a fragment of the IoError's message
+};
+
+inline std::vector<HostileRigText> hostileRigTexts() {
+  return {
+      {"yaml_hang_found", "%YAML:1.\n----u\ni\ni", "line 2: \"---\" must stand alone"},
+      {"yaml_hang_indented_sequence", "%YAML:1.0\n---\n   - u\ni\n-i\n", "line 3: the first key must start in column 0"},
+      {"yaml_hang_after_end", "%YAML:1.0\n---\na: 1\n...\n-x\n", "line 5: nothing may follow"},
+      {"yaml_dash_in_column_0", "%YAML:1.0\n---\na: 1\n-x\n", "line 4: a line in column 0 must start with a key, not '-'"},
+      {"yaml_second_document", "%YAML:1.0\n---\na: 1\n---\nb: 2\n", "line 4: a second document"},
+  };
+}
+
 }  // namespace moire_pcl::test

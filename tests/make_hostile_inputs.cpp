@@ -25,6 +25,7 @@ int main(int argc, char** argv) {
   try {
     for (const auto& in : moire_pcl::test::hostilePCDs()) write(in.name + ".pcd", in.content);
     for (const auto& r : moire_pcl::test::hostileRigs()) write(r.name + ".yml", r.text());
+    for (const auto& r : moire_pcl::test::hostileRigTexts()) write(r.name + ".yml", r.text);
     // A reference plane at z = 550 mm with a 50 mm high box face on it (metres).
     pcl::PointCloud<pcl::PointXYZ> box;
     for (int i = 0; i < 60; ++i)

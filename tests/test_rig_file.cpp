@@ -178,22 +178,13 @@ TEST(RigFile, UnreadableFiles) {
   EXPECT_THROW(StereoMoireRig::loadFromString(length_error), IoError);
 }
 
-// OpenCV 4.6's YAML parser loops forever on the first three (fuzz/fuzz_rig_file found the first;
-// checked with a bare cv::FileStorage): after the first top-level collection it skips three
-// characters and never moves past a '-' that does not begin "---". The last two it refuses with
-// "Key may not start with '-'"; the same rule refuses them here, naming the line. Without the
-// check the first three hang until the test's timeout.
+// The texts of hostile_inputs.h that would hang OpenCV's YAML parser, or that it refuses itself:
+// refused by the reader's structure check, naming the line, from memory and from a file. Without
+// the check the first three hang until the test's timeout.
 TEST(RigFile, YamlThatHangsOpenCVsParserIsRefusedNamingTheLine) {
-  const std::vector<std::pair<std::string, std::string>> cases = {
-      {"%YAML:1.\n----u\ni\ni", "line 2: \"---\" must stand alone"},
-      {"%YAML:1.0\n---\n   - u\ni\n-i\n", "line 3: the first key must start in column 0"},
-      {"%YAML:1.0\n---\na: 1\n...\n-x\n", "line 5: nothing may follow"},
-      {"%YAML:1.0\n---\na: 1\n-x\n", "line 4: a line in column 0 must start with a key, not '-'"},
-      {"%YAML:1.0\n---\na: 1\n---\nb: 2\n", "line 4: a second document"},
-  };
   TempDir dir;
-  for (const auto& [text, why] : cases) {
-    SCOPED_TRACE(text);
+  for (const auto& [name, text, why] : test::hostileRigTexts()) {
+    SCOPED_TRACE(name);
     for (const bool from_file : {false, true}) {
       try {
         if (from_file) {
