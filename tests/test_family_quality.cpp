@@ -124,8 +124,9 @@ TEST(FamilyQuality, RegionsAStripePeriodOffAreLeftOutCamerasOnly) {
 // stripe period in the left image) continues the near surface's plane fits that plane along its
 // whole length; the part beyond the edge fits its own plane better and must be decided on its
 // own (StereoMoireParams::segment_margin_fraction). Family seed 105 (10.6 px stripes, a surface
-// at ~970 mm read at ~800 mm): measured 2859 of 15896 points wrong without the test, 1032 of
-// 14069 with it.
+// at ~970 mm read at ~800 mm): measured 1751 of 44 401 points wrong without the test, 631 of
+// 43 293 with it (2859 of 15 896 and 1032 of 14 069 when it landed, before the region vote and
+// the virtual edges past the left border).
 TEST(FamilyQuality, PartsOfACurveThatPreferAnotherPlaneAreDecidedOnTheirOwn) {
   StereoReconstructor::Params off;
   off.stereo_moire.segment_margin_fraction = 0;

@@ -363,11 +363,7 @@ void StereoMoireReconstructor::candidatesOfRow(int v, Workspace& ws) const {
     const StripeEdge* first = std::lower_bound(le, le + nl, xmin, [](const StripeEdge& a, double x) { return a.x < x; });
     for (int i = static_cast<int>(first - le); i < nl && le[i].x <= xmax; ++i) {
       const StripeEdge& el = le[i];
-      if (el.type != er.type) continue;
-      // The paper's intensity check: a Lambertian point looks alike from both cameras.
-      if (el.contrast > ratio * er.contrast || er.contrast > ratio * el.contrast || el.bright > ratio * er.bright ||
-          er.bright > ratio * el.bright)
-        continue;
+      if (el.type != er.type || !levelsAlike(el, er, ratio)) continue;
       const double sl = gainL / el.slope;
       evidence(el.x, sl * sl, i);
     }

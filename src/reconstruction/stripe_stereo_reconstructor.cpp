@@ -208,11 +208,7 @@ int neighbourhoodScore(const StripeEdge* from, int nf, int j, const StripeEdge* 
 }  // namespace
 
 bool StripeStereoReconstructor::isAlike(const StripeEdge& from, const StripeEdge& to) const {
-  if (to.type != from.type) return false;
-  // The paper's intensity check: a Lambertian point looks alike from both cameras.
-  const float ratio = static_cast<float>(params_.max_level_ratio);
-  return !(to.contrast > ratio * from.contrast || from.contrast > ratio * to.contrast || to.bright > ratio * from.bright ||
-           from.bright > ratio * to.bright);
+  return to.type == from.type && levelsAlike(to, from, static_cast<float>(params_.max_level_ratio));
 }
 
 void StripeStereoReconstructor::candidatesOfRow(int v, Side& sd) const {

@@ -19,6 +19,14 @@ struct StripeEdge {
   EdgeType type = EdgeType::Rising;  ///< Rising: dark to bright with increasing x
 };
 
+/// The paper's intensity check: a Lambertian point looks alike from both cameras, so the two
+/// images of one stripe edge differ in contrast and in bright level by at most `max_ratio`
+/// either way. (Both matchers use it: stereo-moire and cameras-only stripe stereo.)
+inline bool levelsAlike(const StripeEdge& a, const StripeEdge& b, float max_ratio) {
+  return !(a.contrast > max_ratio * b.contrast || b.contrast > max_ratio * a.contrast ||
+           a.bright > max_ratio * b.bright || b.bright > max_ratio * a.bright);
+}
+
 /// All edges of one image, row by row, in increasing x. Storage is allocated once for a given
 /// image size and reused frame after frame.
 class StripeEdges {
