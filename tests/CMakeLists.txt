@@ -155,26 +155,19 @@ endforeach()
 # Rig numbers beyond physical bounds: runaway light-plane construction (bad_alloc after 60 s) or
 # nonsense accepted.
 foreach(case_message
-    "period_1e-9|'pattern_period': must be at least 1 projector pixel"
-    "period_1e-3|'pattern_period': must be at least 1 projector pixel"
-    "too_many_fringes|'pattern_period': projector_width / pattern_period = 52428.8 fringes"
-    "projector_width_huge|'projector_width': must be at most 65536, got 2147483647"
-    "image_pixels_huge|'image_width': image_width x image_height = 4294967296 pixels"
-    "steps_huge|'pattern_steps': phase shifting needs 3 to 64 steps"
-    "reference_plane_far|'reference_plane': lies 1e\\+30 mm from the camera"
-    "matrix_claims_gigabytes|'M2': rows x cols = 3 x 1000000000 does not match"
-    "reference_plane_behind|'reference_plane': lies behind the cameras")
-  string(REPLACE "|" ";" cm "${case_message}")
-  list(GET cm 0 case)
-  list(GET cm 1 message)
-  moire_cli_rejects(cli.moire_measure.rig.${case} moire_measure "rig: ${message}" EXIT 1
-    ${_hostile}/box.pcd --rig ${_hostile}/${case}.yml --out ${_cli_out}/rig_${case}.txt
-    LEAVES_NO ${_cli_out}/rig_${case}.txt FIXTURE hostile_inputs)
-endforeach()
-# Rig texts that would hang OpenCV's YAML parser (hostile_inputs.h, hostileRigTexts).
-foreach(case_message
-    "yaml_hang_found|line 2: .---. must stand alone"
-    "yaml_hang_after_end|line 5: nothing may follow the document's end marker")
+    "period_1e-9|rig: 'pattern_period': must be at least 1 projector pixel"
+    "period_1e-3|rig: 'pattern_period': must be at least 1 projector pixel"
+    "too_many_fringes|rig: 'pattern_period': projector_width / pattern_period = 52428.8 fringes"
+    "projector_width_huge|rig: 'projector_width': must be at most 65536, got 2147483647"
+    "image_pixels_huge|rig: 'image_width': image_width x image_height = 4294967296 pixels"
+    "steps_huge|rig: 'pattern_steps': phase shifting needs 3 to 64 steps"
+    "reference_plane_far|rig: 'reference_plane': lies 1e\\+30 mm from the camera"
+    "matrix_claims_gigabytes|rig: 'M2': rows x cols = 3 x 1000000000 does not match"
+    "reference_plane_behind|rig: 'reference_plane': lies behind the cameras"
+    # Rig texts that would hang OpenCV's YAML parser (hostile_inputs.h, hostileRigTexts).
+    "yaml_hang_found|cannot parse rig file .*: line 2: .---. must stand alone"
+    "yaml_hang_after_end|cannot parse rig file .*: line 5: nothing may follow the document's end marker"
+    "gzip_compressed|cannot parse rig file .*: it is gzip-compressed; decompress it first")
   string(REPLACE "|" ";" cm "${case_message}")
   list(GET cm 0 case)
   list(GET cm 1 message)

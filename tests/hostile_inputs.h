@@ -252,7 +252,7 @@ inline std::vector<HostileRig> hostileRigs() {
 /// parser loops forever on the first three (fuzz/fuzz_rig_file found the first; checked with a
 /// bare cv::FileStorage): after the first top-level collection it skips three characters and
 /// never moves past a '-' that does not begin "---". The last two it refuses itself ("Key may not
-/// start with '-'"); the same rule refuses them here, naming the line.
+/// start with '-'"); the same rule refuses them here, naming the line. Then a compressed file.
 struct HostileRigText {
   std::string name;  ///< file stem
   std::string text;
@@ -266,6 +266,8 @@ inline std::vector<HostileRigText> hostileRigTexts() {
       {"yaml_hang_after_end", "%YAML:1.0\n---\na: 1\n...\n-x\n", "line 5: nothing may follow"},
       {"yaml_dash_in_column_0", "%YAML:1.0\n---\na: 1\n-x\n", "line 4: a line in column 0 must start with a key, not '-'"},
       {"yaml_second_document", "%YAML:1.0\n---\na: 1\n---\nb: 2\n", "line 4: a second document"},
+      // OpenCV's file mode would decompress it, past the structure check: refused, saying why.
+      {"gzip_compressed", std::string("\x1f\x8b\x08\x00\x00\x00\x00\x00\x00\x03", 10), "gzip-compressed"},
   };
 }
 

@@ -581,20 +581,29 @@ StereoMoireRig parseRig(const std::string& what, Open open) {
 
 }  // namespace
 
-StereoMoireRig StereoMoireRig::load(const std::string& path) {
-  const std::string what = "rig file '" + path + "'";
-  checkYamlRigStructure(readRigText(path, what), what);
-  return parseRig(what, [&](cv::FileStorage& fs) { return fs.open(path, cv::FileStorage::READ); });
-}
+namespace {
 
-StereoMoireRig StereoMoireRig::loadFromString(const std::string& text) {
-  // Said plainly, rather than what FileStorage makes of an empty string.
-  if (text.empty()) throw IoError("cannot parse rig text: it is empty");
-  checkYamlRigStructure(text, "rig text");
-  return parseRig("rig text", [&](cv::FileStorage& fs) {
+// A rig file's content, `what` naming it: read from memory, so that the file is read once, after
+// its structure was checked.
+StereoMoireRig parseRigText(const std::string& text, const std::string& what) {
+  // Said plainly, rather than what FileStorage makes of them.
+  if (text.empty()) throw IoError("cannot parse " + what + ": it is empty");
+  if (text.size() >= 2 && text[0] == '\x1f' && text[1] == '\x8b')
+    throw IoError("cannot parse " + what + ": it is gzip-compressed; decompress it first (gunzip)");
+  checkYamlRigStructure(text, what);
+  return parseRig(what, [&](cv::FileStorage& fs) {
     return fs.open(text, cv::FileStorage::READ | cv::FileStorage::MEMORY);
   });
 }
+
+}  // namespace
+
+StereoMoireRig StereoMoireRig::load(const std::string& path) {
+  const std::string what = "rig file '" + path + "'";
+  return parseRigText(readRigText(path, what), what);
+}
+
+StereoMoireRig StereoMoireRig::loadFromString(const std::string& text) { return parseRigText(text, "rig text"); }
 
 void StereoMoireRig::save(const std::string& path) const {
   // Composed in memory, then written in one go: no partial rig file on any failure.
