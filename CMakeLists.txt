@@ -114,7 +114,8 @@ moire_pcl_add_module(geometry DEPENDS common SOURCES
   src/geometry/projector_model.cpp
   src/geometry/stereo_moire_rig.cpp
   src/geometry/rectification.cpp
-  src/geometry/projector_column_triangulator.cpp)
+  src/geometry/projector_column_triangulator.cpp
+  src/geometry/code_rectification.cpp)
 moire_pcl_add_module(io DEPENDS fringe geometry SOURCES
   src/io/image_io.cpp
   src/io/cloud_io.cpp

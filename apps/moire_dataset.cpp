@@ -34,6 +34,7 @@ struct Options {
   std::string layout, root, shot, out, preview, depth_png, residual_png;
   bool list = false, graycode = false, compare = false, normalize = false, centroid = false;
   double min_depth = 150, max_depth = 3000;
+  double min_disparity = 0, max_disparity = 0;  // px; when given, the working range instead
 };
 
 // A RANSAC plane through a cloud (metres), reported in mm, with the normal's angle to another.
@@ -67,6 +68,22 @@ int run(const Options& o) {
   }
   if (o.root.empty()) throw ParameterError("--root DIR (the dataset folder) is required");
   if (o.shot.empty() == !o.graycode) throw ParameterError("give one of --shot NAME or --graycode");
+  // A working range in disparity (an uncalibrated pair's nominal depths mean little), turned into
+  // depth through the rig's f * baseline.
+  double min_depth = o.min_depth, max_depth = o.max_depth;
+  if (o.min_disparity > 0 || o.max_disparity > 0) {
+    if (!(o.min_disparity > 0 && o.max_disparity > o.min_disparity))
+      throw ParameterError("--min-disparity and --max-disparity: both, 0 < min < max (px)");
+    const double fb = layout.rig().left().K()(0, 0) * layout.rig().baseline();
+    min_depth = fb / o.max_disparity;
+    max_depth = fb / o.min_disparity;
+  }
+  if (layout.rectifiesFromCodes()) {
+    const UncalibratedRectification& r = layout.rectification(o.root);
+    std::printf("rectified from the Gray codes: %zu code matches, %zu fit one epipolar geometry, rows %.3f px RMS "
+                "apart, disparity %.1f .. %.1f px (1st .. 99th percentile)\n",
+                r.matches(), r.inliers(), r.verticalRmsPx(), r.minDisparityPx(), r.maxDisparityPx());
+  }
 
   OutputFiles outputs;  // all or none: a failed write removes the files written before it
   auto cloudFile = [&](const std::string& path, const pcl::PointCloud<pcl::PointXYZ>& c) {
@@ -94,8 +111,8 @@ int run(const Options& o) {
       throw ParameterError("--residual-png needs a Gray-code reference (a plane is fitted to it); layout '" +
                            layout.name() + "' has none");
     TemporalCorrelationStereo::Params tp;
-    tp.min_depth_mm = o.min_depth;
-    tp.max_depth_mm = o.max_depth;
+    tp.min_depth_mm = min_depth;
+    tp.max_depth_mm = max_depth;
     reference = TemporalCorrelationStereo(layout.rig(), tp).disparity(layout.sequence(o.root, true), layout.sequence(o.root, false));
     ref_name = "space-time stereo";
     std::printf("space-time stereo: %d pixels with a disparity\n", cv::countNonZero(reference == reference));
@@ -122,8 +139,8 @@ int run(const Options& o) {
   }
 
   StripeStereoReconstructor::Params p;
-  p.min_depth_mm = o.min_depth;
-  p.max_depth_mm = o.max_depth;
+  p.min_depth_mm = min_depth;
+  p.max_depth_mm = max_depth;
   const StripeStereoReconstructor rec(layout.rig(), p);
   const StereoFrame frame = layout.shot(o.root, o.shot, o.normalize);
   StripeStereoReconstructor::Workspace ws;
@@ -139,6 +156,10 @@ int run(const Options& o) {
     std::printf("vs %s: %zu compared, %.2f %% within 1 px, median |diff| %.3f px, mean %+.3f px, %zu whole-stripe "
                 "errors (> 5 px)\n",
                 ref_name, a.compared, 100 * a.withinRatio(), a.median_abs_px, a.mean_px, a.order_errors);
+    const VisibleEdgeCoverage c = visibleEdgeCoverage(ws.leftEdges(), ws.rightEdges(), ws.matches(), reference);
+    std::printf("edges the %s shows both cameras see: %zu, matched %zu (%.1f %%); whole-stripe errors %.2f %% of "
+                "the compared points\n",
+                ref_name, c.visible, c.found, 100 * c.ratio(), a.compared ? 100.0 * a.order_errors / a.compared : 0.0);
   }
   if (o.compare && ref_cloud) {  // the Gray-code datasets here are walls: planes compared
     PlaneResult plane, ref_plane;
@@ -191,6 +212,8 @@ int main(int argc, char** argv) {
        "layout's frame sequence)")
       ("min-depth", po::value(&o.min_depth)->default_value(o.min_depth), "working range, mm")
       ("max-depth", po::value(&o.max_depth)->default_value(o.max_depth), "working range, mm")
+      ("min-disparity", po::value(&o.min_disparity), "working range as disparities x_L - x_R, px (instead of depths)")
+      ("max-disparity", po::value(&o.max_disparity), "working range as disparities, px")
       ("out,o", po::value(&o.out), "output cloud: .pcd (PCD) or .ply (PLY)")
       ("preview", po::value(&o.preview), "panel left | right | depth (PNG)")
       ("depth-png", po::value(&o.depth_png), "colour-mapped depth of the result (PNG)")

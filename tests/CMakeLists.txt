@@ -204,6 +204,19 @@ moire_cli_rejects(cli.moire_scan.out_extension_none moire_scan "unknown extensio
   --simulate paper-plane --out ${_cli_out}/scan LEAVES_NO ${_cli_out}/scan)
 moire_cli_rejects(cli.moire_dataset.out_extension_txt moire_dataset "unknown extension '.txt'" EXIT 2
   --layout ${_cli_out}/none.yml --root ${_cli_out} --shot 1 --out ${_cli_out}/shot.txt LEAVES_NO ${_cli_out}/shot.txt)
+# A disparity working range needs both ends, 0 < min < max; checked before any image is read.
+moire_cli_rejects(cli.moire_dataset.disparity_range_reversed moire_dataset
+  "--min-disparity and --max-disparity: both, 0 < min < max" EXIT 2
+  --layout ${CMAKE_SOURCE_DIR}/data/layouts/feiran-bag-graycode-crop.yml --root ${_cli_out} --shot bit6
+  --min-disparity 40 --max-disparity 8 --out ${_cli_out}/disp.pcd LEAVES_NO ${_cli_out}/disp.pcd)
+moire_cli_rejects(cli.moire_dataset.disparity_range_one_end moire_dataset
+  "--min-disparity and --max-disparity: both, 0 < min < max" EXIT 2
+  --layout ${CMAKE_SOURCE_DIR}/data/layouts/feiran-bag-graycode-crop.yml --root ${_cli_out} --shot bit6
+  --max-disparity 8 --out ${_cli_out}/disp.pcd LEAVES_NO ${_cli_out}/disp.pcd)
+# A layout that rectifies from its codes, on a folder without the images: the missing file is named.
+moire_cli_rejects(cli.moire_dataset.rectify_without_images moire_dataset "cannot open image .*/left/44.png" EXIT 1
+  --layout ${CMAKE_SOURCE_DIR}/data/layouts/feiran-bag-graycode-crop.yml --root ${_cli_out} --shot bit6
+  --out ${_cli_out}/rect.pcd LEAVES_NO ${_cli_out}/rect.pcd)
 
 # What scripts/sanitize.sh checks under ASan+UBSan (CI runs it): these unit tests, longest first
 # (it runs two at a time), and the apps the CLI battery runs, as one target so that make builds

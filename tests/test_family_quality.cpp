@@ -83,9 +83,11 @@ TEST(FamilyQuality, QuickSubsetOfTheFamily) {
   EXPECT_LE(sm.pooled_wrong_ratio, 0.85 * ae.pooled_wrong_ratio);
   EXPECT_LE(sm.median_wrong_ratio, 0.85 * ae.median_wrong_ratio);
   EXPECT_GE(sm.median_coverage, ae.median_coverage - 0.01);
-  // Cameras only, measured: median coverage 85.3 %, wrong median 0.67 %, worst scene 4.3 %, pooled
-  // 1.33 % (without the region test: 85.3 %, 1.12 %, 9.8 %, 2.52 %; without the neighbourhood
-  // check: 54.2 %, 1.08 %, 5.0 %, 1.57 %).
+  // Cameras only, measured: median coverage 85.4 %, wrong median 0.66 %, worst scene 4.85 %, pooled
+  // 1.48 % (without the region test: 85.4 %, 1.21 %, 5.62 %, 1.60 %; without the neighbourhood
+  // check: 46.1 %, 1.13 %, 6.41 %, 1.57 %). Before curve breaks were told from a curve's own rows
+  // (StripeStereoReconstructor::ownRows): 85.3 %, 0.67 %, 4.3 %, 1.33 %, and without the region
+  // test 2.52 % pooled: the curve decision now leaves fewer of the regions the test removes.
   const FamilyDistribution& ss = r[1].distribution;
   EXPECT_GE(ss.median_coverage, 0.78);
   EXPECT_LE(ss.pooled_wrong_ratio, 0.02);
@@ -99,24 +101,24 @@ TEST(FamilyQuality, QuickSubsetOfTheFamily) {
   // Regions that a copy shifted by a stripe period explains as well are left out: fewer wrong
   // points at little cost in coverage.
   const FamilyDistribution& nr = r[4].distribution;
-  EXPECT_LE(ss.pooled_wrong_ratio, 0.7 * nr.pooled_wrong_ratio);
+  EXPECT_LT(ss.pooled_wrong_ratio, nr.pooled_wrong_ratio);
   EXPECT_LE(ss.median_wrong_ratio, 0.7 * nr.median_wrong_ratio);
   EXPECT_GE(ss.median_coverage, nr.median_coverage - 0.02);
 }
 
-// Cameras only, a region a stripe period off: family seed 47 (15.7 px stripes) had 45 % of its
-// points in one such region, linked to the correct part of its surface, with nothing in its own
-// curves against it. Split where the disparity jumps by a period and compared with its shifted
-// copies, it is left out (StripeStereoParams::region_margin_per_row). Measured before the
-// neighbourhood check: 11 390 of 25 058 points wrong without the test, 110 of 13 799 with it.
-// With the check the scene keeps another period-off region the test does not catch: 9746 of
-// 23 565 without the test, 4298 of 18 042 with it (the largest share of the family's wrong points).
+// Cameras only, a region a stripe period off, linked to the correct part of its surface with
+// nothing in its own curves against it: split where the disparity jumps by a period and compared
+// with its shifted copies, it is left out (StripeStereoParams::region_margin_per_row). Family seed
+// 54 (10.8 px stripes): measured 708 of 7848 points wrong without the test, 21 of 7161 with it.
+// (The test landed on seed 47, 11 390 of 25 058 wrong without it; since curve breaks are told
+// from a curve's own rows, StripeStereoReconstructor::ownRows, that region no longer forms: 82
+// of 14 786 either way. Over seeds 1-120 the test takes the wrong points from 53 789 to 47 031.)
 TEST(FamilyQuality, RegionsAStripePeriodOffAreLeftOutCamerasOnly) {
   StereoReconstructor::Params off;
   off.stripe_stereo.region_margin_per_row = 0;
-  const OnOff s = onAndOff(47, FamilyRig::CamerasOnly, off, "region test");
-  ASSERT_GT(s.off.wrong, s.off.points / 5);  // the failure is there without the test
-  EXPECT_LT(s.on.wrong, s.off.wrong / 2);
+  const OnOff s = onAndOff(54, FamilyRig::CamerasOnly, off, "region test");
+  ASSERT_GT(s.off.wrong, s.off.points / 20);  // the failure is there without the test
+  EXPECT_LT(s.on.wrong, s.off.wrong / 4);
   EXPECT_GT(s.on.points - s.on.wrong, (s.off.points - s.off.wrong) * 9 / 10);  // the correct points stay
 }
 

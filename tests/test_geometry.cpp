@@ -4,7 +4,11 @@
 #include "moire_pcl/geometry/stereo_moire_rig.h"
 #include "moire_pcl/simulation/paper_scenes.h"
 
+#include "moire_pcl/geometry/code_rectification.h"
+
 #include <gtest/gtest.h>
+
+#include <opencv2/calib3d.hpp>
 
 #include <cmath>
 
@@ -181,4 +185,107 @@ TEST(StereoRectification, RightCameraOnTheLeftIsAnError) {
   StereoMoireRig rig = makeSeedRig();
   rig.setCameras(rig.left(), rig.right(), Eigen::Matrix3d::Identity(), Eigen::Vector3d(13, 0, 0));
   EXPECT_THROW(StereoRectification{rig}, RigError);
+}
+
+// Uncalibrated rectification from point matches: a pair with a rotated, shifted right camera (no
+// common image rows), points of a tilted plane and a box; after it, matches share a row, the
+// images keep their orientation, and disparities start where the params say.
+TEST(UncalibratedRectification, AlignsTheRowsOfAnUnrectifiedPair) {
+  const double f = 800, cx = 320, cy = 240;
+  const cv::Matx33d K(f, 0, cx, 0, f, cy, 0, 0, 1);
+  cv::Matx33d R;
+  cv::Rodrigues(cv::Vec3d(0.02, -0.05, 0.03), R);  // right camera: yawed, pitched and rolled
+  const cv::Vec3d t(-60, 3, 2);                   // mm, mostly along x
+  cv::RNG rng(7);
+  CodeCorrespondences m;
+  for (int i = 0; i < 4000; ++i) {
+    const double u = rng.uniform(20.0, 620.0), v = rng.uniform(20.0, 460.0);
+    const double z = 700 + 0.3 * (u - cx) + (u > 300 && v > 200 ? -120 : 0);  // a plane and a box before it
+    const cv::Vec3d X((u - cx) / f * z, (v - cy) / f * z, z);
+    const cv::Vec3d xr = K * (R * X + t);
+    const cv::Point2f pr(float(xr[0] / xr[2]), float(xr[1] / xr[2]));
+    if (pr.x < 0 || pr.x > 639 || pr.y < 0 || pr.y > 479) continue;
+    m.left.emplace_back(float(u + rng.gaussian(0.05)), float(v + rng.gaussian(0.05)));
+    m.right.push_back(pr + cv::Point2f(float(rng.gaussian(0.05)), float(rng.gaussian(0.05))));
+  }
+  for (int i = 0; i < 200; ++i) {  // 5 % wrong matches
+    m.left.emplace_back(float(rng.uniform(0.0, 640.0)), float(rng.uniform(0.0, 480.0)));
+    m.right.emplace_back(float(rng.uniform(0.0, 640.0)), float(rng.uniform(0.0, 480.0)));
+  }
+  ASSERT_GT(m.size(), 3000u);
+  UncalibratedRectification::Params p;
+  p.min_disparity_px = 20;
+  const UncalibratedRectification r = UncalibratedRectification::compute(m, {640, 480}, p);
+  EXPECT_GT(r.inliers(), (m.size() - 200) * 9 / 10);
+  EXPECT_LT(r.verticalRmsPx(), 0.2);
+  EXPECT_NEAR(r.minDisparityPx(), 20.0, 1e-9);
+  double worst = 0;
+  for (size_t i = 0; i + 200 < m.size(); ++i) {
+    const cv::Point2d a = r.rectifyLeft(m.left[i]), b = r.rectifyRight(m.right[i]);
+    worst = std::max(worst, std::abs(a.y - b.y));
+  }
+  EXPECT_LT(worst, 1.0);
+  // Orientation: left to right and top to bottom stay so.
+  const cv::Point2d o = r.rectifyLeft({320, 240}), px = r.rectifyLeft({330, 240}), py = r.rectifyLeft({320, 250});
+  EXPECT_GT(px.x - o.x, 5.0);
+  EXPECT_GT(py.y - o.y, 5.0);
+  // The box is nearer: larger disparity than the plane beside it.
+  double box = 0, plane = 0;
+  int nb = 0, np = 0;
+  for (size_t i = 0; i + 200 < m.size(); ++i) {
+    const double d = r.rectifyLeft(m.left[i]).x - r.rectifyRight(m.right[i]).x;
+    if (m.left[i].x > 310 && m.left[i].x < 330 && m.left[i].y > 250) box += d, ++nb;
+    if (m.left[i].x > 270 && m.left[i].x < 290 && m.left[i].y > 250) plane += d, ++np;
+  }
+  ASSERT_GT(nb, 5);
+  ASSERT_GT(np, 5);
+  EXPECT_GT(box / nb, plane / np + 3.0);
+  // Warping keeps the size and type.
+  const cv::Mat w = r.warpLeft(cv::Mat(480, 640, CV_16UC1, cv::Scalar(1000)));
+  EXPECT_EQ(w.type(), CV_16UC1);
+  EXPECT_EQ(w.size(), cv::Size(640, 480));
+  EXPECT_THROW(r.warpRight(cv::Mat(10, 10, CV_8UC1)), ImageError);
+}
+
+TEST(UncalibratedRectification, RefusesTooFewOrInconsistentMatches) {
+  CodeCorrespondences few;
+  for (int i = 0; i < 20; ++i) {
+    few.left.emplace_back(float(i * 10), float(i * 7 % 50));
+    few.right.emplace_back(float(i * 10 - 5), float(i * 7 % 50));
+  }
+  EXPECT_THROW(UncalibratedRectification::compute(few, {640, 480}), CalibrationError);
+  cv::RNG rng(3);
+  CodeCorrespondences noise;
+  for (int i = 0; i < 2000; ++i) {
+    noise.left.emplace_back(float(rng.uniform(0.0, 640.0)), float(rng.uniform(0.0, 480.0)));
+    noise.right.emplace_back(float(rng.uniform(0.0, 640.0)), float(rng.uniform(0.0, 480.0)));
+  }
+  EXPECT_THROW(UncalibratedRectification::compute(noise, {640, 480}), CalibrationError);
+  UncalibratedRectification::Params bad;
+  bad.ransac_threshold_px = 0;
+  EXPECT_THROW(UncalibratedRectification::compute(noise, {640, 480}, bad), ParameterError);
+  EXPECT_THROW(UncalibratedRectification().warpLeft(cv::Mat(4, 4, CV_8UC1)), ParameterError);
+}
+
+// One match per (column, row) code both views see, at each view's centroid of that code.
+TEST(UncalibratedRectification, CodeCentroidsMatchEqualCodes) {
+  cv::Mat lc(4, 6, CV_32S, cv::Scalar(-1)), lr = lc.clone(), rc = lc.clone(), rr = lc.clone();
+  // Code (2, 1) on two left pixels (x 1 and 2 of row 0) and one right pixel (x 4, row 3).
+  lc.at<int>(0, 1) = lc.at<int>(0, 2) = 2;
+  lr.at<int>(0, 1) = lr.at<int>(0, 2) = 1;
+  rc.at<int>(3, 4) = 2;
+  rr.at<int>(3, 4) = 1;
+  // Code (5, 0) only on the left; (2, 2) only on the right: no match.
+  lc.at<int>(2, 2) = 5;
+  lr.at<int>(2, 2) = 0;
+  rc.at<int>(1, 1) = 2;
+  rr.at<int>(1, 1) = 2;
+  const CodeCorrespondences m = matchCodeCentroids(lc, lr, rc, rr);
+  ASSERT_EQ(m.size(), 1u);
+  EXPECT_FLOAT_EQ(m.left[0].x, 1.5f);
+  EXPECT_FLOAT_EQ(m.left[0].y, 0.0f);
+  EXPECT_FLOAT_EQ(m.right[0].x, 4.0f);
+  EXPECT_FLOAT_EQ(m.right[0].y, 3.0f);
+  EXPECT_EQ(matchCodeCentroids(lc, lr, rc, rr, 2).size(), 0u);  // the right code has one pixel
+  EXPECT_THROW(matchCodeCentroids(lc, lr, rc, cv::Mat(4, 6, CV_32F)), ImageError);
 }

@@ -402,3 +402,35 @@ TEST(OutputFiles, RemovesWhatWasWrittenUnlessCommitted) {
   EXPECT_FALSE(fs::exists(d.file("c.txt")));
   EXPECT_EQ(slurp(d.file("other.txt")), "mine");
 }
+
+// 'rectify: gray_code' needs both codes and inline (nominal) cameras; anything else is refused at
+// load, naming what is missing.
+TEST(DatasetLayoutPattern, RectifyFromCodesIsCheckedAtLoad) {
+  TempDir d;
+  const std::string base = "%YAML:1.0\n---\nleft: \"l_%d.png\"\nright: \"r_%d.png\"\nimage_width: 64\n"
+                           "image_height: 48\nfx: 50\nfy: 50\ncx: 32\ncy: 24\nbaseline_mm: 10\n"
+                           "gray_normal: [ 0, 2 ]\ngray_inverse: [ 1, 3 ]\n";
+  const std::string rows = "gray_rows_normal: [ 4, 6 ]\ngray_rows_inverse: [ 5, 7 ]\n";
+  std::ofstream(d.file("ok.yml")) << base << rows << "rectify: gray_code\n";
+  const DatasetLayout ok = DatasetLayout::load(d.file("ok.yml"));
+  EXPECT_TRUE(ok.rectifiesFromCodes());
+  std::ofstream(d.file("plain.yml")) << base;
+  EXPECT_FALSE(DatasetLayout::load(d.file("plain.yml")).rectifiesFromCodes());
+  EXPECT_THROW(DatasetLayout::load(d.file("plain.yml")).rectification(d.path()), ParameterError);
+  const std::pair<std::string, std::string> bad[] = {
+      {base + "rectify: gray_code\n", "gray_rows_normal"},
+      {base + rows + "rectify: calibrated\n", "gray_code"},
+      {base + "gray_rows_normal: [ 4, 6 ]\ngray_rows_inverse: [ 5 ]\n", "same length"},
+  };
+  for (const auto& [text, says] : bad) {
+    std::ofstream(d.file("bad.yml")) << text;
+    try {
+      DatasetLayout::load(d.file("bad.yml"));
+      ADD_FAILURE() << "loaded: " << text;
+    } catch (const IoError& e) {
+      EXPECT_NE(std::string(e.what()).find(says), std::string::npos) << e.what();
+    }
+  }
+  // No images at the root: the rectification reports the missing file, not a crash.
+  EXPECT_THROW(ok.rectification(d.path()), ImageError);
+}

@@ -1,10 +1,14 @@
 // Real stripe images the virtual rig did not make: ../shared/data/real/zzk-graycode-plane, a
 // rectified 1280x720 pair of a projector throwing a 12-bit Gray code on a flat wall (~383 mm).
 // Read its PROVENANCE.md. And ../shared/data/real/vase-spacetime: 32 frames of random-width
-// stripes on a vase (a cropped rectified pair). Skipped when a folder is absent; nothing of either
-// is in the repository.
+// stripes on a vase (a cropped rectified pair); ../shared/data/real/feiran-bag-graycode-crop: an
+// uncalibrated, unrectified pair with a full Gray code of columns and rows. Skipped when a folder
+// is absent; nothing of any is in the repository.
 #include "moire_pcl/evaluation/disparity_comparison.h"
+#include "moire_pcl/geometry/code_rectification.h"
 #include "moire_pcl/io/dataset_layout.h"
+#include "moire_pcl/io/image_io.h"
+#include "moire_pcl/common/exceptions.h"
 #include "moire_pcl/measurement/plane_measurement.h"
 #include "moire_pcl/reconstruction/gray_code_stereo.h"
 #include "moire_pcl/reconstruction/stripe_stereo_reconstructor.h"
@@ -20,6 +24,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 
 using namespace moire_pcl;
 namespace fs = std::filesystem;
@@ -125,31 +130,6 @@ TEST(RealData, GrayCodeDecoderAgreesWithTheAuthorsReference) {
   EXPECT_NEAR(std::abs(f.gray_plane.coefficients[3]), 0.383, 0.01);
 }
 
-namespace {
-// Of the edges the Gray code shows in both views (a left edge whose Gray-code partner is a right
-// edge of its type within 1 px), the share a single shot matched.
-double visibleEdgeCoverage(const StereoReconstructor::Workspace& ws, const cv::Mat& gray) {
-  const StripeEdges& le = ws.leftEdges();
-  const StripeEdges& re = ws.rightEdges();
-  std::vector<std::vector<float>> matched(re.rows());
-  for (const EdgeMatch& m : ws.matches()) matched[m.row].push_back(m.x_right);
-  size_t visible = 0, found = 0;
-  for (int v = 0; v < le.rows(); ++v)
-    for (int i = 0; i < le.count(v); ++i) {
-      const StripeEdge& el = le.row(v)[i];
-      const int x = static_cast<int>(std::lround(el.x));
-      if (x < 0 || x >= gray.cols || !std::isfinite(gray.at<float>(v, x))) continue;
-      for (int j = 0; j < re.count(v); ++j) {
-        const StripeEdge& er = re.row(v)[j];
-        if (er.type != el.type || std::abs(el.x - gray.at<float>(v, x) - er.x) >= 1.0f) continue;
-        ++visible;
-        found += std::any_of(matched[v].begin(), matched[v].end(), [&](float q) { return std::abs(q - er.x) < 0.01f; });
-        break;
-      }
-    }
-  return visible ? double(found) / visible : 0.0;
-}
-}  // namespace
 
 // Issue 10's real-data target: Gray bits 5, 6 and 7 as single shots, cameras only, at a working
 // range a user would give (250-800 mm: a 40-128 px window, four periods of bit 5, two of bit 6),
@@ -172,7 +152,7 @@ TEST(RealData, SingleShotBits5To7CamerasOnly) {
     rec.reconstruct(f.layout.shot(kRoot, shot), *cloud, ws);
     const DisparityAgreement a = compareWithDisparity(ws.matches(), f.gray_disparity);
     const PlaneResult plane = Fixture::fitPlane(cloud);
-    const double coverage = visibleEdgeCoverage(ws, f.gray_disparity);
+    const double coverage = visibleEdgeCoverage(ws.leftEdges(), ws.rightEdges(), ws.matches(), f.gray_disparity).ratio();
     std::printf("%-13s %5zu points, %.1f %% of the visible edges, %.2f %% within 1 px of the Gray code, %zu stripe "
                 "errors, plane RMS %.3f mm, normal %.3f deg off\n",
                 shot, ws.stats().matched, 100 * coverage, 100 * a.withinRatio(), a.order_errors, 1e3 * plane.rms_m,
@@ -305,5 +285,106 @@ TEST(RealData, VaseSingleFrameAgainstSpaceTimeStereo) {
     EXPECT_GT(found, with_ref / 12);
     EXPECT_GE(a.withinRatio(), 0.92);
     EXPECT_LE(a.order_errors, a.compared / 20);
+  }
+}
+
+// feiran-bag-graycode-crop: no calibration at all. The layout rectifies the pair from its own
+// Gray-code matches (geometry/code_rectification.h); a single column bit is then matched
+// cameras-only against the Gray-code disparity decoded in the same rectified frame.
+namespace {
+const std::string kFeiran = std::string(MOIRE_SHARED_DATA_DIR) + "/feiran-bag-graycode-crop";
+const std::string kFeiranLayout = std::string(MOIRE_SOURCE_DIR) + "/data/layouts/feiran-bag-graycode-crop.yml";
+bool haveFeiran() { return fs::exists(kFeiran + "/left/45.png") && fs::exists(kFeiran + "/right/45.png"); }
+
+// Both views' column and row codes, decoded again on the rectified images.
+void rectifiedCodes(const DatasetLayout& layout, bool left, cv::Mat& columns, cv::Mat& rows) {
+  const UncalibratedRectification& r = layout.rectification(kFeiran);
+  auto load = [&](int k) {
+    const cv::Mat raw = readGrayImage(left ? layout.leftPath(kFeiran, k) : layout.rightPath(kFeiran, k));
+    return left ? r.warpLeft(raw) : r.warpRight(raw);
+  };
+  const GrayCodeSequence cols = layout.grayCode(kFeiran, left);  // already rectified
+  std::vector<cv::Mat> rn, ri;
+  for (int b = 0; b < 10; ++b) {
+    rn.push_back(load(22 + 2 * b));
+    ri.push_back(load(23 + 2 * b));
+  }
+  const GrayCodeDecoder dec;
+  columns = dec.decode(cols.normal, cols.inverse, cols.white, cols.black);
+  rows = dec.decode(rn, ri, cols.white, cols.black);
+}
+}  // namespace
+
+// The rectification, checked independently of its own figures: the codes decoded again on the
+// warped images match along rows. Measured: 39 978 matches, 37 754 inliers, rows 0.31 px RMS
+// apart; decoded again, 43 271 matches with median |y_L - y_R| 0.09 px (90th percentile 0.50).
+TEST(RealData, FeiranRectifiedFromItsOwnGrayCodeMatches) {
+  if (!haveFeiran()) GTEST_SKIP() << kFeiran << " is absent";
+  const DatasetLayout layout = DatasetLayout::load(kFeiranLayout);
+  ASSERT_TRUE(layout.rectifiesFromCodes());
+  const UncalibratedRectification& r = layout.rectification(kFeiran);
+  std::printf("%zu code matches, %zu inliers, rows %.3f px RMS apart, disparity %.1f .. %.1f px\n", r.matches(),
+              r.inliers(), r.verticalRmsPx(), r.minDisparityPx(), r.maxDisparityPx());
+  EXPECT_GT(r.matches(), 30000u);
+  EXPECT_GT(r.inliers(), r.matches() * 9 / 10);
+  EXPECT_LT(r.verticalRmsPx(), 0.6);
+  EXPECT_NEAR(r.minDisparityPx(), 16.0, 1e-6);
+  EXPECT_GT(r.maxDisparityPx(), r.minDisparityPx() + 4);  // a box and a bag: disparity varies
+  EXPECT_EQ(&layout.rectification(kFeiran), &r);          // computed once per root
+  cv::Mat cl, rl, cr, rr;
+  rectifiedCodes(layout, true, cl, rl);
+  rectifiedCodes(layout, false, cr, rr);
+  const CodeCorrespondences m = matchCodeCentroids(cl, rl, cr, rr);
+  ASSERT_GT(m.size(), 20000u);
+  std::vector<double> dy(m.size()), dx(m.size());
+  for (size_t i = 0; i < m.size(); ++i) {
+    dy[i] = std::abs(m.left[i].y - m.right[i].y);
+    dx[i] = m.left[i].x - m.right[i].x;
+  }
+  std::nth_element(dy.begin(), dy.begin() + dy.size() / 2, dy.end());
+  const double median_dy = dy[dy.size() / 2];
+  std::nth_element(dy.begin(), dy.begin() + dy.size() * 9 / 10, dy.end());
+  std::nth_element(dx.begin(), dx.begin() + dx.size() / 100, dx.end());
+  std::printf("re-decoded: %zu matches, median |dy| %.3f px, 90th percentile %.3f px, 1st percentile disparity %.2f px\n",
+              m.size(), median_dy, dy[dy.size() * 9 / 10], dx[dx.size() / 100]);
+  EXPECT_LT(median_dy, 0.2);
+  EXPECT_LT(dy[dy.size() * 9 / 10], 0.75);
+  EXPECT_GT(dx[dx.size() / 100], 12.0);  // positive disparities, as the layout asked (16 px)
+}
+
+// Issue 10 asks bits 6-9 for >= 85 % coverage with <= 0.5 % wrong. Window 8-40 px of disparity
+// (the matches span 16-24 px): half a period of bit 6, four of bit 9. Measured: bit 6 77.6 %,
+// bit 7 82.9 %, bit 8 76.1 %, bit 9 33.0 % of the visible edges; whole-stripe errors 0 / 0 / 0
+// and 0.17 % of bit 9's compared points. Before curve breaks were told from a curve's own rows
+// (decideRun): 64.9 / 73.1 / 69.3 / 28.8 %. The targets are not met (docs/real-data.md); this
+// holds what is measured, so that a regression shows.
+TEST(RealData, FeiranSingleShotBits6To9CamerasOnly) {
+  if (!haveFeiran()) GTEST_SKIP() << kFeiran << " is absent";
+  const DatasetLayout layout = DatasetLayout::load(kFeiranLayout);
+  const GrayCodeStereo gray(layout.rig());
+  const cv::Mat reference = gray.disparity(layout.grayCode(kFeiran, true), layout.grayCode(kFeiran, false));
+  ASSERT_GT(cv::countNonZero(reference == reference), 150000);  // measured 178 792 pixels
+  const double fb = layout.rig().left().K()(0, 0) * layout.rig().baseline();
+  StripeStereoReconstructor::Params p;
+  p.min_depth_mm = fb / 40.0;
+  p.max_depth_mm = fb / 8.0;
+  const StripeStereoReconstructor rec(layout.rig(), p);
+  const struct {
+    const char* shot;
+    double min_coverage;
+  } bits[] = {{"bit6", 0.74}, {"bit7", 0.80}, {"bit8", 0.73}, {"bit9", 0.30}};
+  for (const auto& b : bits) {
+    SCOPED_TRACE(b.shot);
+    StripeStereoReconstructor::Workspace ws;
+    const StereoFrame shot = layout.shot(kFeiran, b.shot);
+    rec.match(shot.left[0], shot.right[0], ws);
+    const DisparityAgreement a = compareWithDisparity(ws.matches(), reference);
+    const VisibleEdgeCoverage c = visibleEdgeCoverage(ws.leftEdges(), ws.rightEdges(), ws.matches(), reference);
+    std::printf("%s: %zu points, %.1f %% of %zu visible edges, %.2f %% within 1 px, %zu whole-stripe errors of %zu\n",
+                b.shot, ws.stats().matched, 100 * c.ratio(), c.visible, 100 * a.withinRatio(), a.order_errors, a.compared);
+    EXPECT_GT(c.visible, 4000u);
+    EXPECT_GE(c.ratio(), b.min_coverage);
+    EXPECT_GE(a.withinRatio(), 0.95);
+    EXPECT_LE(a.order_errors, a.compared / 200);  // <= 0.5 % whole stripes off
   }
 }

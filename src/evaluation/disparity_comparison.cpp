@@ -1,5 +1,7 @@
 #include "moire_pcl/evaluation/disparity_comparison.h"
 
+#include "moire_pcl/common/exceptions.h"
+
 #include <algorithm>
 #include <cmath>
 
@@ -38,6 +40,32 @@ DisparityAgreement compareWithDisparity(const std::vector<EdgeMatch>& matches, c
     a.mean_px = sum / err.size();
   }
   return a;
+}
+
+VisibleEdgeCoverage visibleEdgeCoverage(const StripeEdges& left, const StripeEdges& right,
+                                        const std::vector<EdgeMatch>& matches, const cv::Mat& disparity) {
+  if (disparity.type() != CV_32FC1 || disparity.rows < left.rows() || right.rows() != left.rows())
+    throw ImageError("visible edge coverage: a CV_32FC1 reference disparity covering both views' rows is needed");
+  std::vector<std::vector<float>> matched(static_cast<size_t>(right.rows()));
+  for (const EdgeMatch& m : matches)
+    if (m.row >= 0 && m.row < right.rows()) matched[static_cast<size_t>(m.row)].push_back(m.x_right);
+  VisibleEdgeCoverage c;
+  for (int v = 0; v < left.rows(); ++v)
+    for (int i = 0; i < left.count(v); ++i) {
+      const StripeEdge& el = left.row(v)[i];
+      const int x = static_cast<int>(std::lround(el.x));
+      if (x < 0 || x >= disparity.cols || !std::isfinite(disparity.at<float>(v, x))) continue;
+      const float partner = el.x - disparity.at<float>(v, x);
+      for (int j = 0; j < right.count(v); ++j) {
+        const StripeEdge& er = right.row(v)[j];
+        if (er.type != el.type || std::abs(partner - er.x) >= 1.0f) continue;
+        ++c.visible;
+        const auto& mv = matched[static_cast<size_t>(v)];
+        c.found += std::any_of(mv.begin(), mv.end(), [&](float q) { return std::abs(q - er.x) < 0.01f; });
+        break;
+      }
+    }
+  return c;
 }
 
 }  // namespace moire_pcl

@@ -145,6 +145,23 @@ DatasetLayout DatasetLayout::load(const std::string& path) {
       throw RigError(key, "must be a whole number of pixels in 1.." + std::to_string(W) + " (layout file)");
     *width = static_cast<int>(x);
   }
+  if (!f["gray_rows_normal"].empty()) f["gray_rows_normal"] >> l.gray_rows_normal_;
+  if (!f["gray_rows_inverse"].empty()) f["gray_rows_inverse"] >> l.gray_rows_inverse_;
+  if (l.gray_rows_normal_.size() != l.gray_rows_inverse_.size())
+    throw IoError("layout '" + path + "': gray_rows_normal and gray_rows_inverse need the same length");
+  if (!f["rectify"].empty()) {
+    const std::string how = f["rectify"].isString() ? static_cast<std::string>(f["rectify"]) : std::string("?");
+    if (how != "gray_code") throw IoError("layout '" + path + "': 'rectify' can only be gray_code");
+    if (l.gray_normal_.empty() || l.gray_rows_normal_.empty())
+      throw IoError("layout '" + path + "': 'rectify: gray_code' needs gray_normal/gray_inverse (columns) and "
+                    "gray_rows_normal/gray_rows_inverse (rows)");
+    if (!f["rig"].empty())
+      throw IoError("layout '" + path + "': 'rectify: gray_code' is for uncalibrated pairs; a rig file already "
+                    "rectifies (give the rectified pair's nominal cameras inline)");
+    l.rectify_ = true;
+    if (!f["rectify_min_disparity_px"].empty())
+      l.rectify_min_disparity_px_ = number(f["rectify_min_disparity_px"], "rectify_min_disparity_px");
+  }
   if (!f["sequence"].empty()) f["sequence"] >> l.sequence_;
   if (!f["sequence"].empty() && l.sequence_.size() < 3)
     throw IoError("layout '" + path + "': 'sequence' needs at least 3 frames");
@@ -173,6 +190,45 @@ int DatasetLayout::frameOf(const std::string& name) const {
 }
 
 cv::Mat DatasetLayout::image(const std::string& root, int frame, bool left) const {
+  cv::Mat m = rawImage(root, frame, left);
+  if (!rectify_) return m;
+  const UncalibratedRectification& r = rectification(root);
+  return left ? r.warpLeft(m) : r.warpRight(m);
+}
+
+const UncalibratedRectification& DatasetLayout::rectification(const std::string& root) const {
+  if (!rectify_) throw ParameterError("layout '" + name_ + "' does not rectify (no 'rectify: gray_code')");
+  std::lock_guard<std::mutex> lock(cache_->mutex);
+  auto& cached = cache_->by_root[root];
+  if (cached) return *cached;
+  // Both codes of both views, on the raw images; equal (column, row) codes are the matches.
+  const GrayCodeDecoder decoder;
+  cv::Mat codes[2][2];  // [view][columns, rows]
+  for (int view = 0; view < 2; ++view) {
+    const bool left = view == 0;
+    cv::Mat white, black;
+    if (hasWhiteBlack()) {
+      white = rawImage(root, white_, left);
+      black = rawImage(root, black_, left);
+    }
+    for (int axis = 0; axis < 2; ++axis) {
+      const std::vector<int>& nk = axis == 0 ? gray_normal_ : gray_rows_normal_;
+      const std::vector<int>& ik = axis == 0 ? gray_inverse_ : gray_rows_inverse_;
+      std::vector<cv::Mat> normal, inverse;
+      for (int k : nk) normal.push_back(rawImage(root, k, left));
+      for (int k : ik) inverse.push_back(rawImage(root, k, left));
+      codes[view][axis] = decoder.decode(normal, inverse, white, black);
+    }
+  }
+  const CodeCorrespondences m = matchCodeCentroids(codes[0][0], codes[0][1], codes[1][0], codes[1][1]);
+  UncalibratedRectification::Params p;
+  p.min_disparity_px = rectify_min_disparity_px_;
+  cached = std::make_unique<UncalibratedRectification>(
+      UncalibratedRectification::compute(m, rig_.left().imageSize(), p));
+  return *cached;
+}
+
+cv::Mat DatasetLayout::rawImage(const std::string& root, int frame, bool left) const {
   const std::string path = left ? leftPath(root, frame) : rightPath(root, frame);
   cv::Mat m = readGrayImage(path);
   const int width = left ? left_width_ : right_width_;

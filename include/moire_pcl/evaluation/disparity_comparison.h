@@ -1,6 +1,7 @@
 #pragma once
 /// \file Agreement of reconstructed edges with a dense reference disparity map (e.g. a full
 /// Gray-code decode of the same scene): the check for real data, where no ground truth exists.
+#include "moire_pcl/fringe/stripe_edge_detector.h"
 #include "moire_pcl/reconstruction/edge_match.h"
 
 #include <opencv2/core.hpp>
@@ -23,5 +24,15 @@ struct DisparityAgreement {
 /// edge's reference is interpolated linearly between the two pixels around x_left.
 DisparityAgreement compareWithDisparity(const std::vector<EdgeMatch>& matches, const cv::Mat& disparity,
                                         double order_error_px = 5.0);
+
+/// Coverage on real data: of the edges the reference shows both cameras see (a left edge whose
+/// reference partner, x_L - d_ref at its pixel, is a right edge of its type within 1 px), how
+/// many a reconstruction matched (their right edge is among `matches`, right or wrong).
+struct VisibleEdgeCoverage {
+  size_t visible = 0, found = 0;
+  double ratio() const { return visible ? double(found) / visible : 0.0; }
+};
+VisibleEdgeCoverage visibleEdgeCoverage(const StripeEdges& left, const StripeEdges& right,
+                                        const std::vector<EdgeMatch>& matches, const cv::Mat& disparity);
 
 }  // namespace moire_pcl

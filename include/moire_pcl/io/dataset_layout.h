@@ -23,11 +23,21 @@
 ///   left_image_width: 623
 ///   right_image_width: 553
 ///   sequence: [ 0, 1, ... ]             # optional: a temporal pattern sequence (space-time stereo)
+///   # optional, for a pair that is not rectified (inline cameras: the rectified pair's nominal
+///   # ones): the Gray code of the projector rows too, and rectification from the codes
+///   # (geometry/code_rectification.h); every image the layout hands out is then rectified
+///   gray_rows_normal: [ 22, 24, ... ]
+///   gray_rows_inverse: [ 23, 25, ... ]
+///   rectify: gray_code
+///   rectify_min_disparity_px: 16        # optional: the matches' smallest disparity after it
 #include "moire_pcl/common/stereo_frame.h"
-#include "moire_pcl/geometry/stereo_moire_rig.h"
 #include "moire_pcl/fringe/gray_code_decoder.h"
+#include "moire_pcl/geometry/code_rectification.h"
+#include "moire_pcl/geometry/stereo_moire_rig.h"
 
 #include <map>
+#include <memory>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -56,17 +66,33 @@ class DatasetLayout {
   /// The frames of `sequence` of one camera. Throws ParameterError when there is none.
   std::vector<cv::Mat> sequence(const std::string& root, bool left) const;
 
+  /// Whether the layout rectifies its pair from the Gray codes ('rectify: gray_code').
+  bool rectifiesFromCodes() const { return rectify_; }
+  /// That rectification for the dataset at `root`: both views' column and row codes decoded,
+  /// matched (matchCodeCentroids) and rectified (UncalibratedRectification), once per root
+  /// (cached; safe to call from several threads). Throws ParameterError when the layout does not
+  /// rectify, CalibrationError when the codes do not give a rectification.
+  const UncalibratedRectification& rectification(const std::string& root) const;
+
  private:
   int frameOf(const std::string& name) const;
   /// One camera's image of a frame, padded to the rig's width when the layout says so; checked
-  /// against the rig's size (ImageError).
+  /// against the rig's size (ImageError); rectified when the layout rectifies.
   cv::Mat image(const std::string& root, int frame, bool left) const;
+  cv::Mat rawImage(const std::string& root, int frame, bool left) const;
   std::string name_, left_, right_;
   int white_ = -1, black_ = -1;
   std::map<std::string, int> shots_;
-  std::vector<int> gray_normal_, gray_inverse_, sequence_;
+  std::vector<int> gray_normal_, gray_inverse_, gray_rows_normal_, gray_rows_inverse_, sequence_;
   int left_width_ = 0, right_width_ = 0;  // file widths when narrower than the rig's (0: the rig's)
   StereoMoireRig rig_;
+  bool rectify_ = false;
+  double rectify_min_disparity_px_ = UncalibratedRectification::Params().min_disparity_px;
+  struct RectificationCache {  // per root; entries are never replaced, so references stay valid
+    std::mutex mutex;
+    std::map<std::string, std::unique_ptr<UncalibratedRectification>> by_root;
+  };
+  std::shared_ptr<RectificationCache> cache_ = std::make_shared<RectificationCache>();
 };
 
 }  // namespace moire_pcl

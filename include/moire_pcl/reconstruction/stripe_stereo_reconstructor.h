@@ -8,7 +8,8 @@
 ///      candidate names a left *curve*;
 ///   3. curve to curve: a right curve takes the left curve that explains most of its rows, less
 ///      the rows the left curve has on its own (the true partner starts and ends where it does,
-///      at object and shadow boundaries), when it wins by a clear margin; parts it does not
+///      at object and shadow boundaries; a row where the right image has the stripe, broken into
+///      another piece, is not its own), when it wins by a clear margin; parts it does not
 ///      explain are split off and decided again;
 ///   4. propagation along rows: between two decided pairs of a row, undecided edges whose type
 ///      sequence is the same in both images are paired in order (C2, no occlusion between
@@ -59,7 +60,8 @@ class StripeStereoReconstructor : public StereoReconstructor {
     std::vector<int> partner;         // partner index, -1 none
     std::vector<int> proposal;        // propagation: proposed partner, -1 none
     std::vector<unsigned char> fate;
-    std::vector<int> to_len;          // edges per curve of the other image
+    std::vector<int> from_first_row, from_last_row;  // per curve of this image: its row span
+    std::vector<int> to_len;                         // edges per curve of the other image
     void setup(const StripeEdges& from, const StripeEdges& to, const EdgeCurves& from_curves,
                const EdgeCurves& to_curves, double lo_px, double hi_px);
   };
@@ -76,8 +78,16 @@ class StripeStereoReconstructor : public StereoReconstructor {
     std::vector<int> chain_;
     struct Vote {
       int curve, n;
+      int anchor = -1;  // one edge of the curve (flat index)
+      int own = 0;      // rows the curve has on its own (ownRows)
+      int pairs_begin = 0;  // its pairs in run_pairs_ (n of them)
     };
     std::vector<Vote> votes_;
+    struct RunPair {
+      int curve, row, to;  // the other image's curve and edge (flat index) a run's edge pairs with
+      float d;             // x_to - x_from
+    };
+    std::vector<RunPair> run_pairs_;  // decideRun: the run's candidate pairs
     struct Track {
       int n, last_row;
       float last_d;
@@ -131,6 +141,10 @@ class StripeStereoReconstructor : public StereoReconstructor {
   /// Curve-to-curve decisions over every curve's undecided edges; returns the decided count.
   size_t decideCurves(Side& side, Workspace& ws) const;
   void decideRun(Side& side, Workspace& ws, const int* edges, int n, size_t& decided) const;
+  /// Rows of the other image's curve `x` where this image has no edge of its type at the
+  /// position the run's nearest pair with it predicts, or only one of a curve beside the run's
+  /// (`run_curve`) over the same rows (decideRun).
+  int ownRows(const Side& side, const Workspace& ws, const Workspace::Vote& x, int run_curve) const;
   void proposeRow(int v, Workspace& ws) const;
   size_t acceptProposals(Workspace& ws) const;
   /// The region test (StripeStereoParams::region_margin_per_row); returns the pairs left out.
