@@ -61,6 +61,7 @@ int run(const Options& o) {
     std::cout << "layout " << layout.name() << ": " << (layout.rig().hasProjector() ? "projector calibrated" : "cameras only")
               << (layout.hasWhiteBlack() ? ", white/black frames" : "") << (layout.hasGrayCode() ? ", Gray code" : "")
               << (layout.hasSequence() ? ", a frame sequence" : "")
+              << (layout.rectifiesFromCodes() ? ", rectified from its Gray codes (uncalibrated)" : "")
               << "\nshots:";
     for (const auto& [name, k] : layout.shots()) std::cout << " " << name << "=" << k;
     std::cout << "\n";

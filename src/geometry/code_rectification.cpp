@@ -167,9 +167,9 @@ UncalibratedRectification UncalibratedRectification::compute(const CodeCorrespon
     throw CalibrationError("uncalibrated rectification: the rectified matches are " + std::to_string(r.vertical_rms_px_) +
                            " px RMS apart vertically (a bad epipolar geometry)");
   // Disparities positive: shift the right view along its rows.
-  const double shift = percentile(disparity, 0.01) - p.min_disparity_px;
+  const double lo = percentile(disparity, 0.01), shift = lo - p.min_disparity_px;
   r.h_right_ = cv::Matx33d(1, 0, shift, 0, 1, 0, 0, 0, 1) * r.h_right_;
-  r.min_disparity_px_ = percentile(disparity, 0.01) - shift;
+  r.min_disparity_px_ = lo - shift;
   r.max_disparity_px_ = percentile(disparity, 0.99) - shift;
   return r;
 }
