@@ -239,6 +239,46 @@ TEST(RandomScenes, WorkingRangesAreThreePeriodWindowsHoldingTheScene) {
   EXPECT_LT(wider, 60) << "most scenes fit in three periods";
 }
 
+// The order spacing is what the discrete light planes give: the right camera's ray through the
+// scene centre meets the planes of one edge type one after the other; their left-image positions
+// next to the scene centre are that far apart. And it shrinks with the stereo baseline.
+TEST(RandomScenes, OrderSpacingIsTheLeftImageDistanceBetweenAdjacentPlanes) {
+  for (std::uint64_t seed = 1; seed <= 20; ++seed) {
+    RandomSceneInfo info;
+    const SimulatedSetup s = makeRandomScene(seed, RandomFamilyParams::quick(), &info);
+    const StereoMoireRig& rig = s.rig;
+    ASSERT_TRUE(std::isfinite(info.order_spacing_px)) << seed;
+    EXPECT_DOUBLE_EQ(info.order_spacing_px, orderSpacingAt(rig, info.aim_point));
+    const Eigen::Vector3d o = rig.rightCentre(), dir = (info.aim_point - o).normalized();
+    const double t0 = (info.aim_point - o).norm();
+    // Rising planes by column; the one whose crossing is nearest the scene centre, and its neighbours.
+    std::vector<const LightPlane*> rising;
+    for (const LightPlane& lp : rig.lightPlanes())
+      if (lp.edge == EdgeType::Rising) rising.push_back(&lp);
+    std::sort(rising.begin(), rising.end(), [](const LightPlane* a, const LightPlane* b) { return a->column < b->column; });
+    auto leftX = [&](const LightPlane* lp) {
+      Eigen::Vector2d px;
+      const double t = lp->intersect(o, dir);
+      EXPECT_TRUE(rig.left().project(o + t * dir, px));
+      return px.x();
+    };
+    std::size_t k = 0;
+    for (std::size_t i = 1; i < rising.size(); ++i)
+      if (std::abs(rising[i]->intersect(o, dir) - t0) < std::abs(rising[k]->intersect(o, dir) - t0)) k = i;
+    ASSERT_TRUE(k > 0 && k + 1 < rising.size()) << seed;
+    const double discrete = 0.5 * std::abs(leftX(rising[k + 1]) - leftX(rising[k - 1]));
+    EXPECT_NEAR(info.order_spacing_px, discrete, 0.05 * discrete) << seed;
+    // Half the baseline, about half the spacing (the projector offset dominates the geometry).
+    StereoMoireRig half = rig;
+    half.setCameras(rig.left(), rig.right(), rig.R(), 0.5 * rig.T());
+    EXPECT_NEAR(orderSpacingAt(half, info.aim_point), 0.5 * info.order_spacing_px, 0.1 * info.order_spacing_px) << seed;
+  }
+  RandomSceneInfo info;
+  const SimulatedSetup s = makeRandomScene(1, RandomFamilyParams::quick(), &info);
+  EXPECT_TRUE(std::isnan(orderSpacingAt(camerasOnly(s.rig), info.aim_point))) << "no projector, no orders";
+  EXPECT_TRUE(std::isnan(orderSpacingAt(s.rig, -info.aim_point))) << "behind the cameras";
+}
+
 TEST(RandomScenes, RejectsBadParams) {
   RandomFamilyParams p;
   p.image_sizes.clear();
@@ -363,7 +403,17 @@ TEST(FamilyEvaluation, Distribution) {
   s[3].points = 0;  // a scene without points weighs nothing in the pooled ratio
   s[3].wrong = 0;
   s[2].rms_mm = SceneScore::kNaN;  // no points
+  const double spacing[] = {0.5, 3.0, 9.0, 2.5, SceneScore::kNaN};  // the last one in no bin
+  for (int i = 0; i < 5; ++i) s[i].info.order_spacing_px = spacing[i];
   const FamilyDistribution d = summarize(s, 3);
+  ASSERT_EQ(d.by_order_spacing.size(), 5u);
+  const std::size_t per_bin[] = {1, 0, 2, 0, 1};
+  for (int b = 0; b < 5; ++b) EXPECT_EQ(d.by_order_spacing[b].scenes, per_bin[b]) << b;
+  EXPECT_DOUBLE_EQ(d.by_order_spacing[2].median_coverage, 0.5 * (0.5 + 0.99));  // seeds 11 and 13
+  EXPECT_EQ(d.by_order_spacing[2].scenes_over_half_percent_wrong, 1u);
+  EXPECT_EQ(d.by_order_spacing[2].wrong, 10u);
+  EXPECT_EQ(d.by_order_spacing[2].points, 100u);  // seed 13 has none
+  EXPECT_TRUE(std::isinf(d.by_order_spacing[4].hi_px));
   EXPECT_EQ(d.scenes, 5u);
   EXPECT_DOUBLE_EQ(d.median_coverage, 0.95);
   EXPECT_NEAR(d.p5_coverage, 0.2 + 0.2 * (0.5 - 0.2), 1e-12);

@@ -9,6 +9,8 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <iterator>
+#include <limits>
 #include <numeric>
 #include <sstream>
 
@@ -185,6 +187,24 @@ FamilyDistribution summarize(const std::vector<SceneScore>& scores, std::size_t 
                                                           : scores[a].seed < scores[b].seed;
   });
   d.worst_by_wrong.resize(k);
+  const double edges[] = {0, 1, 2, 4, 8, std::numeric_limits<double>::infinity()};
+  for (int b = 0; b + 1 < static_cast<int>(std::size(edges)); ++b) {
+    FamilyDistribution::SpacingBin bin;
+    bin.lo_px = edges[b];
+    bin.hi_px = edges[b + 1];
+    std::vector<double> c;
+    for (const SceneScore& s : scores) {
+      const double sp = s.info.order_spacing_px;
+      if (!(sp >= bin.lo_px && sp < bin.hi_px)) continue;
+      ++bin.scenes;
+      c.push_back(s.coverage);
+      bin.scenes_over_half_percent_wrong += s.wrong_ratio > 0.005;
+      bin.points += s.points;
+      bin.wrong += s.wrong;
+    }
+    bin.median_coverage = percentile(sorted(c), 0.5);
+    d.by_order_spacing.push_back(bin);
+  }
   return d;
 }
 
@@ -269,6 +289,26 @@ std::string familyMarkdown(const std::vector<FamilyReport>& reports, const std::
     for (const FamilyReport& r : reports) o << " " << r.distribution.coverage_histogram[b] << " |";
     o << "\n";
   }
+  o << "\n## By order spacing\n\n"
+    << "How far apart two adjacent fringe orders of one edge type land in the left image, for the right "
+       "camera's ray through the scene centre (`RandomSceneInfo::order_spacing_px`: the period times, roughly, "
+       "the stereo baseline over the projector's offset). Where it is near the edges' position uncertainty, the "
+       "cameras barely tell the orders apart and curves are left out as ambiguous; stripe stereo uses no light "
+       "planes, so the spacing is only a property of its scene there.\n\n| order spacing |";
+  for (const FamilyReport& r : reports) o << " scenes | " << r.method << ": median coverage | wrong > 0.5 % | wrong (pooled) |";
+  o << "\n|---|";
+  for (std::size_t m = 0; m < reports.size(); ++m) o << "---|---|---|---|";
+  o << "\n";
+  for (std::size_t b = 0; b < first.distribution.by_order_spacing.size(); ++b) {
+    const auto& fb = first.distribution.by_order_spacing[b];
+    o << "| " << num(fb.lo_px, 0) << (std::isfinite(fb.hi_px) ? "–" + num(fb.hi_px, 0) + " px" : "+ px") << " |";
+    for (const FamilyReport& r : reports) {
+      const auto& bin = r.distribution.by_order_spacing[b];
+      o << " " << bin.scenes << " | " << pct(bin.median_coverage) << " | " << bin.scenes_over_half_percent_wrong
+        << " | " << pct(bin.points ? static_cast<double>(bin.wrong) / bin.points : SceneScore::kNaN, 2) << " |";
+    }
+    o << "\n";
+  }
   auto table = [&](const FamilyReport& r, const std::vector<std::size_t>& which) {
     o << "| seed | coverage | wrong | points | truth edges | RMS (mm) | rerun | scene | reconstruction |\n"
          "|---|---|---|---|---|---|---|---|---|\n";
@@ -296,7 +336,7 @@ std::string familyCsv(const std::vector<FamilyReport>& reports) {
   std::ostringstream o;
   o << "method,seed,coverage,coverage_any,wrong_ratio,wrong,wrong_correspondence,wrong_order,points,truth_edges,"
        "truth_found,rms_mm,"
-       "median_mm,rms_correct_mm,period_image_px,min_depth_mm,max_depth_mm,render_s,reconstruct_s,evaluate_s,"
+       "median_mm,rms_correct_mm,period_image_px,order_spacing_px,min_depth_mm,max_depth_mm,render_s,reconstruct_s,evaluate_s,"
        "description,reconstruction\n";
   auto v = [](double x, int decimals) { return std::isfinite(x) ? num(x, decimals) : std::string("nan"); };
   for (const FamilyReport& r : reports)
@@ -306,7 +346,7 @@ std::string familyCsv(const std::vector<FamilyReport>& reports) {
         << v(s.wrong_ratio, 6) << "," << s.wrong << "," << s.wrong_correspondence << "," << s.wrong_order << ","
         << s.points << "," << s.truth_edges << "," << s.truth_found << "," << v(s.rms_mm, 4) << ","
         << v(s.median_mm, 4) << "," << v(s.rms_correct_mm, 4)
-        << "," << v(s.info.period_image_px, 2) << "," << v(w.min_depth_mm, 1) << "," << v(w.max_depth_mm, 1) << ","
+        << "," << v(s.info.period_image_px, 2) << "," << v(s.info.order_spacing_px, 3) << "," << v(w.min_depth_mm, 1) << "," << v(w.max_depth_mm, 1) << ","
         << v(s.render_s, 3) << "," << v(s.reconstruct_s, 4) << "," << v(s.evaluate_s, 3) << ","
         << csvText(s.description) << "," << csvText(s.summary) << "\n";
     }

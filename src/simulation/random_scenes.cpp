@@ -161,6 +161,20 @@ StereoMoireRig camerasOnly(const StereoMoireRig& rig) {
   return r;
 }
 
+double orderSpacingAt(const StereoMoireRig& rig, const Eigen::Vector3d& point) {
+  constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+  if (!rig.hasProjector()) return kNaN;
+  const Eigen::Vector3d o = rig.rightCentre(), dir = (point - o).normalized();
+  const double t = (point - o).norm(), h = 1e-3 * t;  // central difference, 0.1 % of the range
+  Eigen::Vector2d ua, ub, xa, xb;
+  if (!rig.projector().project(o + (t - h) * dir, ua) || !rig.projector().project(o + (t + h) * dir, ub) ||
+      !rig.left().project(o + (t - h) * dir, xa) || !rig.left().project(o + (t + h) * dir, xb))
+    return kNaN;
+  const double dcol = std::abs(ub.x() - ua.x());
+  if (!(dcol > 0)) return kNaN;
+  return rig.projector().pattern().period_px * std::abs(xb.x() - xa.x()) / dcol;
+}
+
 SimulatedSetup makeRandomScene(std::uint64_t seed, const RandomFamilyParams& p, RandomSceneInfo* info_out) {
   p.validate();
   Draws rig_draws(seed, 1), scene_draws(seed, 2), imaging_draws(seed, 3), window_draws(seed, 4);
@@ -335,6 +349,7 @@ SimulatedSetup makeRandomScene(std::uint64_t seed, const RandomFamilyParams& p, 
   s.rig.setReferencePlane(background_plane);
   s.rig.validate();
   info.projector_period_px = s.rig.projector().pattern().period_px;
+  info.order_spacing_px = orderSpacingAt(s.rig, A);
 
   // -------------------------------------------------------------------------------- imaging
   ImagingParams& im = s.imaging;

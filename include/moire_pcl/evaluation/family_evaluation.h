@@ -110,6 +110,19 @@ struct FamilyDistribution {
   std::array<std::size_t, 10> coverage_histogram{};
   /// Indices into the scores, worst first (lowest coverage; highest wrong ratio; ties by seed).
   std::vector<std::size_t> worst_by_coverage, worst_by_wrong;
+
+  /// The scenes by how far apart adjacent fringe orders land in the left image
+  /// (RandomSceneInfo::order_spacing_px): the rig geometry that decides whether the cameras can
+  /// tell the orders apart at all.
+  struct SpacingBin {
+    double lo_px = 0, hi_px = 0;  ///< [lo, hi); hi is infinite for the last bin
+    std::size_t scenes = 0;
+    double median_coverage = SceneScore::kNaN;
+    std::size_t scenes_over_half_percent_wrong = 0;  ///< scenes whose wrong ratio exceeds 0.5 %
+    std::size_t points = 0, wrong = 0;
+  };
+  /// Bins [0, 1), [1, 2), [2, 4), [4, 8), [8, inf) px; scenes without a spacing (NaN) in none.
+  std::vector<SpacingBin> by_order_spacing;
 };
 FamilyDistribution summarize(const std::vector<SceneScore>& scores, std::size_t worst_count = 5);
 

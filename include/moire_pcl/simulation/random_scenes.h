@@ -107,6 +107,10 @@ struct RandomSceneInfo {
   double scene_depth_mm = 0;     ///< z of the scene centre (the projector's aim point)
   Eigen::Vector3d aim_point = Eigen::Vector3d::Zero();
   double projector_period_px = 0;
+  /// Left-image distance between the predictions of two adjacent fringe orders of one edge type
+  /// for the right camera's ray through the scene centre, px: how well the cameras can tell the
+  /// orders apart there (the stereo baseline's share of the projector's, times the period).
+  double order_spacing_px = 0;
   /// Depth range of every surface point the left camera sees (a 4-px grid, widened by 2 %).
   double true_min_depth_mm = 0, true_max_depth_mm = 0;
   /// Share of the left image's pixels (same grid) showing an object other than the background.
@@ -125,6 +129,11 @@ SimulatedSetup makeRandomScene(std::uint64_t seed, const RandomFamilyParams& par
 
 /// One paragraph saying what the family holds, from its ranges (for reports and --help).
 std::string describeFamily(const RandomFamilyParams& params);
+
+/// Left-image distance between adjacent fringe orders' predictions along the right camera's ray
+/// through `point` (left frame, mm): the depth step along the ray that moves the projector column
+/// by one pattern period, seen from the left camera. NaN where the point projects into neither.
+double orderSpacingAt(const StereoMoireRig& rig, const Eigen::Vector3d& point);
 
 /// The cameras-only variant: the same rig without its projector (the images are still rendered
 /// with the projector; the reconstruction must then match the cameras alone).
