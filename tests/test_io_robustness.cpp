@@ -4,6 +4,7 @@
 #include "moire_pcl/common/atomic_file.h"
 #include "moire_pcl/io/cloud_io.h"
 #include "moire_pcl/io/dataset_layout.h"
+#include "moire_pcl/io/image_io.h"
 #include "hostile_inputs.h"
 #include "test_util.h"
 
@@ -433,4 +434,23 @@ TEST(DatasetLayoutPattern, RectifyFromCodesIsCheckedAtLoad) {
   }
   // No images at the root: the rectification reports the missing file, not a crash.
   EXPECT_THROW(ok.rectification(d.path()), ImageError);
+}
+
+// ------------------------------------------------------------------------------ depth preview
+
+TEST(ColorizeDepth, BlackWithoutAPointColouredWithOneAndTypedErrorsOtherwise) {
+  cv::Mat z(4, 6, CV_32FC1, cv::Scalar(std::numeric_limits<float>::quiet_NaN()));
+  z.at<float>(1, 2) = 0.5f;
+  z.at<float>(2, 4) = 0.9f;
+  const cv::Mat c = colorizeDepth(z, 0.4, 1.0, 0);
+  ASSERT_EQ(c.type(), CV_8UC3);
+  ASSERT_EQ(c.size(), z.size());
+  EXPECT_EQ(c.at<cv::Vec3b>(0, 0), cv::Vec3b(0, 0, 0)) << "no point: black";
+  EXPECT_NE(c.at<cv::Vec3b>(1, 2), cv::Vec3b(0, 0, 0));
+  EXPECT_NE(c.at<cv::Vec3b>(1, 2), c.at<cv::Vec3b>(2, 4)) << "two depths, two colours";
+  cv::Mat z8;
+  z.convertTo(z8, CV_8U);
+  EXPECT_THROW(colorizeDepth(z8), ImageError);
+  EXPECT_THROW(colorizeDepth(cv::Mat()), ImageError);
+  EXPECT_THROW(colorizeDepth(z, 0, 0, -1), ParameterError);
 }

@@ -228,6 +228,11 @@ TEST(StripeStereo, CamerasOnlyAgainstTheTruthAndTheGrayCode) {
   const DisparityAgreement a = compareWithDisparity(ws.matches(), d, 3.0);
   EXPECT_GE(a.withinRatio(), 0.97);
   EXPECT_EQ(a.order_errors, 0u);
+  // A reference of another type, or no order tolerance, is refused with a typed error.
+  cv::Mat d64;
+  d.convertTo(d64, CV_64F);
+  EXPECT_THROW(compareWithDisparity(ws.matches(), d64), ImageError);
+  EXPECT_THROW(compareWithDisparity(ws.matches(), d, 0.0), ParameterError);
 }
 
 TEST(StripeStereo, AmbiguityIsCountedAndNeverGuessed) {

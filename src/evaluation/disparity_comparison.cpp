@@ -9,7 +9,9 @@ namespace moire_pcl {
 
 DisparityAgreement compareWithDisparity(const std::vector<EdgeMatch>& matches, const cv::Mat& disparity,
                                         double order_error_px) {
-  CV_Assert(disparity.type() == CV_32F);
+  if (disparity.type() != CV_32FC1)
+    throw ImageError("disparity comparison: the reference disparity must be CV_32FC1 (x_L - x_R, NaN unknown)");
+  if (!(order_error_px > 0)) throw ParameterError("disparity comparison: order_error_px must be > 0");
   DisparityAgreement a;
   a.matches = matches.size();
   std::vector<double> err;

@@ -91,7 +91,8 @@ void writeImageAtomic(const std::string& path, const cv::Mat& image) {
 }
 
 cv::Mat colorizeDepth(const cv::Mat& depth, double z_min, double z_max, int dilate_px) {
-  CV_Assert(depth.type() == CV_32F);
+  if (depth.type() != CV_32FC1) throw ImageError("colorizeDepth: the depth image must be CV_32FC1 (NaN where unknown)");
+  if (dilate_px < 0) throw ParameterError("colorizeDepth: dilate_px must be >= 0");
   if (z_min >= z_max) {
     std::vector<float> z;
     for (int v = 0; v < depth.rows; ++v)

@@ -21,7 +21,8 @@ struct DisparityAgreement {
 
 /// `disparity`: CV_32F, x_L - x_R on the rectified left grid (negative where the two cameras' cx
 /// differ enough), NaN where unknown; the
-/// edge's reference is interpolated linearly between the two pixels around x_left.
+/// edge's reference is interpolated linearly between the two pixels around x_left. Throws
+/// ImageError for another type, ParameterError for order_error_px <= 0.
 DisparityAgreement compareWithDisparity(const std::vector<EdgeMatch>& matches, const cv::Mat& disparity,
                                         double order_error_px = 5.0);
 

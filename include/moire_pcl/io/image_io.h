@@ -30,6 +30,7 @@ void writeImageAtomic(const std::string& path, const cv::Mat& image);
 /// Colour-mapped depth (TURBO) of an organized depth image (CV_32F, metres, NaN = none),
 /// black where there is no point; `dilate_px` widens the sparse edge points for viewing.
 /// z range: [z_min, z_max], or the data's 1st-99th percentile when z_min >= z_max.
+/// Throws ImageError for another image type, ParameterError for a negative `dilate_px`.
 cv::Mat colorizeDepth(const cv::Mat& depth_m, double z_min = 0, double z_max = 0, int dilate_px = 1);
 
 /// A side-by-side panel for a quick look at a frame: left image | right image | depth map, each
