@@ -418,6 +418,9 @@ TEST(DatasetLayoutPattern, RectifyFromCodesIsCheckedAtLoad) {
   std::ofstream(d.file("plain.yml")) << base;
   EXPECT_FALSE(DatasetLayout::load(d.file("plain.yml")).rectifiesFromCodes());
   EXPECT_THROW(DatasetLayout::load(d.file("plain.yml")).rectification(d.path()), ParameterError);
+  EXPECT_TRUE(ok.hasGrayCodeRows());
+  EXPECT_FALSE(DatasetLayout::load(d.file("plain.yml")).hasGrayCodeRows());
+  EXPECT_THROW(DatasetLayout::load(d.file("plain.yml")).grayCodeRows(d.path(), true), ParameterError);
   const std::pair<std::string, std::string> bad[] = {
       {base + "rectify: gray_code\n", "gray_rows_normal"},
       {base + rows + "rectify: calibrated\n", "gray_code"},

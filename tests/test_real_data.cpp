@@ -298,20 +298,10 @@ bool haveFeiran() { return fs::exists(kFeiran + "/left/45.png") && fs::exists(kF
 
 // Both views' column and row codes, decoded again on the rectified images.
 void rectifiedCodes(const DatasetLayout& layout, bool left, cv::Mat& columns, cv::Mat& rows) {
-  const UncalibratedRectification& r = layout.rectification(kFeiran);
-  auto load = [&](int k) {
-    const cv::Mat raw = readGrayImage(left ? layout.leftPath(kFeiran, k) : layout.rightPath(kFeiran, k));
-    return left ? r.warpLeft(raw) : r.warpRight(raw);
-  };
-  const GrayCodeSequence cols = layout.grayCode(kFeiran, left);  // already rectified
-  std::vector<cv::Mat> rn, ri;
-  for (int b = 0; b < 10; ++b) {
-    rn.push_back(load(22 + 2 * b));
-    ri.push_back(load(23 + 2 * b));
-  }
+  const GrayCodeSequence cols = layout.grayCode(kFeiran, left), rs = layout.grayCodeRows(kFeiran, left);
   const GrayCodeDecoder dec;
   columns = dec.decode(cols.normal, cols.inverse, cols.white, cols.black);
-  rows = dec.decode(rn, ri, cols.white, cols.black);
+  rows = dec.decode(rs.normal, rs.inverse, rs.white, rs.black);
 }
 }  // namespace
 

@@ -273,9 +273,19 @@ std::vector<cv::Mat> DatasetLayout::sequence(const std::string& root, bool left)
 
 GrayCodeSequence DatasetLayout::grayCode(const std::string& root, bool left) const {
   if (!hasGrayCode()) throw ParameterError("layout '" + name_ + "' has no Gray-code frames");
+  return codeSequence(root, left, gray_normal_, gray_inverse_);
+}
+
+GrayCodeSequence DatasetLayout::grayCodeRows(const std::string& root, bool left) const {
+  if (!hasGrayCodeRows()) throw ParameterError("layout '" + name_ + "' has no Gray-code row frames");
+  return codeSequence(root, left, gray_rows_normal_, gray_rows_inverse_);
+}
+
+GrayCodeSequence DatasetLayout::codeSequence(const std::string& root, bool left, const std::vector<int>& normal,
+                                             const std::vector<int>& inverse) const {
   GrayCodeSequence s;
-  for (int k : gray_normal_) s.normal.push_back(image(root, k, left));
-  for (int k : gray_inverse_) s.inverse.push_back(image(root, k, left));
+  for (int k : normal) s.normal.push_back(image(root, k, left));
+  for (int k : inverse) s.inverse.push_back(image(root, k, left));
   if (hasWhiteBlack()) {
     s.white = image(root, white_, left);
     s.black = image(root, black_, left);

@@ -61,8 +61,12 @@ class DatasetLayout {
   /// A named shot ("bit6") or a frame number ("13") as a single-shot stereo frame; optionally
   /// normalised by the white and black frames (fringe/normalizeStripes). Throws ImageError.
   StereoFrame shot(const std::string& root, const std::string& name, bool normalize = false) const;
-  /// The Gray-code sequence of one camera (with white/black when the layout has them).
+  bool hasGrayCodeRows() const { return !gray_rows_normal_.empty(); }
+  /// The Gray-code sequence of one camera (with white/black when the layout has them), column
+  /// codes; rectified when the layout rectifies. Throws ParameterError when there is none.
   GrayCodeSequence grayCode(const std::string& root, bool left) const;
+  /// The same for the row codes (`gray_rows_normal/inverse`).
+  GrayCodeSequence grayCodeRows(const std::string& root, bool left) const;
   /// The frames of `sequence` of one camera. Throws ParameterError when there is none.
   std::vector<cv::Mat> sequence(const std::string& root, bool left) const;
 
@@ -80,6 +84,8 @@ class DatasetLayout {
   /// against the rig's size (ImageError); rectified when the layout rectifies.
   cv::Mat image(const std::string& root, int frame, bool left) const;
   cv::Mat rawImage(const std::string& root, int frame, bool left) const;
+  GrayCodeSequence codeSequence(const std::string& root, bool left, const std::vector<int>& normal,
+                                const std::vector<int>& inverse) const;
   std::string name_, left_, right_;
   int white_ = -1, black_ = -1;
   std::map<std::string, int> shots_;
