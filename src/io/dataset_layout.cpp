@@ -206,19 +206,10 @@ const UncalibratedRectification& DatasetLayout::rectification(const std::string&
   cv::Mat codes[2][2];  // [view][columns, rows]
   for (int view = 0; view < 2; ++view) {
     const bool left = view == 0;
-    cv::Mat white, black;
-    if (hasWhiteBlack()) {
-      white = rawImage(root, white_, left);
-      black = rawImage(root, black_, left);
-    }
-    for (int axis = 0; axis < 2; ++axis) {
-      const std::vector<int>& nk = axis == 0 ? gray_normal_ : gray_rows_normal_;
-      const std::vector<int>& ik = axis == 0 ? gray_inverse_ : gray_rows_inverse_;
-      std::vector<cv::Mat> normal, inverse;
-      for (int k : nk) normal.push_back(rawImage(root, k, left));
-      for (int k : ik) inverse.push_back(rawImage(root, k, left));
-      codes[view][axis] = decoder.decode(normal, inverse, white, black);
-    }
+    const GrayCodeSequence cols = codeSequence(root, left, gray_normal_, gray_inverse_, true);
+    const GrayCodeSequence rows = codeSequence(root, left, gray_rows_normal_, gray_rows_inverse_, true);
+    codes[view][0] = decoder.decode(cols.normal, cols.inverse, cols.white, cols.black);
+    codes[view][1] = decoder.decode(rows.normal, rows.inverse, rows.white, rows.black);
   }
   const CodeCorrespondences m = matchCodeCentroids(codes[0][0], codes[0][1], codes[1][0], codes[1][1]);
   UncalibratedRectification::Params p;
@@ -282,13 +273,14 @@ GrayCodeSequence DatasetLayout::grayCodeRows(const std::string& root, bool left)
 }
 
 GrayCodeSequence DatasetLayout::codeSequence(const std::string& root, bool left, const std::vector<int>& normal,
-                                             const std::vector<int>& inverse) const {
+                                             const std::vector<int>& inverse, bool raw) const {
+  auto load = [&](int k) { return raw ? rawImage(root, k, left) : image(root, k, left); };
   GrayCodeSequence s;
-  for (int k : normal) s.normal.push_back(image(root, k, left));
-  for (int k : inverse) s.inverse.push_back(image(root, k, left));
+  for (int k : normal) s.normal.push_back(load(k));
+  for (int k : inverse) s.inverse.push_back(load(k));
   if (hasWhiteBlack()) {
-    s.white = image(root, white_, left);
-    s.black = image(root, black_, left);
+    s.white = load(white_);
+    s.black = load(black_);
   }
   return s;
 }

@@ -84,8 +84,10 @@ class DatasetLayout {
   /// against the rig's size (ImageError); rectified when the layout rectifies.
   cv::Mat image(const std::string& root, int frame, bool left) const;
   cv::Mat rawImage(const std::string& root, int frame, bool left) const;
+  /// The code frames `normal`/`inverse` (and white/black) of one camera; `raw`: as on disk,
+  /// before the rectification (which is computed from them).
   GrayCodeSequence codeSequence(const std::string& root, bool left, const std::vector<int>& normal,
-                                const std::vector<int>& inverse) const;
+                                const std::vector<int>& inverse, bool raw = false) const;
   std::string name_, left_, right_;
   int white_ = -1, black_ = -1;
   std::map<std::string, int> shots_;
