@@ -276,12 +276,12 @@ GrayCodeSequence DatasetLayout::codeSequence(const std::string& root, bool left,
                                              const std::vector<int>& inverse, bool raw) const {
   auto load = [&](int k) { return raw ? rawImage(root, k, left) : image(root, k, left); };
   GrayCodeSequence s;
-  for (int k : normal) s.normal.push_back(load(k));
-  for (int k : inverse) s.inverse.push_back(load(k));
   if (hasWhiteBlack()) {
     s.white = load(white_);
     s.black = load(black_);
   }
+  for (int k : normal) s.normal.push_back(load(k));
+  for (int k : inverse) s.inverse.push_back(load(k));
   return s;
 }
 
