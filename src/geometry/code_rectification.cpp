@@ -141,20 +141,14 @@ UncalibratedRectification UncalibratedRectification::compute(const CodeCorrespon
   const cv::Point2d a = apply(r.h_left_, il.front()), b = apply(r.h_left_, il.front() + cv::Point2f(1, 0));
   const cv::Point2d c = apply(r.h_left_, il.front() + cv::Point2f(0, 1));
   const double W = image_size.width - 1, H = image_size.height - 1;
-  if (b.x < a.x) {  // half a turn about the image centre
-    const cv::Matx33d turn(-1, 0, W, 0, -1, H, 0, 0, 1);
-    r.h_left_ = turn * r.h_left_;
-    r.h_right_ = turn * r.h_right_;
-    if (c.y > a.y) {  // it was a mirror of the columns: mirror the rows back
-      const cv::Matx33d flip(1, 0, 0, 0, -1, H, 0, 0, 1);
-      r.h_left_ = flip * r.h_left_;
-      r.h_right_ = flip * r.h_right_;
-    }
-  } else if (c.y < a.y) {
-    const cv::Matx33d flip(1, 0, 0, 0, -1, H, 0, 0, 1);
-    r.h_left_ = flip * r.h_left_;
-    r.h_right_ = flip * r.h_right_;
-  }
+  const bool turned = b.x < a.x;
+  // Rows run upwards after the homographies and the turn (a turn reverses them): mirror them back.
+  const bool rows_up = turned ? c.y > a.y : c.y < a.y;
+  cv::Matx33d fix = cv::Matx33d::eye();
+  if (turned) fix = cv::Matx33d(-1, 0, W, 0, -1, H, 0, 0, 1) * fix;  // half a turn about the image centre
+  if (rows_up) fix = cv::Matx33d(1, 0, 0, 0, -1, H, 0, 0, 1) * fix;
+  r.h_left_ = fix * r.h_left_;
+  r.h_right_ = fix * r.h_right_;
   std::vector<double> disparity(il.size());
   double sq = 0;
   for (std::size_t i = 0; i < il.size(); ++i) {
