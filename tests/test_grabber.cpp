@@ -414,6 +414,7 @@ TEST(StereoMoireGrabber, StormOfConnectTriggerStartStopFromManyThreads) {
   });
   std::atomic<bool> go{false};
   std::atomic<int> trigger_errors{0};
+  std::atomic<std::size_t> triggered{0};  // trigger() calls that published (false while running)
   std::vector<std::thread> threads;
   for (int t = 0; t < 2; ++t)
     threads.emplace_back([&] {
@@ -428,7 +429,7 @@ TEST(StereoMoireGrabber, StormOfConnectTriggerStartStopFromManyThreads) {
     while (!go) std::this_thread::yield();
     for (int i = 0; i < 300; ++i) {
       try {
-        g.trigger();
+        triggered += g.trigger();
       } catch (...) {
         ++trigger_errors;
       }
@@ -447,8 +448,14 @@ TEST(StereoMoireGrabber, StormOfConnectTriggerStartStopFromManyThreads) {
   g.stop();
   EXPECT_EQ(overlaps.load(), 0) << "slots ran on two threads at once";
   EXPECT_EQ(trigger_errors.load(), 0);
-  EXPECT_GT(delivered.load(), 0u);
+  // Every trigger() that published called the slot before returning (the runs add theirs). How
+  // many found the grabber stopped depends on the scheduling (under ASan on a loaded machine,
+  // possibly none), so after the storm one more must still publish.
+  EXPECT_GE(delivered.load(), triggered.load());
   EXPECT_FALSE(g.isRunning());
+  const std::size_t before = delivered.load();
+  EXPECT_TRUE(g.trigger());
+  EXPECT_EQ(delivered.load(), before + 1) << "the storm left the grabber unable to publish";
 }
 
 // trigger() used to test running_ before taking the lifecycle lock: a start() from another thread
