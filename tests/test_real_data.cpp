@@ -171,7 +171,9 @@ TEST(RealData, SingleShotBits5To7CamerasOnly) {
 // Where the lit field ends, the neighbourhood check (the row's next edges at the same distances
 // in the other image) keeps the true partner alone; the row propagation and the region test carry
 // that over the wall. Measured: 11 848 of 12 004 right edges, all within 1 px. Without the check
-// almost every edge stays ambiguous (11 992 when it landed), and nothing is guessed either way.
+// (and without lone candidates, which the image lacks evidence against only where the window
+// holds no alias) almost every edge stays ambiguous (11 992 when it landed), and nothing is
+// guessed either way.
 TEST(RealData, WideWindowIsResolvedFromWhereThePatternEndsAndNeverGuessed) {
   if (!haveData()) GTEST_SKIP() << kRoot << " is absent";
   const Fixture& f = fixture();
@@ -182,6 +184,7 @@ TEST(RealData, WideWindowIsResolvedFromWhereThePatternEndsAndNeverGuessed) {
     p.min_depth_mm = 120;  // disparity 6 .. 267 px
     p.max_depth_mm = 5000;
     p.neighbourhood_edges = edges;
+    if (edges == 0) p.appearance_half_width = 0;  // no evidence from the images either
     const StripeStereoReconstructor rec(f.layout.rig(), p);
     StripeStereoReconstructor::Workspace ws;
     rec.match(frame.left[0], frame.right[0], ws);
@@ -343,11 +346,13 @@ TEST(RealData, FeiranRectifiedFromItsOwnGrayCodeMatches) {
 }
 
 // Issue 10 asks bits 6-9 for >= 85 % coverage with <= 0.5 % wrong. Window 8-40 px of disparity
-// (the matches span 16-24 px): half a period of bit 6, four of bit 9. Measured: bit 6 77.6 %,
-// bit 7 82.9 %, bit 8 76.1 %, bit 9 33.0 % of the visible edges; whole-stripe errors 0 / 0 / 0
-// and 0.17 % of bit 9's compared points. Before curve breaks were told from a curve's own rows
-// (decideRun): 64.9 / 73.1 / 69.3 / 28.8 %. The targets are not met (docs/real-data.md); this
-// holds what is measured, so that a regression shows.
+// (the matches span 16-24 px): half a period of bit 6, four of bit 9. Measured: bit 6 86.8 %,
+// bit 7 87.8 %, bit 8 76.1 %, bit 9 33.0 % of the visible edges; whole-stripe errors 0 / 0 / 0
+// and 0.17 % of bit 9's compared points. Without lone candidates (appearance_lone_ncc: the
+// window of bits 6 and 7 holds no alias, and the images around a lone candidate confirm it):
+// 77.6 / 82.9 / 76.1 / 33.0 %; before curve breaks were told from a curve's own rows
+// (decideRun): 64.9 / 73.1 / 69.3 / 28.8 %. Bits 8 and 9 miss the target (docs/real-data.md);
+// this holds what is measured, so that a regression shows.
 TEST(RealData, FeiranSingleShotBits6To9CamerasOnly) {
   if (!haveFeiran()) GTEST_SKIP() << kFeiran << " is absent";
   const DatasetLayout layout = DatasetLayout::load(kFeiranLayout);
@@ -362,16 +367,26 @@ TEST(RealData, FeiranSingleShotBits6To9CamerasOnly) {
   const struct {
     const char* shot;
     double min_coverage;
-  } bits[] = {{"bit6", 0.74}, {"bit7", 0.80}, {"bit8", 0.73}, {"bit9", 0.30}};
+  } bits[] = {{"bit6", 0.85}, {"bit7", 0.85}, {"bit8", 0.73}, {"bit9", 0.30}};
+  StripeStereoReconstructor::Params no_lone = p;
+  no_lone.appearance_half_width = 0;
+  const StripeStereoReconstructor without(layout.rig(), no_lone);
   for (const auto& b : bits) {
     SCOPED_TRACE(b.shot);
     StripeStereoReconstructor::Workspace ws;
     const StereoFrame shot = layout.shot(kFeiran, b.shot);
     rec.match(shot.left[0], shot.right[0], ws);
+    StripeStereoReconstructor::Workspace ws0;
+    without.match(shot.left[0], shot.right[0], ws0);
+    const double without_coverage =
+        visibleEdgeCoverage(ws0.leftEdges(), ws0.rightEdges(), ws0.matches(), reference).ratio();
     const DisparityAgreement a = compareWithDisparity(ws.matches(), reference);
     const VisibleEdgeCoverage c = visibleEdgeCoverage(ws.leftEdges(), ws.rightEdges(), ws.matches(), reference);
-    std::printf("%s: %zu points, %.1f %% of %zu visible edges, %.2f %% within 1 px, %zu whole-stripe errors of %zu\n",
-                b.shot, ws.stats().matched, 100 * c.ratio(), c.visible, 100 * a.withinRatio(), a.order_errors, a.compared);
+    std::printf("%s: %zu points, %.1f %% of %zu visible edges (%.1f %% without lone candidates), %.2f %% within 1 px, "
+                "%zu whole-stripe errors of %zu\n",
+                b.shot, ws.stats().matched, 100 * c.ratio(), c.visible, 100 * without_coverage, 100 * a.withinRatio(),
+                a.order_errors, a.compared);
+    EXPECT_GE(c.ratio(), without_coverage);
     EXPECT_GT(c.visible, 4000u);
     EXPECT_GE(c.ratio(), b.min_coverage);
     EXPECT_GE(a.withinRatio(), 0.95);

@@ -2,11 +2,13 @@
 // code paths as the real data (test_real_data), with answers known to the last digit.
 #include "moire_pcl/common/exceptions.h"
 #include "moire_pcl/evaluation/disparity_comparison.h"
+#include "moire_pcl/evaluation/family_evaluation.h"
 #include "moire_pcl/evaluation/ground_truth_evaluator.h"
 #include "moire_pcl/fringe/gray_code_decoder.h"
 #include "moire_pcl/reconstruction/gray_code_stereo.h"
 #include "moire_pcl/reconstruction/stripe_stereo_reconstructor.h"
 #include "moire_pcl/reconstruction/temporal_correlation_stereo.h"
+#include "moire_pcl/simulation/random_scenes.h"
 #include "test_util.h"
 
 #include <gtest/gtest.h>
@@ -286,5 +288,53 @@ TEST(StripeStereo, BadInputs) {
   nb = StripeStereoReconstructor::Params();
   nb.neighbourhood_tolerance = 1.0;
   EXPECT_THROW(StripeStereoReconstructor(s.setup.rig, nb), ParameterError);
+  for (double bad : {0.0, 1.5, -0.5}) {
+    StripeStereoReconstructor::Params q;
+    q.appearance_lone_ncc = bad;
+    EXPECT_THROW(StripeStereoReconstructor(s.setup.rig, q), ParameterError) << bad;
+  }
+  nb = StripeStereoReconstructor::Params();
+  nb.appearance_half_width = -1;
+  EXPECT_THROW(StripeStereoReconstructor(s.setup.rig, nb), ParameterError);
+  nb = StripeStereoReconstructor::Params();
+  nb.appearance_lone_contrast = 0.5;
+  EXPECT_THROW(StripeStereoReconstructor(s.setup.rig, nb), ParameterError);
+  nb = StripeStereoReconstructor::Params();
+  nb.appearance_half_height = 17;
+  EXPECT_THROW(StripeStereoReconstructor(s.setup.rig, nb), ParameterError);
   EXPECT_THROW(normalizeStripes(s.frame.left[0], cv::Mat(), cv::Mat()), ImageError);
+}
+
+// Lone candidates (StripeStereoParams::appearance_lone_ncc), on random family scenes whose
+// cameras-only working range is narrowed to 0.8 stripe periods (widened where the scene is
+// deeper): most edges then have one candidate and no alias within reach. The curve stages leave
+// some of them open (curves whose rows disagree); the images around the pair decide those, and
+// leave them out where the partner is hidden. Measured (seeds 3, 11, 16, 24): 62 766 -> 63 501
+// points, 12 of the 735 added wrong, 705 more truth edges found.
+TEST(StripeStereo, LoneCandidatesAreConfirmedByTheImagesAroundThem) {
+  RandomFamilyParams fp = RandomFamilyParams::quick();
+  fp.cameras_only_window_periods = 0.8;
+  size_t points[2] = {0, 0}, wrong[2] = {0, 0}, found[2] = {0, 0};
+  for (std::uint64_t seed : {3, 11, 16, 24}) {
+    const RenderedRandomScene sc = renderRandomScene(seed, fp);
+    const VirtualRig vr(sc.setup.rig, sc.setup.scene, sc.setup.imaging);
+    for (int on = 0; on < 2; ++on) {
+      StripeStereoReconstructor::Params p;
+      p.min_depth_mm = sc.info.cameras_only.min_depth_mm;
+      p.max_depth_mm = sc.info.cameras_only.max_depth_mm;
+      if (!on) p.appearance_half_width = 0;
+      const StripeStereoReconstructor rec(camerasOnly(sc.setup.rig), p);
+      StripeStereoReconstructor::Workspace ws;
+      rec.compute(sc.frame, ws);
+      const CorrespondenceReport cr = GroundTruthEvaluator(vr, rec.rectification()).evaluateCorrespondence(ws.matches());
+      points[on] += ws.matches().size();
+      wrong[on] += cr.wrong;
+      found[on] += cr.truth_found;
+    }
+  }
+  std::printf("lone candidates off: %zu points, %zu wrong, %zu truth edges found; on: %zu, %zu, %zu\n", points[0], wrong[0],
+              found[0], points[1], wrong[1], found[1]);
+  ASSERT_GT(points[1], points[0] + 500);
+  EXPECT_GT(found[1], found[0] + 500);
+  EXPECT_LE(wrong[1], wrong[0] + (points[1] - points[0]) / 20);  // <= 5 % of the added points wrong
 }

@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <array>
 #include <climits>
+#include <cstdint>
 #include <limits>
 #include <cmath>
 #include <sstream>
@@ -29,6 +30,11 @@ void StripeStereoParams::validate(int max_candidates_limit) const {
       neighbourhood_margin < 1)
     throw ParameterError("neighbourhood check: neighbourhood_edges in 0..16, neighbourhood_tolerance in [0, 1), "
                          "neighbourhood_margin >= 1");
+  if (appearance_half_width < 0 || appearance_half_width > 64 || appearance_half_height < 0 ||
+      appearance_half_height > 16 || !(appearance_lone_ncc > 0 && appearance_lone_ncc <= 1) ||
+      !(appearance_lone_contrast >= 1))
+    throw ParameterError("lone candidates: appearance_half_width in 0..64, appearance_half_height in 0..16, "
+                         "appearance_lone_ncc in (0, 1], appearance_lone_contrast >= 1");
   if (!(region_link_fraction > 0 && region_link_fraction <= 1) || !(region_margin_per_row >= 0))
     throw ParameterError("region test: region_link_fraction in (0, 1], region_margin_per_row >= 0");
 }
@@ -84,6 +90,7 @@ void StripeStereoReconstructor::Side::setup(const StripeEdges& f, const StripeEd
   ncand.resize(N);
   partner.resize(N);
   proposal.assign(N, -1);
+  lone.assign(N, -1);
   fate.resize(N);
   to_len.assign(tc.curveCount(), 0);
   for (int v = 0; v < t.rows(); ++v)
@@ -156,6 +163,14 @@ void StripeStereoReconstructor::match(const cv::Mat& left_in, const cv::Mat& rig
   cv::parallel_for_(cv::Range(0, H), [&](const cv::Range& r) {
     for (int v = r.start; v < r.end; ++v) markWeakEnds(v, ws);
   });
+  // Lone candidates (appearance_lone_ncc): an open right edge and its lone candidate, each the
+  // other's, confirmed by the images around them. Last, so that they neither vote for curves nor
+  // anchor the row propagation, and exempt from the weak-end rule (they are decided per edge);
+  // finishRow's uniqueness and order checks apply. The correlation is symmetric: one per pair.
+  if (params_.appearance_half_width > 0)
+    cv::parallel_for_(cv::Range(0, H), [&](const cv::Range& r) {
+      for (int v = r.start; v < r.end; ++v) confirmLoneCandidates(v, ws);
+    });
   cv::parallel_for_(cv::Range(0, H), [&](const cv::Range& r) {
     for (int v = r.start; v < r.end; ++v) finishRow(v, ws);
   });
@@ -214,6 +229,42 @@ int neighbourhoodScore(const StripeEdge* from, int nf, int j, const StripeEdge* 
     }
   return m;
 }
+
+// Zero-mean normalised cross-correlation of `a` around column xa and `b` around xb (rows
+// v-h..v+h; columns outside either image are skipped), over the columns -R..0 (out[0]) and 0..R
+// (out[1]); -1 where a window is flat. T: the pixel type, Acc: an accumulator that holds
+// (2h+1) (R+1) of its squares.
+template <typename T, typename Acc>
+void halfWindowNcc(const cv::Mat& a, const cv::Mat& b, int v, int xa, int xb, int R, int h, double out[2]) {
+  const int r0 = std::max(0, v - h), r1 = std::min(a.rows - 1, v + h);
+  const int k0 = std::max({-R, -xa, -xb}), k1 = std::min({R, a.cols - 1 - xa, b.cols - 1 - xb});
+  Acc S[2][5] = {};  // columns k0..0 and 0..k1: sum a, sum b, sum aa, sum bb, sum ab
+  for (int r = r0; r <= r1; ++r) {
+    const T* pa = a.ptr<T>(r) + xa;
+    const T* pb = b.ptr<T>(r) + xb;
+    for (int w = 0; w < 2; ++w)
+      for (int k = w == 0 ? k0 : 0; k <= (w == 0 ? 0 : k1); ++k) {
+        const Acc x = pa[k], y = pb[k];
+        S[w][0] += x;
+        S[w][1] += y;
+        S[w][2] += x * x;
+        S[w][3] += y * y;
+        S[w][4] += x * y;
+      }
+  }
+  const int cols[2] = {1 - k0, k1 + 1};
+  for (int w = 0; w < 2; ++w) {
+    const double n = static_cast<double>(r1 - r0 + 1) * cols[w];
+    const double sa = static_cast<double>(S[w][0]), sb = static_cast<double>(S[w][1]);
+    const double va = static_cast<double>(S[w][2]) - sa * sa / n, vb = static_cast<double>(S[w][3]) - sb * sb / n;
+    out[w] = cols[w] >= 3 && va > 0 && vb > 0 ? (static_cast<double>(S[w][4]) - sa * sb / n) / std::sqrt(va * vb) : -1;
+  }
+}
+
+void halfWindowNcc(const cv::Mat& a, const cv::Mat& b, int v, int xa, int xb, int R, int h, double out[2]) {
+  if (a.depth() == CV_8U) halfWindowNcc<std::uint8_t, std::int64_t>(a, b, v, xa, xb, R, h, out);
+  else halfWindowNcc<std::uint16_t, double>(a, b, v, xa, xb, R, h, out);
+}
 }  // namespace
 
 bool StripeStereoReconstructor::isAlike(const StripeEdge& from, const StripeEdge& to) const {
@@ -228,6 +279,9 @@ void StripeStereoReconstructor::candidatesOfRow(int v, Side& sd) const {
   const int K = params_.neighbourhood_edges;
   const int width = rect_.imageSize().width;
   constexpr int kScan = 64;  // candidates examined per edge; a window holding more is ambiguous
+  const int Rw = params_.appearance_half_width;
+  const double span = sd.hi - sd.lo;
+  const float lone_contrast = static_cast<float>(params_.appearance_lone_contrast * params_.edges.min_contrast_gl);
   int found[kScan], score[kScan];
   for (int j = 0; j < nr; ++j) {
     const size_t e = base + j;
@@ -243,6 +297,17 @@ void StripeStereoReconstructor::candidatesOfRow(int v, Side& sd) const {
         break;
       }
       found[n++] = i;
+    }
+    // Lone candidates: with no other same-type edge of this row within the window's width
+    // (and that width inside the image), the window cannot hold an alias of this stripe. An
+    // alias is as strong as the edge, so its absence says so only where the edge's contrast
+    // is well above the detector's floor (faint stripes lose their neighbours to it).
+    sd.lone[e] = -1;
+    if (Rw > 0 && n == 1 && er.contrast >= lone_contrast && er.x - span >= 0 && er.x + span <= width - 1) {
+      bool repeats = false;
+      for (int q = j - 1; q >= 0 && !repeats && er.x - re[q].x <= span; --q) repeats = re[q].type == er.type;
+      for (int q = j + 1; q < nr && !repeats && re[q].x - er.x <= span; ++q) repeats = re[q].type == er.type;
+      if (!repeats) sd.lone[e] = found[0];
     }
     // The neighbourhood check: the row's next edges either side, at their distances from this
     // one, in the other image too. Random widths and texture make that a code; a periodic pattern
@@ -617,6 +682,30 @@ void StripeStereoReconstructor::markWeakEnds(int v, Workspace& ws) const {
       const int q = sd.partner[static_cast<size_t>(row) * cap + i];
       return q >= 0 && sd.to_curves->curve(static_cast<size_t>(row) * capL + q) == curve;
     });
+  }
+}
+
+void StripeStereoReconstructor::confirmLoneCandidates(int v, Workspace& ws) const {
+  Side& R = ws.side_[0];
+  const Side& L = ws.side_[1];
+  const StripeEdge* re = ws.right_edges_.row(v);
+  const StripeEdge* le = ws.left_edges_.row(v);
+  const size_t base = static_cast<size_t>(v) * ws.right_edges_.capacity();
+  const size_t baseL = static_cast<size_t>(v) * ws.left_edges_.capacity();
+  const double min_ncc = params_.appearance_lone_ncc;
+  for (int j = 0; j < ws.right_edges_.count(v); ++j) {
+    const size_t e = base + j;
+    const int i = R.lone[e];
+    if (R.partner[e] >= 0 || i < 0 || L.lone[baseL + i] != j) continue;
+    // A hidden partner (occlusion, shadow) leaves an unrelated edge alone in the window: the
+    // images around the two then differ on one side at least.
+    double ncc[2];
+    halfWindowNcc(ws.right_, ws.left_, v, static_cast<int>(std::lround(re[j].x)), static_cast<int>(std::lround(le[i].x)),
+                  params_.appearance_half_width, params_.appearance_half_height, ncc);
+    if (!(ncc[0] >= min_ncc && ncc[1] >= min_ncc)) continue;
+    R.partner[e] = i;
+    R.fate[e] = kMatched;
+    ws.weak_[e] = 0;
   }
 }
 

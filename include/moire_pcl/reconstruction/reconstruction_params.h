@@ -133,6 +133,23 @@ struct StripeStereoParams {
   int neighbourhood_edges = 3;
   double neighbourhood_tolerance = 0.15;
   int neighbourhood_margin = 2;
+  /// Lone candidates: where an edge's window holds one candidate and this image's row has no
+  /// other edge of its type within the window's width either side (the window cannot hold an
+  /// alias of this stripe), the pair is taken when the curve stages leave the edge open and the
+  /// zero-mean normalised cross-correlation of the rectified images around the two edges reaches
+  /// `appearance_lone_ncc` over each half of the window (the columns up to
+  /// `appearance_half_width` to the left, and to the right, of the edges; rows within
+  /// `appearance_half_height`), both ways. A hidden partner (occlusion) leaves an unrelated
+  /// edge alone in the window: the two images then differ on one side at least. The edge's
+  /// contrast must be `appearance_lone_contrast` times the detector's `min_contrast_gl`: an
+  /// alias is as strong as the edge, and near the floor it goes undetected, so the row only
+  /// looks free of repeats (300 quick family scenes: 280 of 775 lone pairs wrong without it, 56
+  /// of 297 with it, 34 of those one bright box's silhouette matched in both views). Such pairs
+  /// are decided per edge and feed no curve decision. 0 half width disables it.
+  int appearance_half_width = 20;
+  int appearance_half_height = 5;
+  double appearance_lone_ncc = 0.8;
+  double appearance_lone_contrast = 2.0;
   /// A right curve takes a left curve when it beats the runner-up (another left curve, or
   /// none) by this many rows and by `margin_fraction` of its supporting rows. Periodic stripes
   /// make near-ties common; on the random family (seeds 1-30) 0.15 gave 51.6 % coverage with

@@ -3,7 +3,8 @@
 /// cannot be modelled). Correspondence uses what the two images alone give, decided per stripe:
 ///   1. candidates: for each right edge, the left edges of the same type and brightness inside
 ///      the disparity window of the working range (stripes repeat, so a window wider than one
-///      period holds several);
+///      period holds several), thinned by the neighbourhood check (the row's next edges at the
+///      same distances);
 ///   2. curves: both images' edges are linked across rows (one linker, edge_curves.h), so a
 ///      candidate names a left *curve*;
 ///   3. curve to curve: a right curve takes the left curve that explains most of its rows, less
@@ -15,7 +16,11 @@
 ///      sequence is the same in both images are paired in order (C2, no occlusion between
 ///      them); a curve whose rows agree on one left curve takes it. Repeated while it decides
 ///      more;
-///   5. rejectors: a left edge claimed twice is trusted for neither, and order is kept (C2).
+///   5. lone candidates: an edge still open whose window holds one candidate and cannot hold an
+///      alias (no same-type edge of its row within the window's width), takes it when the images
+///      around the two edges agree on both sides and the candidate's own check chooses it back
+///      (per edge, after the curve stages, which they do not feed);
+///   6. rejectors: a left edge claimed twice is trusted for neither, and order is kept (C2).
 /// What stays ambiguous is left out and counted, never guessed. Depth is eq. (4), z = T f / d
 /// (triangulation.h).
 ///
@@ -59,6 +64,7 @@ class StripeStereoReconstructor : public StereoReconstructor {
     std::vector<int> ncand;           // -1: more than max_candidates
     std::vector<int> partner;         // partner index, -1 none
     std::vector<int> proposal;        // propagation: proposed partner, -1 none
+    std::vector<int> lone;            // the lone candidate, where the window holds no alias; -1 none
     std::vector<unsigned char> fate;
     std::vector<int> from_first_row, from_last_row;  // per curve of this image: its row span
     std::vector<int> to_len;                         // edges per curve of the other image
@@ -151,6 +157,9 @@ class StripeStereoReconstructor : public StereoReconstructor {
   size_t checkRegions(Workspace& ws) const;
   /// Marks the right edges of row v whose pair is a weak end of its run along the right curve.
   void markWeakEnds(int v, Workspace& ws) const;
+  /// Takes the lone candidates of row v's open right edges that the images around them confirm
+  /// (StripeStereoParams::appearance_lone_ncc).
+  void confirmLoneCandidates(int v, Workspace& ws) const;
   void finishRow(int v, Workspace& ws) const;
 
   Params params_;
