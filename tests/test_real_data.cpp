@@ -281,10 +281,14 @@ TEST(RealData, VaseSingleFrameAgainstSpaceTimeStereo) {
         ++with_ref;
         found += std::any_of(good[v].begin(), good[v].end(), [&](float q) { return std::abs(q - le.row(v)[i].x) < 0.5f; });
       }
+    // The coverage counts every left edge with a reference; the other real-data tests
+    // count the edges whose reference partner is a right edge of the type (both cameras see it).
+    const VisibleEdgeCoverage visible = visibleEdgeCoverage(le, ws.rightEdges(), ws.matches(), reference);
     std::printf("vase frame %-2s: %zu points, %zu compared, %.2f %% within 1 px, %zu > 3 px off; %zu of %zu left edges "
-                "with a reference (%.1f %%)\n",
+                "with a reference (%.1f %%); %.1f %% of %zu edges both cameras see\n",
                 frame, ws.matches().size(), a.compared, 100 * a.withinRatio(), a.order_errors, found, with_ref,
-                100.0 * found / std::max<size_t>(1, with_ref));
+                100.0 * found / std::max<size_t>(1, with_ref), 100 * visible.ratio(), visible.visible);
+    EXPECT_LE(visible.visible, with_ref);  // edges both cameras see have a reference
     EXPECT_GT(found, with_ref / 12);
     EXPECT_GE(a.withinRatio(), 0.92);
     EXPECT_LE(a.order_errors, a.compared / 20);
