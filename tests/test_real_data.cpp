@@ -171,9 +171,8 @@ TEST(RealData, SingleShotBits5To7CamerasOnly) {
 // Where the lit field ends, the neighbourhood check (the row's next edges at the same distances
 // in the other image) keeps the true partner alone; the row propagation and the region test carry
 // that over the wall. Measured: 11 848 of 12 004 right edges, all within 1 px. Without the check
-// (and without lone candidates, which the image lacks evidence against only where the window
-// holds no alias) almost every edge stays ambiguous (11 992 when it landed), and nothing is
-// guessed either way.
+// almost every edge stays ambiguous (11 992 when it landed; lone candidates, StripeStereoParams::
+// appearance_lone_ncc, then add 8 points), and nothing is guessed either way.
 TEST(RealData, WideWindowIsResolvedFromWhereThePatternEndsAndNeverGuessed) {
   if (!haveData()) GTEST_SKIP() << kRoot << " is absent";
   const Fixture& f = fixture();
@@ -184,7 +183,6 @@ TEST(RealData, WideWindowIsResolvedFromWhereThePatternEndsAndNeverGuessed) {
     p.min_depth_mm = 120;  // disparity 6 .. 267 px
     p.max_depth_mm = 5000;
     p.neighbourhood_edges = edges;
-    if (edges == 0) p.appearance_half_width = 0;  // no evidence from the images either
     const StripeStereoReconstructor rec(f.layout.rig(), p);
     StripeStereoReconstructor::Workspace ws;
     rec.match(frame.left[0], frame.right[0], ws);

@@ -296,11 +296,21 @@ TEST(StripeStereo, BadInputs) {
   nb = StripeStereoReconstructor::Params();
   nb.appearance_half_width = -1;
   EXPECT_THROW(StripeStereoReconstructor(s.setup.rig, nb), ParameterError);
+  for (double bad : {0.5, std::nan("")}) {
+    nb = StripeStereoReconstructor::Params();
+    nb.appearance_lone_contrast = bad;
+    EXPECT_THROW(StripeStereoReconstructor(s.setup.rig, nb), ParameterError) << bad;
+  }
   nb = StripeStereoReconstructor::Params();
-  nb.appearance_lone_contrast = 0.5;
+  nb.appearance_lone_ncc = std::nan("");
   EXPECT_THROW(StripeStereoReconstructor(s.setup.rig, nb), ParameterError);
+  for (int bad : {-1, 17}) {
+    nb = StripeStereoReconstructor::Params();
+    nb.appearance_half_height = bad;
+    EXPECT_THROW(StripeStereoReconstructor(s.setup.rig, nb), ParameterError) << bad;
+  }
   nb = StripeStereoReconstructor::Params();
-  nb.appearance_half_height = 17;
+  nb.appearance_half_width = 65;
   EXPECT_THROW(StripeStereoReconstructor(s.setup.rig, nb), ParameterError);
   EXPECT_THROW(normalizeStripes(s.frame.left[0], cv::Mat(), cv::Mat()), ImageError);
 }
@@ -337,4 +347,23 @@ TEST(StripeStereo, LoneCandidatesAreConfirmedByTheImagesAroundThem) {
   ASSERT_GT(points[1], points[0] + 500);
   EXPECT_GT(found[1], found[0] + 500);
   EXPECT_LE(wrong[1], wrong[0] + (points[1] - points[0]) / 20);  // <= 5 % of the added points wrong
+  // Where the images decide: family seed 157 with its 3-period window has lone edges whose
+  // partner is hidden. The correlation over both window halves leaves them out (measured: 19
+  // wrong points with and without lone candidates; taking every mutual lone pair gave 40, one
+  // half alone 38).
+  const RenderedRandomScene sc = renderRandomScene(157, RandomFamilyParams::quick());
+  const VirtualRig vr(sc.setup.rig, sc.setup.scene, sc.setup.imaging);
+  size_t w[2];
+  for (int on = 0; on < 2; ++on) {
+    StripeStereoReconstructor::Params p;
+    p.min_depth_mm = sc.info.cameras_only.min_depth_mm;
+    p.max_depth_mm = sc.info.cameras_only.max_depth_mm;
+    if (!on) p.appearance_half_width = 0;
+    const StripeStereoReconstructor rec(camerasOnly(sc.setup.rig), p);
+    StripeStereoReconstructor::Workspace ws;
+    rec.compute(sc.frame, ws);
+    w[on] = GroundTruthEvaluator(vr, rec.rectification()).evaluateCorrespondence(ws.matches()).wrong;
+  }
+  std::printf("seed 157: %zu wrong points without lone candidates, %zu with\n", w[0], w[1]);
+  EXPECT_LE(w[1], w[0]);
 }

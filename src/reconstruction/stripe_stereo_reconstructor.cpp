@@ -90,7 +90,7 @@ void StripeStereoReconstructor::Side::setup(const StripeEdges& f, const StripeEd
   ncand.resize(N);
   partner.resize(N);
   proposal.assign(N, -1);
-  lone.assign(N, -1);
+  lone.resize(N);  // set per edge by candidatesOfRow
   fate.resize(N);
   to_len.assign(tc.curveCount(), 0);
   for (int v = 0; v < t.rows(); ++v)
@@ -165,8 +165,10 @@ void StripeStereoReconstructor::match(const cv::Mat& left_in, const cv::Mat& rig
   });
   // Lone candidates (appearance_lone_ncc): an open right edge and its lone candidate, each the
   // other's, confirmed by the images around them. Last, so that they neither vote for curves nor
-  // anchor the row propagation, and exempt from the weak-end rule (they are decided per edge);
-  // finishRow's uniqueness and order checks apply. The correlation is symmetric: one per pair.
+  // anchor the row propagation, and exempt from the weak-end rule and the region test (both judge
+  // a pair by its curve or region, and these are decided per edge; where the window holds no
+  // alias the region test has no shifted copy to weigh anyway); finishRow's uniqueness and order
+  // checks apply. The correlation is symmetric: one per pair.
   if (params_.appearance_half_width > 0)
     cv::parallel_for_(cv::Range(0, H), [&](const cv::Range& r) {
       for (int v = r.start; v < r.end; ++v) confirmLoneCandidates(v, ws);
@@ -704,8 +706,7 @@ void StripeStereoReconstructor::confirmLoneCandidates(int v, Workspace& ws) cons
                   params_.appearance_half_width, params_.appearance_half_height, ncc);
     if (!(ncc[0] >= min_ncc && ncc[1] >= min_ncc)) continue;
     R.partner[e] = i;
-    R.fate[e] = kMatched;
-    ws.weak_[e] = 0;
+    R.fate[e] = kMatched;  // weak_[e] is 0: markWeakEnds saw the edge unpaired
   }
 }
 

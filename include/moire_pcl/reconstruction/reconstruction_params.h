@@ -145,7 +145,9 @@ struct StripeStereoParams {
   /// alias is as strong as the edge, and near the floor it goes undetected, so the row only
   /// looks free of repeats (300 quick family scenes: 280 of 775 lone pairs wrong without it, 56
   /// of 297 with it, 34 of those one bright box's silhouette matched in both views). Such pairs
-  /// are decided per edge and feed no curve decision. 0 half width disables it.
+  /// are decided per edge, feed no curve decision and pass neither the weak-end rule nor the
+  /// region test (rules about curves and regions). 0 half width disables it; the window is at
+  /// most 129 x 33 px (half width 64, half height 16).
   int appearance_half_width = 20;
   int appearance_half_height = 5;
   double appearance_lone_ncc = 0.8;
