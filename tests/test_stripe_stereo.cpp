@@ -321,23 +321,31 @@ TEST(StripeStereo, BadInputs) {
 // some of them open (curves whose rows disagree); the images around the pair decide those, and
 // leave them out where the partner is hidden. Measured (seeds 3, 11, 16, 24): 62 766 -> 63 501
 // points, 12 of the 735 added wrong, 705 more truth edges found.
+namespace {
+// Cameras-only reconstruction of a rendered family scene in its own working range, lone
+// candidates on or off, judged against the truth.
+CorrespondenceReport camerasOnlyOnScene(const RenderedRandomScene& sc, bool lone_candidates) {
+  StripeStereoReconstructor::Params p;
+  p.min_depth_mm = sc.info.cameras_only.min_depth_mm;
+  p.max_depth_mm = sc.info.cameras_only.max_depth_mm;
+  if (!lone_candidates) p.appearance_half_width = 0;
+  const StripeStereoReconstructor rec(camerasOnly(sc.setup.rig), p);
+  StripeStereoReconstructor::Workspace ws;
+  rec.compute(sc.frame, ws);
+  const VirtualRig vr(sc.setup.rig, sc.setup.scene, sc.setup.imaging);
+  return GroundTruthEvaluator(vr, rec.rectification()).evaluateCorrespondence(ws.matches());
+}
+}  // namespace
+
 TEST(StripeStereo, LoneCandidatesAreConfirmedByTheImagesAroundThem) {
   RandomFamilyParams fp = RandomFamilyParams::quick();
   fp.cameras_only_window_periods = 0.8;
   size_t points[2] = {0, 0}, wrong[2] = {0, 0}, found[2] = {0, 0};
   for (std::uint64_t seed : {3, 11, 16, 24}) {
     const RenderedRandomScene sc = renderRandomScene(seed, fp);
-    const VirtualRig vr(sc.setup.rig, sc.setup.scene, sc.setup.imaging);
     for (int on = 0; on < 2; ++on) {
-      StripeStereoReconstructor::Params p;
-      p.min_depth_mm = sc.info.cameras_only.min_depth_mm;
-      p.max_depth_mm = sc.info.cameras_only.max_depth_mm;
-      if (!on) p.appearance_half_width = 0;
-      const StripeStereoReconstructor rec(camerasOnly(sc.setup.rig), p);
-      StripeStereoReconstructor::Workspace ws;
-      rec.compute(sc.frame, ws);
-      const CorrespondenceReport cr = GroundTruthEvaluator(vr, rec.rectification()).evaluateCorrespondence(ws.matches());
-      points[on] += ws.matches().size();
+      const CorrespondenceReport cr = camerasOnlyOnScene(sc, on);
+      points[on] += cr.matches;
       wrong[on] += cr.wrong;
       found[on] += cr.truth_found;
     }
@@ -352,18 +360,7 @@ TEST(StripeStereo, LoneCandidatesAreConfirmedByTheImagesAroundThem) {
   // wrong points with and without lone candidates; taking every mutual lone pair gave 40, one
   // half alone 38).
   const RenderedRandomScene sc = renderRandomScene(157, RandomFamilyParams::quick());
-  const VirtualRig vr(sc.setup.rig, sc.setup.scene, sc.setup.imaging);
-  size_t w[2];
-  for (int on = 0; on < 2; ++on) {
-    StripeStereoReconstructor::Params p;
-    p.min_depth_mm = sc.info.cameras_only.min_depth_mm;
-    p.max_depth_mm = sc.info.cameras_only.max_depth_mm;
-    if (!on) p.appearance_half_width = 0;
-    const StripeStereoReconstructor rec(camerasOnly(sc.setup.rig), p);
-    StripeStereoReconstructor::Workspace ws;
-    rec.compute(sc.frame, ws);
-    w[on] = GroundTruthEvaluator(vr, rec.rectification()).evaluateCorrespondence(ws.matches()).wrong;
-  }
-  std::printf("seed 157: %zu wrong points without lone candidates, %zu with\n", w[0], w[1]);
-  EXPECT_LE(w[1], w[0]);
+  const size_t off = camerasOnlyOnScene(sc, false).wrong, on = camerasOnlyOnScene(sc, true).wrong;
+  std::printf("seed 157: %zu wrong points without lone candidates, %zu with\n", off, on);
+  EXPECT_LE(on, off);
 }
