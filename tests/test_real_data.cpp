@@ -348,11 +348,11 @@ TEST(RealData, FeiranRectifiedFromItsOwnGrayCodeMatches) {
 }
 
 // Issue 10 asks bits 6-9 for >= 85 % coverage with <= 0.5 % wrong. Window 8-40 px of disparity
-// (the matches span 16-24 px): half a period of bit 6, four of bit 9. Measured: bit 6 86.8 %,
-// bit 7 87.8 %, bit 8 76.1 %, bit 9 33.0 % of the visible edges; whole-stripe errors 0 / 0 / 0
-// and 0.17 % of bit 9's compared points. Without lone candidates (appearance_lone_ncc: the
-// window of bits 6 and 7 holds no alias, and the images around a lone candidate confirm it):
-// 77.6 / 82.9 / 76.1 / 33.0 %; before curve breaks were told from a curve's own rows
+// (the matches span 16-24 px): half a period of bit 6, four of bit 9. Measured: bit 6 86.5 %,
+// bit 7 87.5 %, bit 8 75.6 %, bit 9 32.7 % of the visible edges; whole-stripe errors 0 / 0 / 0
+// and 0.17 % of bit 9's compared points (86.8 / 87.8 / 76.1 / 33.0 % before region links needed
+// alike edges). Without lone candidates (appearance_lone_ncc: the window of bits 6 and 7 holds
+// no alias, and the images around a lone candidate confirm it): 77.3 / 82.5 / 75.6 / 32.7 %; before curve breaks were told from a curve's own rows
 // (decideRun): 64.9 / 73.1 / 69.3 / 28.8 %. Bits 8 and 9 miss the target (docs/real-data.md);
 // this holds what is measured, so that a regression shows.
 TEST(RealData, FeiranSingleShotBits6To9CamerasOnly) {

@@ -322,18 +322,21 @@ TEST(StripeStereo, BadInputs) {
 // leave them out where the partner is hidden. Measured (seeds 3, 11, 16, 24): 62 766 -> 63 501
 // points, 12 of the 735 added wrong, 705 more truth edges found.
 namespace {
-// Cameras-only reconstruction of a rendered family scene in its own working range, lone
-// candidates on or off, judged against the truth.
-CorrespondenceReport camerasOnlyOnScene(const RenderedRandomScene& sc, bool lone_candidates) {
-  StripeStereoReconstructor::Params p;
+// Cameras-only reconstruction of a rendered family scene in its own working range (the other
+// parameters as `p` has them), judged against the truth.
+CorrespondenceReport camerasOnlyOnScene(const RenderedRandomScene& sc, StripeStereoReconstructor::Params p = {}) {
   p.min_depth_mm = sc.info.cameras_only.min_depth_mm;
   p.max_depth_mm = sc.info.cameras_only.max_depth_mm;
-  if (!lone_candidates) p.appearance_half_width = 0;
   const StripeStereoReconstructor rec(camerasOnly(sc.setup.rig), p);
   StripeStereoReconstructor::Workspace ws;
   rec.compute(sc.frame, ws);
   const VirtualRig vr(sc.setup.rig, sc.setup.scene, sc.setup.imaging);
   return GroundTruthEvaluator(vr, rec.rectification()).evaluateCorrespondence(ws.matches());
+}
+StripeStereoReconstructor::Params withoutLoneCandidates() {
+  StripeStereoReconstructor::Params p;
+  p.appearance_half_width = 0;
+  return p;
 }
 }  // namespace
 
@@ -344,7 +347,7 @@ TEST(StripeStereo, LoneCandidatesAreConfirmedByTheImagesAroundThem) {
   for (std::uint64_t seed : {3, 11, 16, 24}) {
     const RenderedRandomScene sc = renderRandomScene(seed, fp);
     for (int on = 0; on < 2; ++on) {
-      const CorrespondenceReport cr = camerasOnlyOnScene(sc, on);
+      const CorrespondenceReport cr = on ? camerasOnlyOnScene(sc) : camerasOnlyOnScene(sc, withoutLoneCandidates());
       points[on] += cr.matches;
       wrong[on] += cr.wrong;
       found[on] += cr.truth_found;
@@ -356,11 +359,43 @@ TEST(StripeStereo, LoneCandidatesAreConfirmedByTheImagesAroundThem) {
   EXPECT_GT(found[1], found[0] + 500);
   EXPECT_LE(wrong[1], wrong[0] + (points[1] - points[0]) / 20);  // <= 5 % of the added points wrong
   // Where the images decide: family seed 157 with its 3-period window has lone edges whose
-  // partner is hidden. The correlation over both window halves leaves them out (measured: 19
-  // wrong points with and without lone candidates; taking every mutual lone pair gave 40, one
-  // half alone 38).
+  // partner is hidden. The correlation over both window halves leaves them out (measured: 16
+  // wrong points with and without lone candidates; 33 with the correlation threshold near 0).
   const RenderedRandomScene sc = renderRandomScene(157, RandomFamilyParams::quick());
-  const size_t off = camerasOnlyOnScene(sc, false).wrong, on = camerasOnlyOnScene(sc, true).wrong;
+  const size_t off = camerasOnlyOnScene(sc, withoutLoneCandidates()).wrong, on = camerasOnlyOnScene(sc).wrong;
   std::printf("seed 157: %zu wrong points without lone candidates, %zu with\n", off, on);
   EXPECT_LE(on, off);
+}
+
+// Region links need alike right edges (StripeStereoParams::region_link_level_ratio). On family
+// seeds 139 and 205 (periodic stripes of 10 px; a plane and a cylinder before a wall, and five
+// objects) an alias continues a surface's disparity across a depth edge, and the region test
+// weighed the joined surfaces as one: 30 % and 19 % of the points wrong, whole surfaces a period
+// off. Measured: 6 296 -> 102 and 3 677 -> 162 wrong points, for 6 225 and 3 533 fewer points.
+TEST(StripeStereo, RegionsDoNotJoinSurfacesWhoseLevelsDiffer) {
+  StripeStereoReconstructor::Params off;
+  off.region_link_level_ratio = 0;
+  for (std::uint64_t seed : {139, 205}) {
+    const RenderedRandomScene sc = renderRandomScene(seed, RandomFamilyParams::quick());
+    const CorrespondenceReport a = camerasOnlyOnScene(sc, off), b = camerasOnlyOnScene(sc);
+    std::printf("seed %d: without the level condition %zu points, %zu wrong; with it %zu, %zu\n", static_cast<int>(seed),
+                a.matches, a.wrong, b.matches, b.wrong);
+    EXPECT_LT(b.wrong * 10, a.wrong) << seed;
+    ASSERT_LE(b.matches, a.matches) << seed;
+    // What the condition removes is wrong: at most 5 % of the removed points were correct.
+    EXPECT_LE((a.matches - b.matches) - (a.wrong - b.wrong), (a.matches - b.matches) / 20) << seed;
+  }
+}
+
+TEST(StripeStereo, RegionLinkLevelParametersAreChecked) {
+  for (double bad : {0.5, -1.0, std::nan("")}) {
+    StripeStereoReconstructor::Params p;
+    p.region_link_level_ratio = bad;
+    EXPECT_THROW(p.validate(), ParameterError) << bad;
+  }
+  for (double bad : {-0.1, 1.5, std::nan("")}) {
+    StripeStereoReconstructor::Params p;
+    p.region_link_level_quantile = bad;
+    EXPECT_THROW(p.validate(), ParameterError) << bad;
+  }
 }

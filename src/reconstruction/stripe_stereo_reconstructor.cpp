@@ -37,6 +37,9 @@ void StripeStereoParams::validate(int max_candidates_limit) const {
                          "appearance_lone_ncc in (0, 1], appearance_lone_contrast >= 1");
   if (!(region_link_fraction > 0 && region_link_fraction <= 1) || !(region_margin_per_row >= 0))
     throw ParameterError("region test: region_link_fraction in (0, 1], region_margin_per_row >= 0");
+  if (!(region_link_level_ratio == 0 || region_link_level_ratio >= 1) ||
+      !(region_link_level_quantile >= 0 && region_link_level_quantile <= 1))
+    throw ParameterError("region test: region_link_level_ratio 0 (off) or >= 1, region_link_level_quantile in [0, 1]");
 }
 
 void StripeStereoReconstructor::Params::validate() const {
@@ -587,7 +590,19 @@ size_t StripeStereoReconstructor::checkRegions(Workspace& ws) const {
   // Regions: pairs linked along their curves (the same left curve) or across the row (adjacent
   // right edges paired with adjacent left edges), where the disparity is continuous: it changes by
   // less than region_link_fraction of the local left stripe period. A part a period off joins
-  // no correct neighbour, so it is tested on its own.
+  // no correct neighbour, so it is tested on its own. But an alias can continue a surface's
+  // disparity across a depth edge; the two right edges of such a link then lie on different
+  // surfaces, and their levels differ. So a link also needs the two right edges' bright level
+  // and contrast alike: within region_link_level_ratio, or the frame's own spread of that ratio
+  // over its links (region_link_level_quantile), when textured surfaces make it wider.
+  auto& links = ws.region_links_;
+  auto& level_ratios = ws.region_level_ratios_;
+  links.clear();
+  level_ratios.clear();
+  const auto levelRatio = [](const StripeEdge& a, const StripeEdge& b) {
+    const float lo_b = std::max(std::min(a.bright, b.bright), 1e-3f), lo_c = std::max(std::min(a.contrast, b.contrast), 1e-3f);
+    return std::max(std::max(a.bright, b.bright) / lo_b, std::max(a.contrast, b.contrast) / lo_c);
+  };
   for (const auto& [e, v] : paired) {
     const int j = e - v * cap, i = sd.partner[e], nl = LE.count(v);
     const StripeEdge* le = LE.row(v);
@@ -610,9 +625,25 @@ size_t StripeStereoReconstructor::checkRegions(Workspace& ws) const {
         break;
       }
     const double disp = le[i].x - RE.row(v)[j].x, tol = params_.region_link_fraction * period;
-    if (row_link && std::abs(le[i + 1].x - RE.row(v)[j + 1].x - disp) < tol) unite(e, e + 1);
-    if (curve_link && std::abs(LE.row(v + 1)[sd.partner[e2]].x - RE.row(v + 1)[d].x - disp) < tol) unite(e, e2);
+    const StripeEdge& er = RE.row(v)[j];
+    if (row_link && std::abs(le[i + 1].x - RE.row(v)[j + 1].x - disp) < tol) {
+      links.push_back({e, e + 1, levelRatio(er, RE.row(v)[j + 1])});
+      level_ratios.push_back(links.back().ratio);
+    }
+    if (curve_link && std::abs(LE.row(v + 1)[sd.partner[e2]].x - RE.row(v + 1)[d].x - disp) < tol) {
+      links.push_back({e, e2, levelRatio(er, RE.row(v + 1)[d])});
+      level_ratios.push_back(links.back().ratio);
+    }
   }
+  float max_ratio = std::numeric_limits<float>::infinity();
+  if (params_.region_link_level_ratio > 0 && !level_ratios.empty()) {
+    const size_t k = std::min(level_ratios.size() - 1,
+                              static_cast<size_t>(params_.region_link_level_quantile * level_ratios.size()));
+    std::nth_element(level_ratios.begin(), level_ratios.begin() + k, level_ratios.end());
+    max_ratio = std::max(static_cast<float>(params_.region_link_level_ratio), level_ratios[k]);
+  }
+  for (const auto& l : links)
+    if (l.ratio <= max_ratio) unite(l.a, l.b);
   // Each region against itself shifted by one and two stripe periods either way (the same edge
   // type one or two stripes over in the left row): the pairs that stay candidates and collide with
   // no pair of another region. A periodic pattern repeats, so a region a period off explains its

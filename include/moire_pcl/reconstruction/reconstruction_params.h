@@ -176,6 +176,14 @@ struct StripeStereoParams {
   /// the points (seeds 61-120: 14.2 % to 10.4 % pooled).
   double region_link_fraction = 0.25;
   double region_margin_per_row = 0.25;
+  /// Region links also need the two right edges alike: bright level and contrast within this
+  /// ratio or, when the frame's links spread wider (textured surfaces, real projectors), within
+  /// the `region_link_level_quantile` of that ratio over the frame's links. An alias can continue
+  /// a surface's disparity across a depth edge, and the region test then weighs the joined
+  /// surfaces as one (family seed 117: a background wall two periods off, joined to a plane, its
+  /// whole height wrong). 0 disables the condition.
+  double region_link_level_ratio = 1.25;
+  double region_link_level_quantile = 0.99;
   /// Throws ParameterError for values outside the documented domains (max_candidates up to
   /// `max_candidates_limit`).
   void validate(int max_candidates_limit) const;

@@ -102,6 +102,12 @@ class StripeStereoReconstructor : public StereoReconstructor {
     std::vector<int> track_of_;
     std::vector<EdgeMatch> row_matches_;
     std::vector<int> region_, region_slot_, region_score_, claim_;  // checkRegions
+    struct RegionLink {
+      int a, b;     // two paired right edges with continuous disparity
+      float ratio;  // their bright levels' or contrasts' ratio, the larger
+    };
+    std::vector<RegionLink> region_links_;
+    std::vector<float> region_level_ratios_;
     struct Paired {
       int e, row;
     };
