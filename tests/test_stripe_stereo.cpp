@@ -368,8 +368,8 @@ TEST(StripeStereo, LoneCandidatesAreConfirmedByTheImagesAroundThem) {
 }
 
 // Region links need alike right edges (StripeStereoParams::region_link_level_ratio). On family
-// seeds 139 and 205 (periodic stripes of 10 px; a plane and a cylinder before a wall, and five
-// objects) an alias continues a surface's disparity across a depth edge, and the region test
+// seeds 139 and 205 (periodic stripes of 10 and 20 px; a plane and a cylinder before a wall, and
+// four objects before one) an alias continues a surface's disparity across a depth edge, and the region test
 // weighed the joined surfaces as one: 30 % and 19 % of the points wrong, whole surfaces a period
 // off. Measured: 6 296 -> 102 and 3 677 -> 162 wrong points, for 6 225 and 3 533 fewer points.
 TEST(StripeStereo, RegionsDoNotJoinSurfacesWhoseLevelsDiffer) {
@@ -383,11 +383,52 @@ TEST(StripeStereo, RegionsDoNotJoinSurfacesWhoseLevelsDiffer) {
     EXPECT_LT(b.wrong * 10, a.wrong) << seed;
     ASSERT_LE(b.matches, a.matches) << seed;
     // What the condition removes is wrong: at most 5 % of the removed points were correct.
-    EXPECT_LE((a.matches - b.matches) - (a.wrong - b.wrong), (a.matches - b.matches) / 20) << seed;
+    const long correct_lost = (static_cast<long>(a.matches) - static_cast<long>(a.wrong)) -
+                              (static_cast<long>(b.matches) - static_cast<long>(b.wrong));
+    EXPECT_LE(correct_lost, static_cast<long>(a.matches - b.matches) / 20) << seed;
   }
 }
 
+// Texture changes the levels along a surface too; there the frame's own spread of the ratio
+// (region_link_level_quantile) must keep the condition from cutting the surface's regions.
+// Family seed 12 with every object's albedo a checker of 8 mm squares (0.55 of its albedo):
+// measured 71.4 % coverage without the condition, 71.4 % with it, 65.5 % with the fixed 1.25
+// ratio alone.
+TEST(StripeStereo, RegionLinkLevelsFollowTheFramesTexture) {
+  const RenderedRandomScene sc = renderRandomScene(12, RandomFamilyParams::quick());
+  Scene scene;
+  for (const SceneObject& o : sc.setup.scene.objects()) {
+    AlbedoTexture t = o.albedo;
+    t.kind = AlbedoTexture::Kind::Checker;
+    t.albedo2 = 0.55 * t.albedo;
+    t.period_mm = 8;
+    scene.add(o.name, o.shape, t);
+  }
+  RenderedRandomScene textured = sc;
+  textured.setup.scene = scene;
+  textured.frame = VirtualRig(sc.setup.rig, scene, sc.setup.imaging).render(0);
+  StripeStereoReconstructor::Params off, fixed;
+  off.region_link_level_ratio = 0;
+  fixed.region_link_level_quantile = 0;
+  const double c_off = camerasOnlyOnScene(textured, off).coverage(), c = camerasOnlyOnScene(textured).coverage(),
+               c_fixed = camerasOnlyOnScene(textured, fixed).coverage();
+  std::printf("textured seed 12: coverage %.3f without the level condition, %.3f with it, %.3f with the fixed ratio\n",
+              c_off, c, c_fixed);
+  EXPECT_GE(c, c_off - 0.01);
+  EXPECT_LT(c_fixed, c - 0.03);  // the fixed ratio alone would cut the textured surface's regions
+}
+
 TEST(StripeStereo, RegionLinkLevelParametersAreChecked) {
+  for (double good : {0.0, 1.0, 1.25}) {
+    StripeStereoReconstructor::Params p;
+    p.region_link_level_ratio = good;
+    EXPECT_NO_THROW(p.validate()) << good;
+  }
+  for (double good : {0.0, 1.0}) {
+    StripeStereoReconstructor::Params p;
+    p.region_link_level_quantile = good;
+    EXPECT_NO_THROW(p.validate()) << good;
+  }
   for (double bad : {0.5, -1.0, std::nan("")}) {
     StripeStereoReconstructor::Params p;
     p.region_link_level_ratio = bad;

@@ -599,6 +599,8 @@ size_t StripeStereoReconstructor::checkRegions(Workspace& ws) const {
   auto& level_ratios = ws.region_level_ratios_;
   links.clear();
   level_ratios.clear();
+  links.reserve(2 * paired.size());  // a row and a curve link per pair at most: nothing below allocates
+  level_ratios.reserve(2 * paired.size());
   const auto levelRatio = [](const StripeEdge& a, const StripeEdge& b) {
     const float lo_b = std::max(std::min(a.bright, b.bright), 1e-3f), lo_c = std::max(std::min(a.contrast, b.contrast), 1e-3f);
     return std::max(std::max(a.bright, b.bright) / lo_b, std::max(a.contrast, b.contrast) / lo_c);
@@ -643,7 +645,7 @@ size_t StripeStereoReconstructor::checkRegions(Workspace& ws) const {
     max_ratio = std::max(static_cast<float>(params_.region_link_level_ratio), level_ratios[k]);
   }
   for (const auto& l : links)
-    if (l.ratio <= max_ratio) unite(l.a, l.b);
+    if (!(l.ratio > max_ratio)) unite(l.a, l.b);
   // Each region against itself shifted by one and two stripe periods either way (the same edge
   // type one or two stripes over in the left row): the pairs that stay candidates and collide with
   // no pair of another region. A periodic pattern repeats, so a region a period off explains its

@@ -181,8 +181,11 @@ struct StripeStereoParams {
   /// the `region_link_level_quantile` of that ratio over the frame's links. An alias can continue
   /// a surface's disparity across a depth edge, and the region test then weighs the joined
   /// surfaces as one (family seed 117: a background wall two periods off, joined to a plane, its
-  /// whole height wrong). 0 disables the condition.
+  /// whole height wrong). 0 disables the condition (otherwise >= 1).
   double region_link_level_ratio = 1.25;
+  /// In [0, 1]: the share of the frame's links whose ratio the limit must admit; at most the
+  /// remaining share is cut (with 0.99, nothing in a frame of fewer than 100 links). 0 leaves
+  /// `region_link_level_ratio` alone, 1 admits every link.
   double region_link_level_quantile = 0.99;
   /// Throws ParameterError for values outside the documented domains (max_candidates up to
   /// `max_candidates_limit`).
