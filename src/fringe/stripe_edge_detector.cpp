@@ -115,9 +115,10 @@ inline double crossing(const T* I, int W, int x0, double m) {
   const double c1 = -ym / 3.0 - y0 / 2.0 + y1 - y2 / 6.0;
   const double c2 = ym / 2.0 - y0 + y1 / 2.0;
   const double c3 = -ym / 6.0 + y0 / 2.0 - y1 / 2.0 + y2 / 6.0;
-  // Newton from the linear estimate, at most three steps. It converges quadratically, so a
-  // step below 1e-6 px leaves an error far below a float's resolution of x: stop there (each
-  // step is a dependent divide, and this is the detector's hottest loop).
+  // Newton from the linear estimate, at most three steps. It converges quadratically: after a
+  // step below 1e-3 px the error left is of the order of its square, below a float's resolution
+  // of x (6e-5 px at x >= 512), so stop there. Each step is a dependent divide in the
+  // detector's hottest loop; the third step this saves was ~10 % of detection time.
   double tc = t;
   for (int it = 0; it < 3; ++it) {
     const double p = c0 + tc * (c1 + tc * (c2 + tc * c3)) - m;
@@ -125,7 +126,7 @@ inline double crossing(const T* I, int W, int x0, double m) {
     if (std::abs(dp) < 1e-9) return x0 + t;
     const double step = p / dp;
     tc -= step;
-    if (std::abs(step) < 1e-6) break;
+    if (std::abs(step) < 1e-3) break;
   }
   // A noisy cubic can wander; then the linear estimate is the safer one.
   if (!(tc >= -0.25 && tc <= 1.25) || std::abs(tc - t) > 0.5) return x0 + t;

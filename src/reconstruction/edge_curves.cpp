@@ -42,10 +42,9 @@ void EdgeCurves::link(const StripeEdges& edges, const EdgeCurveParams& p) {
   const int H = edges.rows(), cap = edges.capacity();
   rows_ = H;
   cap_ = cap;
-  const std::size_t N = static_cast<std::size_t>(H) * cap;
-  up_.assign(N, -1);
-  down_.assign(N, -1);
-  id_.assign(N, -1);
+  resetPerEdge(up_, edges, -1);  // only the edges' entries: the other slots are never read
+  resetPerEdge(down_, edges, -1);
+  resetPerEdge(id_, edges, -1);
   const float frac = static_cast<float>(p.link_fraction), lmax = static_cast<float>(p.max_link_px);
   // Row v writes up_ of row v and down_ of row v-1 only: rows run in parallel.
   cv::parallel_for_(cv::Range(1, std::max(1, H)), [&](const cv::Range& r) {

@@ -211,7 +211,7 @@ void StereoMoireReconstructor::match(const cv::Mat& left_in, const cv::Mat& righ
   s.region_edges = voteRegions(ws, noise);
   // Rows carry decided orders into ambiguous neighbours; every newly decided curve is an anchor
   // for the next pass.
-  ws.proposal_.assign(N, -1);
+  resetPerEdge(ws.proposal_, ws.right_edges_, static_cast<signed char>(-1));
   for (int pass = 0; pass < params_.propagation_passes; ++pass) {
     cv::parallel_for_(cv::Range(0, H), [&](const cv::Range& r) {
       for (int v = r.start; v < r.end; ++v) proposeRow(v, ws, noise);

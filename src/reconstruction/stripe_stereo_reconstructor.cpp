@@ -92,7 +92,7 @@ void StripeStereoReconstructor::Side::setup(const StripeEdges& f, const StripeEd
   cands.resize(N * Workspace::kMax);
   ncand.resize(N);
   partner.resize(N);
-  proposal.assign(N, -1);
+  resetPerEdge(proposal, f, -1);
   lone.resize(N);  // set per edge by candidatesOfRow
   fate.resize(N);
   to_len.assign(tc.curveCount(), 0);
@@ -601,10 +601,6 @@ size_t StripeStereoReconstructor::checkRegions(Workspace& ws) const {
   level_ratios.clear();
   links.reserve(2 * paired.size());  // a row and a curve link per pair at most: nothing below allocates
   level_ratios.reserve(2 * paired.size());
-  const auto levelRatio = [](const StripeEdge& a, const StripeEdge& b) {
-    const float lo_b = std::max(std::min(a.bright, b.bright), 1e-3f), lo_c = std::max(std::min(a.contrast, b.contrast), 1e-3f);
-    return std::max(std::max(a.bright, b.bright) / lo_b, std::max(a.contrast, b.contrast) / lo_c);
-  };
   for (const auto& [e, v] : paired) {
     const int j = e - v * cap, i = sd.partner[e], nl = LE.count(v);
     const StripeEdge* le = LE.row(v);

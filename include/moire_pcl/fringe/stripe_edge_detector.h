@@ -6,6 +6,8 @@
 
 #include <opencv2/core.hpp>
 
+#include <algorithm>
+#include <cstddef>
 #include <vector>
 
 namespace moire_pcl {
@@ -25,6 +27,16 @@ struct StripeEdge {
 inline bool levelsAlike(const StripeEdge& a, const StripeEdge& b, float max_ratio) {
   return !(a.contrast > max_ratio * b.contrast || b.contrast > max_ratio * a.contrast ||
            a.bright > max_ratio * b.bright || b.bright > max_ratio * a.bright);
+}
+
+/// How unlike two edges' levels are: the larger of their bright-level and contrast ratios
+/// (>= 1; levels below 1e-3 gl count as 1e-3). levelsAlike(a, b, r) is levelRatio(a, b) <= r for
+/// levels above that floor (up to rounding); this form is for thresholds taken from a frame's own
+/// distribution.
+inline float levelRatio(const StripeEdge& a, const StripeEdge& b) {
+  const float lo_b = std::max(std::min(a.bright, b.bright), 1e-3f);
+  const float lo_c = std::max(std::min(a.contrast, b.contrast), 1e-3f);
+  return std::max(std::max(a.bright, b.bright) / lo_b, std::max(a.contrast, b.contrast) / lo_c);
 }
 
 /// All edges of one image, row by row, in increasing x. Storage is allocated once for a given
@@ -108,5 +120,18 @@ class StripeEdgeDetector {
  private:
   Params params_;
 };
+
+/// Sizes `v` to one entry per edge slot of `edges` (rows x capacity, the flat index
+/// `row * capacity + i` the matchers use) and sets the entries of the edges that exist to `value`.
+/// Slots past a row's count are no edge and are left as they are: a row holds ~10 edges in its
+/// capacity of width / 2, so a per-frame reset of every slot would write ~30x more.
+template <typename T>
+void resetPerEdge(std::vector<T>& v, const StripeEdges& edges, const T& value) {
+  v.resize(static_cast<size_t>(edges.rows()) * edges.capacity());
+  for (int r = 0; r < edges.rows(); ++r) {
+    const auto first = v.begin() + static_cast<std::ptrdiff_t>(r) * edges.capacity();
+    std::fill(first, first + edges.count(r), value);
+  }
+}
 
 }  // namespace moire_pcl

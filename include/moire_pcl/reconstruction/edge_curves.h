@@ -30,8 +30,8 @@ struct EdgeCurveParams {
   void validate() const;
 };
 
-/// Links of one image's edges, by flat index `row * edges.capacity() + i`. Storage is reused
-/// frame after frame.
+/// Links of one image's edges, by flat index `row * edges.capacity() + i` with i < edges.count(row)
+/// (other indices hold nothing meaningful). Storage is reused frame after frame.
 class EdgeCurves {
  public:
   /// Links `edges` (row-parallel); then numbers the curves in row-major order of their first
