@@ -85,7 +85,7 @@ TEST(FamilyQuality, QuickSubsetOfTheFamily) {
   EXPECT_GE(sm.median_coverage, ae.median_coverage - 0.01);
   // Cameras only, measured: median coverage 85.4 %, wrong median 0.66 %, worst scene 4.85 %, pooled
   // 1.48 % (without the region test: 85.4 %, 1.21 %, 5.62 %, 1.60 %; without the neighbourhood
-  // check: 46.1 %, 1.13 %, 6.41 %, 1.57 %). Before curve breaks were told from a curve's own rows
+  // check: 46.1 %, 1.11 %, 6.41 %, 1.57 %). Before curve breaks were told from a curve's own rows
   // (StripeStereoReconstructor::ownRows): 85.3 %, 0.67 %, 4.3 %, 1.33 %, and without the region
   // test 2.52 % pooled: the curve decision now leaves fewer of the regions the test removes.
   const FamilyDistribution& ss = r[1].distribution;
