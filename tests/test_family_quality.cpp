@@ -12,6 +12,9 @@
 #include "moire_pcl/evaluation/family_evaluation.h"
 #include "moire_pcl/evaluation/ground_truth_evaluator.h"
 #include "moire_pcl/reconstruction/phase_stereo_reconstructor.h"
+#include "moire_pcl/reconstruction/stereo_moire_reconstructor.h"
+
+#include <Eigen/Geometry>
 
 #include <gtest/gtest.h>
 
@@ -164,6 +167,51 @@ TEST(FamilyQuality, PartnersPastTheLeftBorderDoNotLeaveTheirAliasAlone) {
   ASSERT_GT(s.off.wrong, s.off.points / 20);  // the failure is there without them
   EXPECT_LT(s.on.wrong, s.off.wrong / 3);
   EXPECT_LE(s.on.wrong, s.on.points / 50);
+}
+
+// A real rig's calibration is never exact. Family scenes rendered with their projector and
+// reconstructed with a rig file whose projector is yawed 0.1 deg: every prediction is then off by
+// about the same 0.1-0.4 px, which the model error alone can only hold by widening every gate to
+// its ceiling. The common offset is measured on the first pass and removed (measured, seeds 1 / 3
+// / 8: offsets -0.37 / +0.30 / +0.29 px; coverage 89.0 / 81.8 / 66.7 % -> 94.9 / 97.8 / 94.1 %,
+// wrong correspondences 7 / 14 / 109 -> 1 / 5 / 13); with the exact rig nothing is removed.
+TEST(FamilyQuality, ACommonOffsetFromCalibrationErrorIsMeasuredAndRemoved) {
+  for (const std::uint64_t seed : {1, 3, 8}) {
+    SCOPED_TRACE(seed);
+    const RenderedRandomScene scene = renderRandomScene(seed, RandomFamilyParams::quick());
+    const VirtualRig vr(scene.setup.rig, scene.setup.scene, scene.setup.imaging);
+    struct Run {
+      double coverage, offset, model;
+      std::size_t points, wrong;
+    };
+    auto run = [&](double yaw_deg, bool remove) {
+      StereoMoireRig rig = scene.setup.rig;
+      const ProjectorModel& P = rig.projector();
+      const Eigen::Matrix3d R = Eigen::AngleAxisd(yaw_deg * M_PI / 180, Eigen::Vector3d::UnitY()).toRotationMatrix() * P.R();
+      rig.setProjector(ProjectorModel(P.K(), R, P.T(), P.width(), P.height(), P.pattern()));
+      StereoReconstructor::Params p;
+      p.min_depth_mm = scene.info.stereo_moire.min_depth_mm;
+      p.max_depth_mm = scene.info.stereo_moire.max_depth_mm;
+      p.stereo_moire.remove_residual_offset = remove;
+      const auto rec = StereoReconstructor::create(rig, p);
+      const auto ws = rec->createWorkspace();
+      rec->compute(scene.frame, *ws);
+      const auto& st = static_cast<const StereoMoireReconstructor::Stats&>(ws->stats());
+      const GroundTruthEvaluator ev(vr, rec->rectification());
+      const CorrespondenceReport cr = ev.evaluateCorrespondence(ws->matches());
+      return Run{ev.evaluate(ws->matches()).coverage(), st.residual_offset_px, st.model_sigma_px, cr.matches, cr.wrong};
+    };
+    const Run exact = run(0, true), off = run(0.1, false), on = run(0.1, true);
+    std::printf("seed %d: exact %.1f %% (offset %.3f px); yawed 0.1 deg: %.1f %%, %zu of %zu wrong (model %.3f px) -> "
+                "%.1f %%, %zu of %zu wrong (offset %.3f px, model %.3f px)\n",
+                static_cast<int>(seed), 100 * exact.coverage, exact.offset, 100 * off.coverage, off.wrong, off.points,
+                off.model, 100 * on.coverage, on.wrong, on.points, on.offset, on.model);
+    EXPECT_EQ(exact.offset, 0.0f);
+    EXPECT_GT(std::abs(on.offset), 0.15);
+    EXPECT_LT(on.model, off.model);
+    EXPECT_GE(on.coverage, off.coverage + 0.03);
+    EXPECT_LE(on.wrong, on.points / 200);
+  }
 }
 
 // The sinusoid form of the same ten scenes (N-step phase shifting, 4 steps; periods 8-32 px so

@@ -30,6 +30,7 @@ void StereoMoireParams::validate() const {
   if (!(region_min_margin_edges >= 0) || !(region_margin_fraction >= 0))
     throw ParameterError("region vote: region_min_margin_edges, region_margin_fraction >= 0");
   if (border_periods < 0 || border_periods > 64) throw ParameterError("border_periods must be in [0, 64]");
+  if (!(min_residual_offset_px >= 0)) throw ParameterError("min_residual_offset_px must be >= 0");
 }
 
 StereoMoireReconstructor::StereoMoireReconstructor(const StereoMoireRig& rig) : StereoMoireReconstructor(rig, Params()) {}
@@ -116,6 +117,7 @@ std::string StereoMoireReconstructor::summary(const StereoReconstructor::Workspa
     << s.ambiguous << ", unconfirmed " << s.unconfirmed << ", out of range " << s.out_of_range << ", order conflicts "
     << s.order_conflicts << ", shared " << s.shared_conflicts << ", off-plane curves " << s.biased_curves
     << ", weak run ends " << s.weak_ends << "; noise " << s.noise_left_gl << "/" << s.noise_right_gl << " gl";
+  if (s.residual_offset_px != 0) o << "; common residual offset " << s.residual_offset_px << " px removed";
   return o.str();
 }
 
@@ -187,7 +189,9 @@ void StereoMoireReconstructor::match(const cv::Mat& left_in, const cv::Mat& righ
   ws.est_s2_.clear();
   ws.est_bias_.clear();
   ws.est_se2_.clear();
+  ws.est_r_.clear();
   assignOrders(ws, noise, true);
+  if (params_.remove_residual_offset) s.residual_offset_px = static_cast<float>(removeResidualOffset(ws, noise.model2));
   const double floor2 = params_.min_model_sigma_px * params_.min_model_sigma_px;
   const double ceil2 = params_.max_model_sigma_px * params_.max_model_sigma_px;
   if (ws.est_r2_.size() >= 50) {
@@ -401,6 +405,90 @@ void StereoMoireReconstructor::candidatesOfRow(int v, Workspace& ws) const {
   }
 }
 
+double StereoMoireReconstructor::removeResidualOffset(Workspace& ws, double model2) const {
+  // A calibration error (the projector's pose or focal length a little off, the cameras'
+  // rectification) moves every prediction by about the same amount. The curve-bias test already
+  // centres on the frame's median curve bias; here that common offset leaves every residual
+  // before the orders are decided, so that the gates need not widen to hold it. Measured as a
+  // robust mean (Tukey's biweight) of the first pass's decided residuals, whose few wrong orders
+  // are its outliers. Only a constant: a field that varies across the image can also absorb an
+  // alias's vernier, which does vary, and then make a whole alias region fit (family seed 73,
+  // the projector yawed 0.03 deg: 119 -> 30 845 wrong points with an affine field; see
+  // docs/architecture.md, "Calibration error").
+  const std::size_t n = ws.est_r_.size();
+  constexpr std::size_t kMinSamples = 200, kMaxSamples = 4000;
+  constexpr int kIterations = 6;
+  if (n < kMinSamples) return 0.0;
+  const std::size_t stride = std::max<std::size_t>(1, n / kMaxSamples);
+  auto& z = ws.offset_scratch_;
+  z.clear();
+  for (std::size_t k = 0; k < n; k += stride) z.push_back(ws.est_r_[k]);
+  double a = median(z);
+  // The scale once, from the median absolute deviation about the median (two selections per
+  // frame; the iterations below are plain sums).
+  z.clear();
+  for (std::size_t k = 0; k < n; k += stride)
+    z.push_back(static_cast<float>(std::abs(ws.est_r_[k] - a) / std::sqrt(ws.est_s2_[k] + model2)));
+  const double c = 4.685 * std::max(1e-6, 1.4826 * static_cast<double>(median(z)));
+  for (int it = 0; it < kIterations; ++it) {
+    double sw = 0, swr = 0;
+    for (std::size_t k = 0; k < n; k += stride) {
+      const double w0 = 1.0 / (ws.est_s2_[k] + model2), r = ws.est_r_[k];
+      const double u = (r - a) * std::sqrt(w0) / c;
+      if (!(std::abs(u) < 1.0)) continue;
+      const double w = w0 * (1 - u * u) * (1 - u * u);
+      sw += w;
+      swr += w * r;
+    }
+    if (!(sw > 0)) return 0.0;
+    a = swr / sw;
+  }
+  a = std::clamp(a, -0.5 * params_.max_residual_px, 0.5 * params_.max_residual_px);
+  if (!(std::abs(a) >= params_.min_residual_offset_px)) return 0.0;
+  const StripeEdges& RE = ws.right_edges_;
+  constexpr int kC = Workspace::kMaxCandidates;
+  // The first pass's curves may cover only part of the frame: the offset must bring the whole
+  // frame closer to its light planes, the median over every right edge of its nearest
+  // candidate's |residual| falling by 10 %.
+  {
+    auto& before = ws.offset_scratch_;
+    auto& after = ws.offset_scratch2_;
+    before.clear();
+    after.clear();
+    for (int v = 0; v < RE.rows(); ++v)
+      for (int i = 0; i < RE.count(v); ++i) {
+        const std::size_t e = static_cast<std::size_t>(v) * RE.capacity() + i;
+        if (ws.ncand_[e] == 0) continue;
+        const Workspace::Candidate* cand = ws.cands_.data() + e * kC;
+        float b = std::numeric_limits<float>::infinity(), b2 = b;
+        for (int c = 0; c < ws.ncand_[e]; ++c) {
+          b = std::min(b, std::abs(cand[c].residual));
+          b2 = std::min(b2, std::abs(cand[c].residual - static_cast<float>(a)));
+        }
+        before.push_back(b);
+        after.push_back(b2);
+      }
+    if (before.empty() || !(median(after) <= 0.9 * median(before))) return 0.0;
+  }
+  // Remove it from every candidate, from the samples (the model error is measured on them next)
+  // and from the curve biases.
+  const float af = static_cast<float>(a);
+  cv::parallel_for_(cv::Range(0, RE.rows()), [&](const cv::Range& range) {
+    for (int v = range.start; v < range.end; ++v)
+      for (int i = 0; i < RE.count(v); ++i) {
+        const std::size_t e = static_cast<std::size_t>(v) * RE.capacity() + i;
+        Workspace::Candidate* cand = ws.cands_.data() + e * kC;
+        for (int c = 0; c < ws.ncand_[e]; ++c) cand[c].residual -= af;
+      }
+  });
+  for (std::size_t k = 0; k < n; ++k) {
+    ws.est_r_[k] -= af;
+    ws.est_r2_[k] = ws.est_r_[k] * ws.est_r_[k];
+  }
+  for (float& b : ws.est_bias_) b -= af;
+  return a;
+}
+
 size_t StereoMoireReconstructor::assignOrders(Workspace& ws, const Noise& noise, bool estimate) const {
   const StripeEdges& RE = ws.right_edges_;
   const int H = RE.rows(), cap = RE.capacity();
@@ -611,6 +699,7 @@ void StereoMoireReconstructor::decideRun(Workspace& ws, const int* edges, int n,
       if (estimate && B.n >= 5) {
         ws.est_r2_.push_back(static_cast<float>(r * r));
         ws.est_s2_.push_back(cand[c].sigma2);
+        ws.est_r_.push_back(static_cast<float>(r));
       }
       break;
     }

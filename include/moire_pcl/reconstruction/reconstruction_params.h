@@ -54,6 +54,17 @@ struct StereoMoireParams {
   /// `max_model_sigma_px` (a frame that seems to need more is not trusted with more).
   double min_model_sigma_px = 0.02;
   double max_model_sigma_px = 0.35;
+  /// Calibration error of a real rig (the projector's pose or focal length a little off, the
+  /// cameras' rectification) moves every prediction by about the same amount. With this on, that
+  /// common offset is measured on the first pass's decided curves and removed from every residual
+  /// before the orders are decided, when it is at least `min_residual_offset_px` and brings the
+  /// frame's edges closer to their nearest light plane (Stats::residual_offset_px). Family seeds
+  /// 41-100, the projector's rig-file pose yawed 0.1 deg from the one that rendered the images:
+  /// median coverage 84.7 -> 89.9 %, 9.3 -> 4.8 % of the points wrong (docs/architecture.md,
+  /// "Calibration error"). Smaller offsets are left alone: in none of the 300 quick family
+  /// scenes, rendered and reconstructed with the same rig, does the offset reach 0.05 px.
+  bool remove_residual_offset = true;
+  double min_residual_offset_px = 0.05;
   /// Candidate evidence: the nearest left edge within this many px of the prediction.
   double max_residual_px = 1.5;
   /// A curve takes its best plane only when it beats the runner-up by at least this many

@@ -76,6 +76,8 @@ class StereoMoireReconstructor : public StereoReconstructor {
     float noise_left_gl = 0, noise_right_gl = 0;  ///< measured image noise
     float model_sigma_px = 0;    ///< measured model error of a left-edge prediction (beyond noise)
     float curve_bias_sigma_px = 0;  ///< measured spread of curve mean residuals on decided curves
+    float residual_offset_px = 0;   ///< common residual offset removed (calibration error), px;
+                                    ///< 0 when none was (StereoMoireParams::remove_residual_offset)
   };
 
   /// Buffers of one reconstruction stream. Keep one per thread and pass it to every call; its
@@ -110,6 +112,8 @@ class StereoMoireReconstructor : public StereoReconstructor {
     };
     std::vector<LabelScore> scores_;
     std::vector<float> est_r2_, est_s2_, est_bias_, est_se2_;  // model-error estimation
+    std::vector<float> est_r_;  // the same edges' signed residuals (common offset)
+    std::vector<float> offset_scratch_, offset_scratch2_;
     std::vector<signed char> proposal_;  // propagation: proposed candidate slot, -1 none
     struct Vote {
       int plane, n;
@@ -188,6 +192,10 @@ class StereoMoireReconstructor : public StereoReconstructor {
     bool bias_test;
   };
   void candidatesOfRow(int v, Workspace& ws) const;
+  /// Measures the common offset of the first pass's residuals (weighted with the provisional
+  /// model variance `model2`) and removes it from every candidate, from the samples and from the
+  /// curve biases when it passes StereoMoireParams' tests; returns it (px, 0 when not removed).
+  double removeResidualOffset(Workspace& ws, double model2) const;
   /// Decides every curve (and split-off part) with the given noise model; returns the number
   /// of decided parts. With `estimate`, collects residuals and curve biases for the next pass.
   size_t assignOrders(Workspace& ws, const Noise& noise, bool estimate) const;
