@@ -429,12 +429,12 @@ double StereoMoireReconstructor::removeResidualOffset(Workspace& ws, double mode
   z.clear();
   for (std::size_t k = 0; k < n; k += stride)
     z.push_back(static_cast<float>(std::abs(ws.est_r_[k] - a) / std::sqrt(ws.est_s2_[k] + model2)));
-  const double c = 4.685 * std::max(1e-6, 1.4826 * static_cast<double>(median(z)));
+  const double tukey = 4.685 * std::max(1e-6, 1.4826 * static_cast<double>(median(z)));
   for (int it = 0; it < kIterations; ++it) {
     double sw = 0, swr = 0;
     for (std::size_t k = 0; k < n; k += stride) {
       const double w0 = 1.0 / (ws.est_s2_[k] + model2), r = ws.est_r_[k];
-      const double u = (r - a) * std::sqrt(w0) / c;
+      const double u = (r - a) * std::sqrt(w0) / tukey;
       if (!(std::abs(u) < 1.0)) continue;
       const double w = w0 * (1 - u * u) * (1 - u * u);
       sw += w;
