@@ -11,10 +11,9 @@ namespace moire_pcl {
 
 namespace {
 // Nearest same-type edge of `row` (n edges, sorted by x) to x, and the distance from it to the
-// next same-type edge of the row (the local stripe period).
-int nearest(const StripeEdge* row, int n, float x, EdgeType type, float& dist, float& period) {
-  const int p = static_cast<int>(
-      std::lower_bound(row, row + n, x, [](const StripeEdge& e, float xx) { return e.x < xx; }) - row);
+// next same-type edge of the row (the local stripe period). `p` is the first edge at or right of
+// x (lower bound), kept by the caller as it sweeps along the other row.
+int nearest(const StripeEdge* row, int n, int p, float x, EdgeType type, float& dist, float& period) {
   int best = -1;
   dist = 1e9f;
   for (int i = std::max(0, p - 3); i < std::min(n, p + 3); ++i)
@@ -27,6 +26,16 @@ int nearest(const StripeEdge* row, int n, float x, EdgeType type, float& dist, f
     for (int i = std::max(0, best - 3); i < std::min(n, best + 4); ++i)
       if (i != best && row[i].type == type) period = std::min(period, std::abs(row[i].x - row[best].x));
   return best;
+}
+
+// The lower bound of x in `row` (n edges sorted by x), searched from `hint` outwards: linking
+// looks up positions next to the last one, where a binary search would cost its unpredictable
+// branches every time.
+int lowerBoundFrom(const StripeEdge* row, int n, int hint, float x) {
+  int p = std::clamp(hint, 0, n);
+  while (p > 0 && row[p - 1].x >= x) --p;
+  while (p < n && row[p].x < x) ++p;
+  return p;
 }
 }  // namespace
 
@@ -52,12 +61,15 @@ void EdgeCurves::link(const StripeEdges& edges, const EdgeCurveParams& p) {
       const StripeEdge* a = edges.row(v - 1);
       const StripeEdge* b = edges.row(v);
       const int na = edges.count(v - 1), nb = edges.count(v);
+      int pa = 0;  // lower bound of b[j].x in row a: rows are sorted, so it only moves right
       for (int j = 0; j < nb; ++j) {
         float d, period;
-        const int i = nearest(a, na, b[j].x, b[j].type, d, period);
+        pa = lowerBoundFrom(a, na, pa, b[j].x);
+        const int i = nearest(a, na, pa, b[j].x, b[j].type, d, period);
         if (i < 0 || d > std::min(lmax, frac * period)) continue;
         float d2, period2;
-        if (nearest(b, nb, a[i].x, a[i].type, d2, period2) != j || d > frac * period2) continue;
+        const int pb = lowerBoundFrom(b, nb, j, a[i].x);
+        if (nearest(b, nb, pb, a[i].x, a[i].type, d2, period2) != j || d > frac * period2) continue;
         up_[static_cast<std::size_t>(v) * cap + j] = i;
         down_[static_cast<std::size_t>(v - 1) * cap + i] = j;
       }

@@ -424,24 +424,36 @@ double StereoMoireReconstructor::removeResidualOffset(Workspace& ws, double mode
   z.clear();
   for (std::size_t k = 0; k < n; k += stride) z.push_back(ws.est_r_[k]);
   double a = median(z);
-  // The scale once, from the median absolute deviation about the median (two selections per
-  // frame; the iterations below are plain sums).
+  // Each sample's inverse standard deviation once (a root and a divide per sample; the
+  // iterations below are then multiply-adds), and the scale once, from the median absolute
+  // deviation about the median.
+  auto& wt = ws.offset_weights_;
+  wt.clear();
   z.clear();
-  for (std::size_t k = 0; k < n; k += stride)
-    z.push_back(static_cast<float>(std::abs(ws.est_r_[k] - a) / std::sqrt(ws.est_s2_[k] + model2)));
-  const double tukey = 4.685 * std::max(1e-6, 1.4826 * static_cast<double>(median(z)));
+  for (std::size_t k = 0; k < n; k += stride) {
+    const double r = ws.est_r_[k], inv_s = 1.0 / std::sqrt(ws.est_s2_[k] + model2);
+    wt.push_back({r, inv_s * inv_s, inv_s});
+    z.push_back(static_cast<float>(std::abs(r - a) * inv_s));
+  }
+  const double inv_tukey = 1.0 / (4.685 * std::max(1e-6, 1.4826 * static_cast<double>(median(z))));
+  for (auto& t : wt) t[2] *= inv_tukey;
   for (int it = 0; it < kIterations; ++it) {
-    double sw = 0, swr = 0;
-    for (std::size_t k = 0; k < n; k += stride) {
-      const double w0 = 1.0 / (ws.est_s2_[k] + model2), r = ws.est_r_[k];
-      const double u = (r - a) * std::sqrt(w0) / tukey;
-      if (!(std::abs(u) < 1.0)) continue;
-      const double w = w0 * (1 - u * u) * (1 - u * u);
-      sw += w;
-      swr += w * r;
+    // Four partial sums: one running sum is a chain of dependent adds, the loop's bottleneck.
+    double sw[4] = {0, 0, 0, 0}, swr[4] = {0, 0, 0, 0};
+    const std::size_t m = wt.size();
+    for (std::size_t k = 0; k < m; ++k) {
+      const auto& [r, w0, scale] = wt[k];
+      const double u = (r - a) * scale, q = 1 - u * u;
+      const double w = std::abs(u) < 1.0 ? w0 * q * q : 0.0;
+      sw[k & 3] += w;
+      swr[k & 3] += w * r;
     }
-    if (!(sw > 0)) return 0.0;
-    a = swr / sw;
+    const double sum_w = (sw[0] + sw[1]) + (sw[2] + sw[3]);
+    if (!(sum_w > 0)) return 0.0;
+    const double next = ((swr[0] + swr[1]) + (swr[2] + swr[3])) / sum_w;
+    const bool converged = std::abs(next - a) < 1e-4;  // px: far below any edge's noise
+    a = next;
+    if (converged) break;
   }
   a = std::clamp(a, -0.5 * params_.max_residual_px, 0.5 * params_.max_residual_px);
   if (!(std::abs(a) >= params_.min_residual_offset_px)) return 0.0;

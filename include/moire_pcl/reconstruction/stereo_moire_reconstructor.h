@@ -42,6 +42,7 @@
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
 
+#include <array>
 #include <memory>
 #include <string>
 #include <vector>
@@ -114,6 +115,7 @@ class StereoMoireReconstructor : public StereoReconstructor {
     std::vector<float> est_r2_, est_s2_, est_bias_, est_se2_;  // model-error estimation
     std::vector<float> est_r_;  // the same edges' signed residuals (common offset)
     std::vector<float> offset_scratch_, offset_scratch2_;
+    std::vector<std::array<double, 3>> offset_weights_;  // residual, its weight, its root / Tukey's c
     std::vector<signed char> proposal_;  // propagation: proposed candidate slot, -1 none
     struct Vote {
       int plane, n;
