@@ -28,7 +28,10 @@ void PhaseStereoParams::validate() const {
 namespace {
 constexpr float kTwoPi = static_cast<float>(2 * M_PI);
 constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
-inline float wrap(float a) { return a - kTwoPi * std::floor(a / kTwoPi + 0.5f); }
+constexpr float kInvTwoPi = static_cast<float>(0.5 / M_PI);
+// To [-pi, pi). A multiply, not a divide, by 2 pi: the two differ only where a lies within an
+// ulp of an odd multiple of pi, which the gates treat alike either way.
+inline float wrap(float a) { return a - kTwoPi * std::floor(a * kInvTwoPi + 0.5f); }
 
 // Pixel states during a frame.
 enum : std::uint8_t {
@@ -134,10 +137,10 @@ bool PhaseStereoReconstructor::candidate(const Workspace& ws, int x, int v, floa
   const std::uint8_t* m = R.mask.ptr<std::uint8_t>(v);
   if (!m[x0] || !m[x0 + 1]) return false;
   const float* ph = R.phase.ptr<float>(v);
-  const float* mo = R.modulation.ptr<float>(v);
   const float t = static_cast<float>(xr - x0);
   const float slope = wrap(ph[x0 + 1] - ph[x0]);
-  const float s0 = R.phaseSigma(mo[x0]), s1 = R.phaseSigma(mo[x0 + 1]);
+  const float* sg = ws.sigma_[1].ptr<float>(v);
+  const float s0 = sg[x0], s1 = sg[x0 + 1];
   c.xr = static_cast<float>(xr);
   c.w = static_cast<float>(w);
   c.r = wrap(ph[x0] + t * slope - phi);
@@ -188,43 +191,59 @@ void PhaseStereoReconstructor::computeLinks(Workspace& ws) const {
   const float bend_min = static_cast<float>(params_.max_phase_curvature_rad);
   const float sqrt6 = std::sqrt(6.0f);
   // A link joins two pixels whose phase step is small and matches the steps beside it within
-  // their noise (a second difference of three phases: sqrt(6) sigma) or the curvature
-  // allowance, whichever is larger: a smooth surface's phase is locally linear.
-  auto tolerance = [&](float mod_a, float mod_b) {
-    return std::max(bend_min, 4.0f * sqrt6 * L.phaseSigma(std::min(mod_a, mod_b)));
-  };
-
+  // their noise (a second difference of three phases: sqrt(6) sigma, the larger sigma of the
+  // two pixels) or the curvature allowance, whichever is larger: a smooth surface's phase is
+  // locally linear.
+  auto tolerance = [&](float sigma_a, float sigma_b) { return std::max(bend_min, 4.0f * sqrt6 * std::max(sigma_a, sigma_b)); };
+  // Every wrapped step once (each is compared with its neighbours' as well).
+  ws.dx_.create(rows, cols, CV_32F);
+  ws.dy_.create(rows, cols, CV_32F);
   for (int y = 0; y < rows; ++y) {
     const float* ph = L.phase.ptr<float>(y);
-    const float* mo = L.modulation.ptr<float>(y);
+    float* dx = ws.dx_.ptr<float>(y);
+    for (int x = 0; x + 1 < cols; ++x) dx[x] = wrap(ph[x + 1] - ph[x]);
+    if (y + 1 < rows) {
+      const float* below = L.phase.ptr<float>(y + 1);
+      float* dy = ws.dy_.ptr<float>(y);
+      for (int x = 0; x < cols; ++x) dy[x] = wrap(below[x] - ph[x]);
+    }
+  }
+
+  for (int y = 0; y < rows; ++y) {
+    const float* dx = ws.dx_.ptr<float>(y);
+    const float* sg = ws.sigma_[0].ptr<float>(y);
     const std::uint8_t* m = L.mask.ptr<std::uint8_t>(y);
     std::uint8_t* lk = ws.link_.ptr<std::uint8_t>(y);
     for (int x = 0; x + 1 < cols; ++x) {
       if (!m[x] || !m[x + 1]) continue;
-      const float s = wrap(ph[x + 1] - ph[x]);
+      const float s = dx[x];
       if (!(std::abs(s) < step_max)) continue;
-      const float tol = tolerance(mo[x], mo[x + 1]);
-      if (x > 0 && m[x - 1] && std::abs(s - wrap(ph[x] - ph[x - 1])) > tol) continue;
-      if (x + 2 < cols && m[x + 2] && std::abs(s - wrap(ph[x + 2] - ph[x + 1])) > tol) continue;
+      const float tol = tolerance(sg[x], sg[x + 1]);
+      if (x > 0 && m[x - 1] && std::abs(s - dx[x - 1]) > tol) continue;
+      if (x + 2 < cols && m[x + 2] && std::abs(s - dx[x + 1]) > tol) continue;
       lk[x] |= 1;
     }
   }
   // Vertical links: the same tests down the columns (the fringes run vertically, so the phase
   // barely changes down a column of a smooth surface).
-  const std::ptrdiff_t step = static_cast<std::ptrdiff_t>(L.phase.step1());  // signed: x - step below
   for (int y = 0; y + 1 < rows; ++y) {
-    const float* ph = L.phase.ptr<float>(y);
-    const float* mo = L.modulation.ptr<float>(y);
+    const float* dy = ws.dy_.ptr<float>(y);
+    const float* sg = ws.sigma_[0].ptr<float>(y);
+    const float* sg_below = ws.sigma_[0].ptr<float>(y + 1);
     const std::uint8_t* m = L.mask.ptr<std::uint8_t>(y);
-    const std::ptrdiff_t mstep = static_cast<std::ptrdiff_t>(L.mask.step1());
+    const std::uint8_t* m_below = L.mask.ptr<std::uint8_t>(y + 1);
+    const std::uint8_t* m_above = y > 0 ? L.mask.ptr<std::uint8_t>(y - 1) : nullptr;
+    const std::uint8_t* m_below2 = y + 2 < rows ? L.mask.ptr<std::uint8_t>(y + 2) : nullptr;
+    const float* dy_above = y > 0 ? ws.dy_.ptr<float>(y - 1) : nullptr;
+    const float* dy_below = y + 2 < rows ? ws.dy_.ptr<float>(y + 1) : nullptr;
     std::uint8_t* lk = ws.link_.ptr<std::uint8_t>(y);
     for (int x = 0; x < cols; ++x) {
-      if (!m[x] || !m[x + mstep]) continue;
-      const float s = wrap(ph[x + step] - ph[x]);
+      if (!m[x] || !m_below[x]) continue;
+      const float s = dy[x];
       if (!(std::abs(s) < step_max)) continue;
-      const float tol = tolerance(mo[x], mo[x + step]);
-      if (y > 0 && m[x - mstep] && std::abs(s - wrap(ph[x] - ph[x - step])) > tol) continue;
-      if (y + 2 < rows && m[x + 2 * mstep] && std::abs(s - wrap(ph[x + 2 * step] - ph[x + step])) > tol) continue;
+      const float tol = tolerance(sg[x], sg_below[x]);
+      if (m_above && m_above[x] && std::abs(s - dy_above[x]) > tol) continue;
+      if (m_below2 && m_below2[x] && std::abs(s - dy_below[x]) > tol) continue;
       lk[x] |= 2;
     }
   }
@@ -268,7 +287,7 @@ int PhaseStereoReconstructor::scoreOrders(Workspace& ws, const std::vector<int>&
   const int cols = L.phase.cols;
   const int* cnt = ws.count_.ptr<int>(0);
   const float* ph = L.phase.ptr<float>(0);
-  const float* mo = L.modulation.ptr<float>(0);
+  const float* sigma = ws.sigma_[0].ptr<float>(0);
   const int m = static_cast<int>(pix.size());
   ws.scores_.assign(H, 0.0f);
   ws.support_.assign(H, 0);
@@ -278,7 +297,7 @@ int PhaseStereoReconstructor::scoreOrders(Workspace& ws, const std::vector<int>&
   Candidate c;
   for (int i = 0; i < m; i += stride) {
     const int p = pix[i], x = p % cols, v = p / cols;
-    const float sl = L.phaseSigma(mo[p]);
+    const float sl = sigma[p];
     int k_lo, k_hi;
     orderRange(x, v, ph[p], k_lo, k_hi);
     ++scored;
@@ -301,7 +320,7 @@ bool PhaseStereoReconstructor::decideRegion(Workspace& ws) const {
   std::uint8_t* st = ws.state_.ptr<std::uint8_t>(0);
   const int* cnt = ws.count_.ptr<int>(0);
   const float* ph = L.phase.ptr<float>(0);
-  const float* mo = L.modulation.ptr<float>(0);
+  const float* sigma = ws.sigma_[0].ptr<float>(0);
   const std::vector<int>& pix = ws.queue_;
   const int m = static_cast<int>(pix.size());
   Stats& stats = ws.stats_;
@@ -369,7 +388,7 @@ bool PhaseStereoReconstructor::decideRegion(Workspace& ws) const {
   int* order = ws.order_.ptr<int>(0);
   for (int p : pix) {
     const int x = p % cols, v = p / cols, k = k0 + cnt[p];
-    const float sl = L.phaseSigma(mo[p]);
+    const float sl = sigma[p];
     // The pixel's own check must be able to tell its order from the next: the right phase
     // moves by slope x (right-image distance between the orders' predictions), which must
     // clear the gate. Where the phase barely changes along the row (fringes seen edge-on,
@@ -547,7 +566,7 @@ void PhaseStereoReconstructor::emitMatches(Workspace& ws) const {
     const float* res = ws.res_.ptr<float>(v);
     const float* slope = ws.slope_.ptr<float>(v);
     const float* sr2 = ws.sr2_.ptr<float>(v);
-    const float* mo = L.modulation.ptr<float>(v);
+    const float* sg = ws.sigma_[0].ptr<float>(v);
     const float* av = L.average.ptr<float>(v);
     for (int x = 0; x < cols; ++x) {
       if (st[x] != kMatched) continue;
@@ -558,7 +577,7 @@ void PhaseStereoReconstructor::emitMatches(Workspace& ws) const {
       // phase at the point's prediction, per unit of w (b: x_R = x + dcx - f B w).
       const double dwdu = (gamma * n0_ - alpha * m0_) / ((u * m0_ - n0_) * (u * m0_ - n0_));
       const double a = 2 * M_PI / (period_ * dwdu), b = -slope[x] * fb_;
-      const double sl2 = std::pow(L.phaseSigma(mo[x]), 2), sR2 = sr2[x] + model2;
+      const double sl2 = std::pow(sg[x], 2), sR2 = sr2[x] + model2;
       // Right position where the right phase equals the left's (eq. 4 depth).
       const double xr_match = xr[x] - res[x] / slope[x];
       double wz = w0;
@@ -604,6 +623,17 @@ void PhaseStereoReconstructor::computeFrame(const StereoFrame& frame, StereoReco
   ws.right_ = ws.rect_[1][0];
   decoder_.decode(ws.rect_[0], ws.phase_[0]);
   decoder_.decode(ws.rect_[1], ws.phase_[1]);
+  // Each pixel's phase noise once: candidates, links and depths all weigh by it.
+  for (int c = 0; c < 2; ++c) {
+    const WrappedPhase& P = ws.phase_[c];
+    ws.sigma_[c].create(P.modulation.size(), CV_32F);
+    const float k = P.phaseSigma(1.0f);  // phaseSigma(m) = k / m
+    for (int y = 0; y < P.modulation.rows; ++y) {
+      const float* mo = P.modulation.ptr<float>(y);
+      float* sg = ws.sigma_[c].ptr<float>(y);
+      for (int x = 0; x < P.modulation.cols; ++x) sg[x] = k / mo[x];
+    }
+  }
   Stats& stats = ws.stats_;
   stats = Stats();
   stats.left_edges = ws.phase_[0].valid;
