@@ -104,32 +104,37 @@ std::string PhaseStereoReconstructor::summary(const StereoReconstructor::Workspa
   return o.str();
 }
 
-void PhaseStereoReconstructor::orderRange(int x, int v, float phi, int& k_lo, int& k_hi) const {
-  const double alpha = a0_ + ax_ * x + ay_ * v, gamma = g0_ + gx_ * x + gy_ * v;
+PhaseStereoReconstructor::LeftRay PhaseStereoReconstructor::leftRay(int x, int v, float phi) const {
+  return {a0_ + ax_ * x + ay_ * v, g0_ + gx_ * x + gy_ * v, phi / (2 * M_PI), phi, x, v};
+}
+
+void PhaseStereoReconstructor::orderRange(const LeftRay& ray, int& k_lo, int& k_hi) const {
+  const double alpha = ray.alpha, gamma = ray.gamma;
   // u_p along the ray is a Moebius function of w, monotonic over the working range (its pole is
   // the projector's focal plane, behind every point the projector lights).
   const double u1 = (alpha + n0_ * w_min_) / (gamma + m0_ * w_min_);
   const double u2 = (alpha + n0_ * w_max_) / (gamma + m0_ * w_max_);
-  const double f = phi / (2 * M_PI);
+  const double f = ray.cycles;
   const double t1 = (std::min(u1, u2) - offset_) / period_ - f, t2 = (std::max(u1, u2) - offset_) / period_ - f;
   k_lo = std::max(k_min_, static_cast<int>(std::ceil(t1)));
   k_hi = std::min(k_max_, static_cast<int>(std::floor(t2)));
 }
 
-double PhaseStereoReconstructor::orderSpacing(int x, int v, float phi, int k) const {
-  const double alpha = a0_ + ax_ * x + ay_ * v, gamma = g0_ + gx_ * x + gy_ * v;
-  const double u = offset_ + period_ * (phi / (2 * M_PI) + k);
-  const double w0 = (alpha - u * gamma) / (u * m0_ - n0_);
-  const double w1 = (alpha - (u + period_) * gamma) / ((u + period_) * m0_ - n0_);
-  return fb_ * std::abs(w1 - w0);
+double PhaseStereoReconstructor::orderSpacing(const LeftRay& ray, const Candidate& c) const {
+  const double u = c.u + period_;
+  const double w1 = (ray.alpha - u * ray.gamma) / (u * m0_ - n0_);
+  return fb_ * std::abs(w1 - c.w_exact);
 }
 
-bool PhaseStereoReconstructor::candidate(const Workspace& ws, int x, int v, float phi, float sigma2_left, int k,
+bool PhaseStereoReconstructor::candidate(const Workspace& ws, const LeftRay& ray, float sigma2_left, int k,
                                          Candidate& c) const {
-  const double alpha = a0_ + ax_ * x + ay_ * v, gamma = g0_ + gx_ * x + gy_ * v;
-  const double u = offset_ + period_ * (phi / (2 * M_PI) + k);
-  const double w = (alpha - u * gamma) / (u * m0_ - n0_);
+  const int x = ray.x, v = ray.v;
+  const float phi = ray.phi;
+  const double u = offset_ + period_ * (ray.cycles + k);
+  const double w = (ray.alpha - u * ray.gamma) / (u * m0_ - n0_);
   if (!(w >= w_min_ && w <= w_max_)) return false;
+  c.u = u;
+  c.w_exact = w;
   const double xr = x + dcx_ - fb_ * w;
   const WrappedPhase& R = ws.phase_[1];
   const int x0 = static_cast<int>(std::floor(xr));
@@ -298,11 +303,12 @@ int PhaseStereoReconstructor::scoreOrders(Workspace& ws, const std::vector<int>&
   for (int i = 0; i < m; i += stride) {
     const int p = pix[i], x = p % cols, v = p / cols;
     const float sl = sigma[p];
+    const LeftRay ray = leftRay(x, v, ph[p]);
     int k_lo, k_hi;
-    orderRange(x, v, ph[p], k_lo, k_hi);
+    orderRange(ray, k_lo, k_hi);
     ++scored;
     for (int k = k_lo; k <= k_hi; ++k) {
-      if (!candidate(ws, x, v, ph[p], sl * sl, k, c)) continue;
+      if (!candidate(ws, ray, sl * sl, k, c)) continue;
       const float chi2 = c.r * c.r / c.sigma2;
       if (chi2 >= g2) continue;
       const int h = k - cnt[p] - base;
@@ -394,8 +400,9 @@ bool PhaseStereoReconstructor::decideRegion(Workspace& ws) const {
     // clear the gate. Where the phase barely changes along the row (fringes seen edge-on,
     // aliased fringes at a terminator) any order looks right, and the region's word alone is
     // not enough.
-    if (k >= k_min_ && k <= k_max_ && candidate(ws, x, v, ph[p], sl * sl, k, c) && c.r * c.r <= g2 * c.sigma2 &&
-        std::abs(c.slope) * orderSpacing(x, v, ph[p], k) >= params_.order_separation_gates * gate * std::sqrt(c.sigma2)) {
+    const LeftRay ray = leftRay(x, v, ph[p]);
+    if (k >= k_min_ && k <= k_max_ && candidate(ws, ray, sl * sl, k, c) && c.r * c.r <= g2 * c.sigma2 &&
+        std::abs(c.slope) * orderSpacing(ray, c) >= params_.order_separation_gates * gate * std::sqrt(c.sigma2)) {
       xr[p] = c.xr;
       w[p] = c.w;
       order[p] = k;

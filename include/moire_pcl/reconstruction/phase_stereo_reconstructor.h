@@ -138,14 +138,23 @@ class PhaseStereoReconstructor : public StereoReconstructor {
     float r;       // right phase minus left phase, wrapped, rad
     float sigma2;  // variance of r, rad^2
     float slope;   // right phase per right pixel there, rad/px
+    double u = 0, w_exact = 0;  // its projector column and w, for orderSpacing
   };
-  /// Order k of left pixel (x, v) of phase phi: false when outside the working range, the right
-  /// image or its mask.
-  bool candidate(const Workspace& ws, int x, int v, float phi, float sigma2_left, int k, Candidate& c) const;
-  /// Right-image distance between the predictions of orders k and k + 1 of left pixel (x, v).
-  double orderSpacing(int x, int v, float phi, int k) const;
-  /// Orders whose iso-phase surface the left ray of (x, v) meets within the working range.
-  void orderRange(int x, int v, float phi, int& k_lo, int& k_hi) const;
+  /// What every order of left pixel (x, v) of phase phi shares: the projector's affine terms on
+  /// its ray (u_p = (alpha + n0 w) / (gamma + m0 w)) and the phase in cycles.
+  struct LeftRay {
+    double alpha, gamma, cycles;
+    float phi;
+    int x, v;
+  };
+  LeftRay leftRay(int x, int v, float phi) const;
+  /// Order k of the left pixel: false when outside the working range, the right image or its
+  /// mask.
+  bool candidate(const Workspace& ws, const LeftRay& ray, float sigma2_left, int k, Candidate& c) const;
+  /// Right-image distance between the predictions of candidate c's order and the next.
+  double orderSpacing(const LeftRay& ray, const Candidate& c) const;
+  /// Orders whose iso-phase surface the left ray meets within the working range.
+  void orderRange(const LeftRay& ray, int& k_lo, int& k_hi) const;
   void computeLinks(Workspace& ws) const;
   /// Grows a region from `seed` over free pixels; returns its pixels (ws.queue_).
   void growRegion(Workspace& ws, int seed) const;
