@@ -7,7 +7,7 @@
 // Names are what a reader greps for: BM_<method>/<width>x<height>[/<fringe mm>].
 //   ./build/bin/bench_reconstruction                       # all, one run each
 //   bash scripts/benchmarks.sh                             # medians of 5, writes docs/benchmarks.md
-// BM_Stripes2Cores and BM_Grabber are meant to run unpinned (the script does so).
+// The *2Cores benchmarks and BM_Grabber are meant to run unpinned (the script does so).
 #include "moire_pcl/evaluation/ground_truth_evaluator.h"
 #include "moire_pcl/fringe/stripe_edge_detector.h"
 #include "moire_pcl/grabber/stereo_moire_grabber.h"
@@ -314,13 +314,15 @@ void BM_VirtualRigRender(benchmark::State& state, int w, int h) {
 // A moving rig: every pose is a new scene for the renderer (rays, shadows, shading, blur); with
 // full supersampling, and adaptive (ImagingParams::adaptive_tolerance_gl 0.25, as the mapping
 // demo renders).
-void BM_VirtualRigRenderMoving(benchmark::State& state, int w, int h, double tolerance_gl) {
+void BM_VirtualRigRenderMoving(benchmark::State& state, int w, int h, double tolerance_gl, int threads) {
   const Scene& s = scene(w, h);
   ImagingParams imaging = s.setup.imaging;
   imaging.adaptive_tolerance_gl = tolerance_gl;
   std::uint64_t k = 1;
+  cv::setNumThreads(threads);
   for (auto _ : state)
     benchmark::DoNotOptimize(VirtualRig(s.setup.rig, s.setup.scene, imaging).render(k++).left[0].data);
+  cv::setNumThreads(1);
 }
 
 }  // namespace
@@ -349,10 +351,14 @@ int main(int argc, char** argv) {
   RegisterBenchmark("BM_OpenCV_StereoBM/640x480", BM_OpenCV_StereoBM, 640, 480)->Unit(benchmark::kMicrosecond);
   RegisterBenchmark("BM_OpenCV_StereoSGBM/640x480", BM_OpenCV_StereoSGBM, 640, 480)->Unit(benchmark::kMillisecond);
   RegisterBenchmark("BM_VirtualRigRender/640x480", BM_VirtualRigRender, 640, 480)->Unit(benchmark::kMillisecond);
-  RegisterBenchmark("BM_VirtualRigRenderMoving/640x480", BM_VirtualRigRenderMoving, 640, 480, 0.0)
+  RegisterBenchmark("BM_VirtualRigRenderMoving/640x480", BM_VirtualRigRenderMoving, 640, 480, 0.0, 1)
       ->Unit(benchmark::kMillisecond)
       ->Iterations(3);
-  RegisterBenchmark("BM_VirtualRigRenderMovingAdaptive/640x480", BM_VirtualRigRenderMoving, 640, 480, 0.25)
+  RegisterBenchmark("BM_VirtualRigRenderMovingAdaptive/640x480", BM_VirtualRigRenderMoving, 640, 480, 0.25, 1)
+      ->Unit(benchmark::kMillisecond)
+      ->Iterations(5);
+  // Issue 12's live-rig target is for two cores: rows in parallel (run unpinned).
+  RegisterBenchmark("BM_VirtualRigRenderMovingAdaptive2Cores/640x480", BM_VirtualRigRenderMoving, 640, 480, 0.25, 2)
       ->Unit(benchmark::kMillisecond)
       ->Iterations(5);
   benchmark::Initialize(&argc, argv);

@@ -14,8 +14,8 @@ out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
 args=(--benchmark_repetitions=5 --benchmark_report_aggregates_only=true --benchmark_format=json)
 core=${CORE:-$(( $(nproc) - 1 ))}
-taskset -c "$core" "$bin" "${args[@]}" --benchmark_filter='-BM_Stripes2Cores|BM_Grabber' >"$out/one.json"
-"$bin" "${args[@]}" --benchmark_filter='BM_Stripes2Cores|BM_Grabber' >"$out/two.json"
+taskset -c "$core" "$bin" "${args[@]}" --benchmark_filter='-2Cores|BM_Grabber' >"$out/one.json"
+"$bin" "${args[@]}" --benchmark_filter='2Cores|BM_Grabber' >"$out/two.json"
 BENCH_CORE=$core python3 scripts/benchmarks_report.py "$out/one.json" "$out/two.json" "$build/CMakeCache.txt" >"$out/benchmarks.md"
 mv "$out/benchmarks.md" docs/benchmarks.md
 echo "benchmarks: wrote docs/benchmarks.md"

@@ -73,7 +73,7 @@ def main():
     w("# Benchmarks")
     w("")
     w("Written by `bash scripts/benchmarks.sh` (medians of 5 repetitions of `build/bin/bench_reconstruction`;")
-    w("one core pinned with `taskset -c %s` and `cv::setNumThreads(1)`, except `BM_Stripes2Cores`). Every" % os.environ.get("BENCH_CORE", "0"))
+    w("one core pinned with `taskset -c %s` and `cv::setNumThreads(1)`, except the `2Cores` ones and the grabber). Every" % os.environ.get("BENCH_CORE", "0"))
     w("method runs on the same rendered images in the same process. Scene: the seed paper's environment 2")
     w("(box 140 mm before the reference plane at 550 mm, 70 mm fringes) on the virtual rig; the focal length")
     w("scales with the width, so the stripe count stays. *Correct* is the share of a method's correspondences")
@@ -119,7 +119,9 @@ def main():
     w("- StereoSGBM (3-way, 64 disparities) / stripes, 640x480: **%.1fx**; StereoBM / stripes: %.1fx." % (
         sgbm / s640, bm / s640))
     w("- Stripes / the memory floor (reading both images once, `BM_ReadImages`): %.0fx." % (s640 / floor))
-    w("- Two cores / one core, stripes 640x480: %.2fx faster." % (s640 / t("BM_Stripes2Cores/640x480")))
+    w("- Two cores / one core, stripes 640x480: %.2fx faster; the virtual rig, moving pose: %.2fx." % (
+        s640 / t("BM_Stripes2Cores/640x480"),
+        t("BM_VirtualRigRenderMovingAdaptive/640x480/iterations:5") / t("BM_VirtualRigRenderMovingAdaptive2Cores/640x480/iterations:5")))
     w("- 1280x1024 / 640x480: %.1fx the time for %.2fx the pixels." % (s1280 / s640, (1280 * 1024) / (640 * 480.0)))
     w("- Stripe count (35 / 70 / 140 mm fringes, 640x480): %s." % " / ".join(
         fmt_ms(t("BM_StripesFringe/640x480/%dmm" % mm)) for mm in (35, 70, 140)))
@@ -139,8 +141,8 @@ def main():
         ("grabber end to end, 640x480 from memory: >= 1000 clouds/s", g["clouds_per_s"] if g else float("nan"), ">=", 1000),
         ("grabber p99 latency <= 5 ms", g["p99"] if g else float("nan"), "<=", 5),
         ("virtual rig, static scene, 640x480: >= 30 frames/s (one core here)", 1e3 / t("BM_VirtualRigRender/640x480"), ">=", 30),
-        ("virtual rig, moving pose, adaptive supersampling, 640x480: >= 5 frames/s (one core here)",
-         1e3 / t("BM_VirtualRigRenderMovingAdaptive/640x480/iterations:5"), ">=", 5),
+        ("virtual rig, moving pose, adaptive supersampling, 640x480, 2 cores: >= 5 frames/s",
+         1e3 / t("BM_VirtualRigRenderMovingAdaptive2Cores/640x480/iterations:5"), ">=", 5),
     ]
     for text, value, op, goal in targets:
         met = value >= goal if op == ">=" else value <= goal

@@ -19,6 +19,10 @@ namespace {
 // Gaussian CDF, the blurred unit step.
 inline double smoothStep(double x, double sigma) {
   if (sigma <= 0) return x >= 0 ? 1.0 : 0.0;
+  // Beyond 8.5 sigma erfc is 2 to double precision on one side and below 1e-17 on the other;
+  // most samples lie that far from every edge, and erfc was the renderer's costliest call.
+  if (x > 8.5 * sigma) return 1.0;
+  if (x < -8.5 * sigma) return 0.0;
   return 0.5 * std::erfc(-x / (sigma * M_SQRT2));
 }
 }  // namespace
