@@ -123,7 +123,7 @@ void PhaseStereoReconstructor::orderRange(const LeftRay& ray, int& k_lo, int& k_
 double PhaseStereoReconstructor::orderSpacing(const LeftRay& ray, const Candidate& c) const {
   const double u = c.u + period_;
   const double w1 = (ray.alpha - u * ray.gamma) / (u * m0_ - n0_);
-  return fb_ * std::abs(w1 - c.w_exact);
+  return fb_ * std::abs(w1 - c.w);
 }
 
 bool PhaseStereoReconstructor::candidate(const Workspace& ws, const LeftRay& ray, float sigma2_left, int k,
@@ -134,7 +134,7 @@ bool PhaseStereoReconstructor::candidate(const Workspace& ws, const LeftRay& ray
   const double w = (ray.alpha - u * ray.gamma) / (u * m0_ - n0_);
   if (!(w >= w_min_ && w <= w_max_)) return false;
   c.u = u;
-  c.w_exact = w;
+  c.w = w;
   const double xr = x + dcx_ - fb_ * w;
   const WrappedPhase& R = ws.phase_[1];
   const int x0 = static_cast<int>(std::floor(xr));
@@ -147,7 +147,6 @@ bool PhaseStereoReconstructor::candidate(const Workspace& ws, const LeftRay& ray
   const float* sg = ws.sigma_[1].ptr<float>(v);
   const float s0 = sg[x0], s1 = sg[x0 + 1];
   c.xr = static_cast<float>(xr);
-  c.w = static_cast<float>(w);
   c.r = wrap(ph[x0] + t * slope - phi);
   c.slope = slope;
   const float model = static_cast<float>(params_.model_sigma_rad);
@@ -404,7 +403,7 @@ bool PhaseStereoReconstructor::decideRegion(Workspace& ws) const {
     if (k >= k_min_ && k <= k_max_ && candidate(ws, ray, sl * sl, k, c) && c.r * c.r <= g2 * c.sigma2 &&
         std::abs(c.slope) * orderSpacing(ray, c) >= params_.order_separation_gates * gate * std::sqrt(c.sigma2)) {
       xr[p] = c.xr;
-      w[p] = c.w;
+      w[p] = static_cast<float>(c.w);
       order[p] = k;
       res[p] = c.r;
       ws.slope_.ptr<float>(0)[p] = c.slope;
@@ -634,11 +633,10 @@ void PhaseStereoReconstructor::computeFrame(const StereoFrame& frame, StereoReco
   for (int c = 0; c < 2; ++c) {
     const WrappedPhase& P = ws.phase_[c];
     ws.sigma_[c].create(P.modulation.size(), CV_32F);
-    const float k = P.phaseSigma(1.0f);  // phaseSigma(m) = k / m
     for (int y = 0; y < P.modulation.rows; ++y) {
       const float* mo = P.modulation.ptr<float>(y);
       float* sg = ws.sigma_[c].ptr<float>(y);
-      for (int x = 0; x < P.modulation.cols; ++x) sg[x] = k / mo[x];
+      for (int x = 0; x < P.modulation.cols; ++x) sg[x] = P.phaseSigma(mo[x]);
     }
   }
   Stats& stats = ws.stats_;

@@ -134,11 +134,11 @@ class PhaseStereoReconstructor : public StereoReconstructor {
  private:
   struct Candidate {
     float xr;      // right column of the prediction
-    float w;       // inverse depth on the iso-phase plane, mm^-1
+    double u;      // projector column of the order
+    double w;      // inverse depth on its iso-phase plane, mm^-1
     float r;       // right phase minus left phase, wrapped, rad
     float sigma2;  // variance of r, rad^2
     float slope;   // right phase per right pixel there, rad/px
-    double u = 0, w_exact = 0;  // its projector column and w, for orderSpacing
   };
   /// What every order of left pixel (x, v) of phase phi shares: the projector's affine terms on
   /// its ray (u_p = (alpha + n0 w) / (gamma + m0 w)) and the phase in cycles.
