@@ -131,10 +131,10 @@ constexpr unsigned char kOutOfRange = 0, kUnconfirmed = 1, kAmbiguous = 2, kBias
                         kRegion = 6;  // labelled by the region vote, not yet checked against its curve
 // Region vote: two curves join when at least this many of the row links between them, and this
 // share of them, agree on the order step; an undecided edge takes part when its neighbouring
-// orders lie this many sigmas apart in the left image.
+// orders lie this many sigmas apart in the left image (see voteRegions).
 constexpr int kMinRowLinks = 3;
 constexpr double kRowLinkShare = 0.8;
-constexpr double kResolvableSigmas = 1.5;
+constexpr double kResolvableSigmas = 0.75;
 // Virtual edges past the left image's border (candidatesOfRow): not closer to it than an edge
 // the detector finds, and a stripe period that drifts by 2 % a period (perspective, slant).
 constexpr double kVirtualMarginPx = 2.0, kVirtualDrift = 0.02;
@@ -839,8 +839,12 @@ size_t StereoMoireReconstructor::voteRegions(Workspace& ws, const Noise& noise) 
   auto& offset = ws.region_offset_;
   auto& order = ws.region_order_;
   // Only where neighbouring orders lie kResolvableSigmas apart in the left image: closer, an
-  // edge's two candidates (the planes either side of its depth) need not hold its own order, and
-  // a region's order steps stand for nothing.
+  // edge's candidates (the planes either side of its left partners' depths) need not hold its
+  // own order, and a region's order steps stand for nothing. Measured, not fitted to a scene: on
+  // the family (300 scenes) every value from 0 to 0.75 gives the same points, 1.0 loses 17 000
+  // right points in 4 scenes and 1.5 (the first choice) 59 000 in 21, 200 of them wrong; orders
+  // 0.1 px apart (AmbiguousEdgesAreCountedNotGuessed, shadow boundaries then pass for light-plane
+  // edges) are guessed below 0.35 (441 wrong of 7 904 points at 0.25).
   auto undecidedEdge = [&](size_t e) {
     if (ws.fate_[e] != kAmbiguous || ws.ncand_[e] == 0) return false;
     const Workspace::Candidate* cand = ws.cands_.data() + e * kC;
