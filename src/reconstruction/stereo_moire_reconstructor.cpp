@@ -152,6 +152,19 @@ double median(std::vector<float>& v) {
   std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
   return v[v.size() / 2];
 }
+
+// The frame's noise figures are medians over every decided edge (tens of thousands): a regular
+// sample of at most kMedianSamples of them (in `scratch`) estimates each to ~2 % (a median's
+// standard error, 1.25 / sqrt(n) of the spread), far below what the gates resolve, for a tenth of
+// the time.
+constexpr std::size_t kMedianSamples = 4000;
+double sampledMedian(std::vector<float>& v, std::vector<float>& scratch) {
+  if (v.size() <= kMedianSamples) return median(v);
+  const std::size_t stride = (v.size() + kMedianSamples - 1) / kMedianSamples;
+  scratch.clear();
+  for (std::size_t k = 0; k < v.size(); k += stride) scratch.push_back(v[k]);
+  return median(scratch);
+}
 }  // namespace
 
 void StereoMoireReconstructor::match(const cv::Mat& left_in, const cv::Mat& right_in, Workspace& ws) const {
@@ -196,7 +209,8 @@ void StereoMoireReconstructor::match(const cv::Mat& left_in, const cv::Mat& righ
   const double ceil2 = params_.max_model_sigma_px * params_.max_model_sigma_px;
   if (ws.est_r2_.size() >= 50) {
     // Median of a chi-square(1) variable is 0.455 of its mean.
-    const double r2 = median(ws.est_r2_) / 0.455, s2 = median(ws.est_s2_);
+    const double r2 = sampledMedian(ws.est_r2_, ws.median_scratch_) / 0.455;
+    const double s2 = sampledMedian(ws.est_s2_, ws.median_scratch_);
     noise.model2 = std::clamp(r2 - s2, floor2, ceil2);
   } else {
     noise.model2 = ceil2;  // too little to measure: assume the worst model the gate allows
@@ -216,10 +230,11 @@ void StereoMoireReconstructor::match(const cv::Mat& left_in, const cv::Mat& righ
   // Rows carry decided orders into ambiguous neighbours; every newly decided curve is an anchor
   // for the next pass.
   resetPerEdge(ws.proposal_, ws.right_edges_, static_cast<signed char>(-1));
+  // Rows one after the other: a pass is a few microseconds of label lookups, less than waking
+  // the thread pool after the serial order assignment costs (paper-env2, two threads: 78 us in
+  // parallel, 30 us so).
   for (int pass = 0; pass < params_.propagation_passes; ++pass) {
-    cv::parallel_for_(cv::Range(0, H), [&](const cv::Range& r) {
-      for (int v = r.start; v < r.end; ++v) proposeRow(v, ws, noise);
-    });
+    for (int v = 0; v < H; ++v) proposeRow(v, ws, noise);
     const size_t added = acceptProposals(ws, noise);
     if (added == 0) break;
     s.decided_curves += added;
@@ -460,17 +475,19 @@ double StereoMoireReconstructor::removeResidualOffset(Workspace& ws, double mode
   const StripeEdges& RE = ws.right_edges_;
   constexpr int kC = Workspace::kMaxCandidates;
   // The first pass's curves may cover only part of the frame: the offset must bring the whole
-  // frame closer to its light planes, the median over every right edge of its nearest
-  // candidate's |residual| falling by 10 %.
+  // frame closer to its light planes, the median over the right edges of its nearest
+  // candidate's |residual| falling by 10 % (over a regular sample of them, as sampledMedian).
   {
     auto& before = ws.offset_scratch_;
     auto& after = ws.offset_scratch2_;
     before.clear();
     after.clear();
+    const std::size_t stride = std::max<std::size_t>(1, (RE.total() + kMedianSamples - 1) / kMedianSamples);
+    std::size_t seen = 0;
     for (int v = 0; v < RE.rows(); ++v)
       for (int i = 0; i < RE.count(v); ++i) {
         const std::size_t e = static_cast<std::size_t>(v) * RE.capacity() + i;
-        if (ws.ncand_[e] == 0) continue;
+        if (ws.ncand_[e] == 0 || seen++ % stride) continue;
         const Workspace::Candidate* cand = ws.cands_.data() + e * kC;
         float b = std::numeric_limits<float>::infinity(), b2 = b;
         for (int c = 0; c < ws.ncand_[e]; ++c) {

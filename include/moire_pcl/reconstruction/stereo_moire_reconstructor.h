@@ -114,7 +114,7 @@ class StereoMoireReconstructor : public StereoReconstructor {
     std::vector<LabelScore> scores_;
     std::vector<float> est_r2_, est_s2_, est_bias_, est_se2_;  // model-error estimation
     std::vector<float> est_r_;  // the same edges' signed residuals (common offset)
-    std::vector<float> offset_scratch_, offset_scratch2_;
+    std::vector<float> offset_scratch_, offset_scratch2_, median_scratch_;
     std::vector<std::array<double, 3>> offset_weights_;  // residual, its weight, its root / Tukey's c
     std::vector<signed char> proposal_;  // propagation: proposed candidate slot, -1 none
     struct Vote {
