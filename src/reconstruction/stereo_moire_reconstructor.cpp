@@ -847,6 +847,14 @@ size_t StereoMoireReconstructor::voteRegions(Workspace& ws, const Noise& noise) 
   constexpr int kC = Workspace::kMaxCandidates;
   constexpr int kNone = std::numeric_limits<int>::min();
   const double cout = 0.5 * params_.gate_sigmas * params_.gate_sigmas;
+  // The frame's edges in row-major order (a row holds far fewer edges than its `cap` slots, so
+  // passes over the edges, not over all slots).
+  auto forEachEdge = [&](auto&& f) {
+    for (int v = 0; v < H; ++v) {
+      const size_t base = static_cast<size_t>(v) * cap;
+      for (int j = 0; j < RE.count(v); ++j) f(base + j);
+    }
+  };
   auto typeOf = [&](size_t e) { return RE.row(static_cast<int>(e / cap))[e % cap].type == EdgeType::Rising ? 1 : 0; };
   auto rankOf = [&](size_t e, int c) { return rank_[typeOf(e)][ws.cands_[e * kC + c].plane]; };
 
@@ -954,16 +962,40 @@ size_t StereoMoireReconstructor::voteRegions(Workspace& ws, const Noise& noise) 
     }
   auto& steps = ws.region_steps_;
   steps.clear();
-  for (int v = 0; v < H; ++v)
-    for (int j = 0; j + 1 < RE.count(v); ++j) {
+  // A row link whose two edges both continue, linked, from the two edges of a link in the row
+  // above joins the same two regions with the same step: it adds to that entry's count instead of
+  // a new entry (one entry per run of such rows, not one per row, to sort below).
+  auto& step_above = ws.region_step_above_;  // per edge slot of the row above: its entry, -1 none
+  auto& step_here = ws.region_step_here_;
+  step_above.assign(cap, -1);
+  step_here.assign(cap, -1);
+  for (int v = 0; v < H; ++v) {
+    const int nv = RE.count(v);
+    for (int j = 0; j < nv; ++j) step_here[j] = -1;
+    for (int j = 0; j + 1 < nv; ++j) {
       const size_t e = static_cast<size_t>(v) * cap + j;
       if (parent[e] < 0 || parent[e + 1] < 0 || !linked(e, e + 1, 1, true)) continue;
       links[e] |= 1;
       const int ra = findRegion(parent, offset, static_cast<int>(e)), rb = findRegion(parent, offset, static_cast<int>(e + 1));
       if (ra == rb) continue;
       const int step = 1 + offset[e] - offset[e + 1];  // order(rb) - order(ra)
-      steps.push_back(ra < rb ? Workspace::RegionStep{ra, rb, step, 1} : Workspace::RegionStep{rb, ra, -step, 1});
+      const Workspace::RegionStep st = ra < rb ? Workspace::RegionStep{ra, rb, step, 1} : Workspace::RegionStep{rb, ra, -step, 1};
+      int above = -1;
+      if (v > 0) {
+        const size_t u = static_cast<size_t>(v - 1) * cap;
+        const int ua = ws.curves_.up(e), ub = ws.curves_.up(e + 1);
+        if (ua >= 0 && ub == ua + 1 && (links[u + ua] & 2) && (links[u + ub] & 2)) above = step_above[ua];
+      }
+      if (above >= 0 && steps[above].a == st.a && steps[above].b == st.b && steps[above].step == st.step) {
+        ++steps[above].n;
+        step_here[j] = above;
+      } else {
+        step_here[j] = static_cast<int>(steps.size());
+        steps.push_back(st);
+      }
     }
+    std::swap(step_above, step_here);
+  }
   std::sort(steps.begin(), steps.end(), [](const Workspace::RegionStep& x, const Workspace::RegionStep& y) {
     return x.a != y.a ? x.a < y.a : x.b != y.b ? x.b < y.b : x.step < y.step;
   });
@@ -973,8 +1005,9 @@ size_t StereoMoireReconstructor::voteRegions(Workspace& ws, const Noise& noise) 
     int total = 0, best_n = 0;
     while (b < steps.size() && steps[b].a == steps[a].a && steps[b].b == steps[a].b) {
       size_t c = b;
-      while (c < steps.size() && steps[c].a == steps[b].a && steps[c].b == steps[b].b && steps[c].step == steps[b].step) ++c;
-      const int n = static_cast<int>(c - b);
+      int n = 0;
+      while (c < steps.size() && steps[c].a == steps[b].a && steps[c].b == steps[b].b && steps[c].step == steps[b].step)
+        n += steps[c++].n;
       total += n;
       if (n > best_n) best_n = n, best = b;
       b = c;
@@ -985,10 +1018,11 @@ size_t StereoMoireReconstructor::voteRegions(Workspace& ws, const Noise& noise) 
   steps.resize(kept);
   std::stable_sort(steps.begin(), steps.end(), [](const Workspace::RegionStep& x, const Workspace::RegionStep& y) { return x.n > y.n; });
   for (const auto& st : steps) unite(st.a, st.b, st.step);
-  for (size_t e = 0; e < N; ++e)  // row links the regions kept
+  forEachEdge([&](size_t e) {  // row links the regions kept
     if ((links[e] & 1) && !(findRegion(parent, offset, static_cast<int>(e)) == findRegion(parent, offset, static_cast<int>(e + 1)) &&
                             offset[e + 1] - offset[e] == 1))
       links[e] &= ~1;
+  });
 
   // Votes: each candidate for the region order it implies, weighted by its evidence (the gate's
   // cost less its own). `votes` holds (group, order, evidence) of one kind of group at a time.
@@ -1047,14 +1081,15 @@ size_t StereoMoireReconstructor::voteRegions(Workspace& ws, const Noise& noise) 
   };
   votes.clear();
   undecided.assign(N, 0);
-  for (size_t e = 0; e < N; ++e)
+  forEachEdge([&](size_t e) {
     if (parent[e] >= 0 && ws.label_[e] < 0) ++undecided[findRegion(parent, offset, static_cast<int>(e))];
-  for (size_t e = 0; e < N; ++e) {
-    if (parent[e] < 0) continue;
+  });
+  forEachEdge([&](size_t e) {
+    if (parent[e] < 0) return;
     const int root = findRegion(parent, offset, static_cast<int>(e)), off = offset[e];
-    if (undecided[root] == 0) continue;
+    if (undecided[root] == 0) return;
     each(e, [&](const Workspace::Candidate& c, int r, double cost) { votes.push_back(vote(root, r - off, static_cast<int>(e), c, cost)); }, false);
-  }
+  });
   // A region takes its best order when that beats the runner-up by the margin and agrees with
   // its decided edges; `order` is then the region's order, kNone where it is not decided.
   tally([&](int root, int best_order, double best, double second, auto&& of, double paired, int common) {
@@ -1079,8 +1114,9 @@ size_t StereoMoireReconstructor::voteRegions(Workspace& ws, const Noise& noise) 
   auto& part_offset = ws.region_part_offset_;  // parts share their region's offsets: all 0
   part.assign(N, -1);
   part_offset.assign(N, 0);
-  for (size_t e = 0; e < N; ++e)
+  forEachEdge([&](size_t e) {
     if (parent[e] >= 0 && ws.label_[e] < 0 && order[parent[e]] != kNone) part[e] = static_cast<int>(e);
+  });
   auto joinParts = [&](int a, int b) {
     a = findRegion(part, part_offset, a);
     b = findRegion(part, part_offset, b);
@@ -1098,14 +1134,14 @@ size_t StereoMoireReconstructor::voteRegions(Workspace& ws, const Noise& noise) 
     }
   votes.clear();
   undecided.assign(N, 0);
-  for (size_t e = 0; e < N; ++e) {
-    if (part[e] < 0) continue;
+  forEachEdge([&](size_t e) {
+    if (part[e] < 0) return;
     const int p = findRegion(part, part_offset, static_cast<int>(e));
     ++undecided[p];
     each(e, [&](const Workspace::Candidate& c, int r, double cost) {
       if (c.left >= 0) votes.push_back(vote(p, r - offset[e], static_cast<int>(e), c, cost));
     }, false);
-  }
+  });
   auto& outvoted = ws.region_outvoted_;  // per part root
   outvoted.assign(N, 0);
   tally([&](int p, int, double best, double, auto&& of, double, int) {
@@ -1117,8 +1153,8 @@ size_t StereoMoireReconstructor::voteRegions(Workspace& ws, const Noise& noise) 
   // Labels: the candidate of the region's order, inside the gate and inside the left image; then
   // each curve's own evidence checks them, as in the curve decisions.
   size_t labelled = 0;
-  for (size_t e = 0; e < N; ++e) {
-    if (part[e] < 0 || outvoted[part[e]]) continue;  // (part[e] is its part's root now)
+  forEachEdge([&](size_t e) {
+    if (part[e] < 0 || outvoted[part[e]]) return;  // (part[e] is its part's root now)
     const int want = order[parent[e]];
     const Workspace::Candidate* cand = ws.cands_.data() + e * kC;
     for (int c = 0; c < ws.ncand_[e]; ++c)
@@ -1128,7 +1164,7 @@ size_t StereoMoireReconstructor::voteRegions(Workspace& ws, const Noise& noise) 
         ++labelled;
         break;
       }
-  }
+  });
   for (int v = 0; v < H; ++v)
     for (int j = 0; j < RE.count(v); ++j) {
       const size_t head = static_cast<size_t>(v) * cap + j;

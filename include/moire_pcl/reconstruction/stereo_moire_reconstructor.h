@@ -137,6 +137,7 @@ class StereoMoireReconstructor : public StereoReconstructor {
       int a, b, step, n;  // regions a < b, order(b) - order(a), row links that say so
     };
     std::vector<RegionStep> region_steps_;
+    std::vector<int> region_step_above_, region_step_here_;  // row links' entries, per edge slot
     std::vector<EdgeMatch> row_matches_;  // rows x capacity
     std::vector<int> row_count_;
     Stats stats_;
