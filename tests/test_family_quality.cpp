@@ -156,6 +156,21 @@ TEST(FamilyQuality, OrdersNoCurveCanTellApartAreDecidedByTheirRegion) {
   EXPECT_LE(s.on.wrong, s.on.points / 80);
 }
 
+// A wall of fine stripes whose aliases lie half a sigma from the truth (family seed 120: 10.1 px
+// stripes, orders 1.24 px apart, the alias twelve orders on 0.18 px off against edges of 0.37 px):
+// the background's region of 27 700 undecided edges prefers its order by 1.5 % of its edges, under
+// the 3 % share, but its runner-up's mean residual is 30 sigmas off the curve-bias spread and the
+// best's within one. Measured: coverage 7.4 % without the waiver, 51.6 % with it, 12 of 29 510
+// points wrong.
+TEST(FamilyQuality, AliasesWhoseVernierIsOffDoNotHoldARegionBack) {
+  StereoReconstructor::Params off;
+  off.stereo_moire.region_alias_bias_test = false;
+  const OnOff s = onAndOff(120, FamilyRig::Calibrated, off, "alias bias test");
+  ASSERT_LT(s.off.coverage, 0.15);  // the region is left out on the share alone
+  EXPECT_GE(s.on.coverage, 0.45);
+  EXPECT_LE(s.on.wrong, s.on.points / 1000);
+}
+
 // A right edge whose true partner lies past the left image's border, with an alias one stripe
 // inside it that fits alone: family seed 30 (13.5 px stripes, a wall tilted 24 deg beside the
 // right border). Without the virtual edges past the border (StereoMoireParams::border_periods)

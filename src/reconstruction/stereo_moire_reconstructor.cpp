@@ -1028,7 +1028,9 @@ size_t StereoMoireReconstructor::voteRegions(Workspace& ws, const Noise& noise) 
   // cost less its own). `votes` holds (group, order, evidence) of one kind of group at a time.
   auto& votes = ws.region_votes_;
   auto& undecided = ws.region_undecided_;  // per root (then per part root): undecided edges
-  // decide(group, best order, its evidence, the runner-up's, of(order), paired margin, common edges)
+  auto& evidence = ws.region_order_evidence_;  // the group's orders and their evidence
+  // decide(group, best order, its evidence, the runner-up's, of(order), paired margin, common
+  // edges); `evidence` then lists every order of the group.
   auto tally = [&](auto&& decide) {
     std::sort(votes.begin(), votes.end(), [](const Workspace::RegionVote& x, const Workspace::RegionVote& y) {
       return x.root != y.root ? x.root < y.root : x.order != y.order ? x.order < y.order : x.edge < y.edge;
@@ -1036,6 +1038,7 @@ size_t StereoMoireReconstructor::voteRegions(Workspace& ws, const Noise& noise) 
     for (size_t a = 0; a < votes.size();) {
       const int g = votes[a].root;
       const size_t begin = a;
+      evidence.clear();
       double best = 0, second = 0;
       int best_order = kNone;
       size_t best_at = a, second_at = a, best_end = a, second_end = a;
@@ -1044,6 +1047,7 @@ size_t StereoMoireReconstructor::voteRegions(Workspace& ws, const Noise& noise) 
         const size_t at = a;
         double sum = 0;
         for (; a < votes.size() && votes[a].root == g && votes[a].order == o; ++a) sum += votes[a].evidence;
+        evidence.emplace_back(o, sum);
         if (sum > best) {
           second = best, second_at = best_at, second_end = best_end;
           best = sum, best_order = o, best_at = at, best_end = a;
@@ -1100,9 +1104,24 @@ size_t StereoMoireReconstructor::voteRegions(Workspace& ws, const Noise& noise) 
       if (anchor.second || (best_order != order[root] && (best - anchor.first) / cout >= need)) order[root] = kNone;
       return;
     }
-    const bool clear = (best - second) / cout >= need &&
-                       (common < params_.paired_support_fraction * undecided[root] ||
-                        paired / cout >= params_.region_min_margin_edges);
+    const bool paired_ok = common < params_.paired_support_fraction * undecided[root] ||
+                           paired / cout >= params_.region_min_margin_edges;
+    bool clear = (best - second) / cout >= need && paired_ok;
+    // Where the aliases lie a fraction of a sigma from the truth (a vernier of 0.1-0.2 px against
+    // edges of 0.3-0.4 px) a large region's evidence is a small share of its edges, yet each alias
+    // carries its vernier as a constant mean residual, far beyond the curve-bias spread: the share
+    // is waived when every order within it is off and the best is not (the absolute margin and the
+    // paired test still hold). Family, 300 scenes: +33 000 points in two (seed 120: 7.4 -> 51.6 %
+    // coverage, the runner-up 30 sigmas off), 4 more wrong; seeds 301-450: no change.
+    if (!clear && params_.region_alias_bias_test && noise.bias_test && paired_ok &&
+        (best - second) / cout >= params_.region_min_margin_edges) {
+      clear = true;
+      for (const auto& [o, sum] : evidence)
+        if (o != best_order && (best - sum) / cout < need && !of(o).second) {
+          clear = false;
+          break;
+        }
+    }
     order[root] = clear && !of(best_order).second ? best_order : kNone;
   });
 

@@ -116,6 +116,11 @@ struct StereoMoireParams {
   /// another order (as markOutvoted measures it) is left out. 0 disables the vote.
   double region_min_margin_edges = 25;
   double region_margin_fraction = 0.03;
+  /// Where the aliases lie a fraction of a sigma from the truth, a large region's evidence is a
+  /// small share of its edges, but each alias then keeps its vernier as a constant mean residual:
+  /// the `region_margin_fraction` share is waived when every order within it fails the
+  /// curve-bias test (`curve_bias_sigmas`) and the best passes it.
+  bool region_alias_bias_test = true;
   /// Where a right edge's window reaches past the left image's border, its true partner may lie
   /// there and an alias a period inside then fit alone: the left row's stripes are continued past
   /// the border by their last period, up to this many periods, as virtual edges that compete for

@@ -133,6 +133,7 @@ class StereoMoireReconstructor : public StereoReconstructor {
       float evidence, w, wr;  // gate's cost less its own; 1 / variance and residual / variance (real ones)
     };
     std::vector<RegionVote> region_votes_;
+    std::vector<std::pair<int, double>> region_order_evidence_;  // one group's (order, evidence)
     struct RegionStep {
       int a, b, step, n;  // regions a < b, order(b) - order(a), row links that say so
     };
