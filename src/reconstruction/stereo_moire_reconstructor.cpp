@@ -155,8 +155,8 @@ double median(std::vector<float>& v) {
 
 // The frame's noise figures are medians over every decided edge (tens of thousands): a regular
 // sample of at most kMedianSamples of them (in `scratch`) estimates each to ~2 % (a median's
-// standard error, 1.25 / sqrt(n) of the spread), far below what the gates resolve, for a tenth of
-// the time.
+// standard error, 1.25 / sqrt(n) of the spread), far below what the gates resolve, from a tenth
+// of the values or fewer. The residual offset's robust fit samples its edges the same way.
 constexpr std::size_t kMedianSamples = 4000;
 double sampledMedian(std::vector<float>& v, std::vector<float>& scratch) {
   if (v.size() <= kMedianSamples) return median(v);
@@ -431,10 +431,10 @@ double StereoMoireReconstructor::removeResidualOffset(Workspace& ws, double mode
   // the projector yawed 0.03 deg: 119 -> 30 845 wrong points with an affine field; see
   // docs/architecture.md, "Calibration error").
   const std::size_t n = ws.est_r_.size();
-  constexpr std::size_t kMinSamples = 200, kMaxSamples = 4000;
+  constexpr std::size_t kMinSamples = 200;
   constexpr int kIterations = 6;
   if (n < kMinSamples) return 0.0;
-  const std::size_t stride = std::max<std::size_t>(1, n / kMaxSamples);
+  const std::size_t stride = std::max<std::size_t>(1, n / kMedianSamples);
   auto& z = ws.offset_scratch_;
   z.clear();
   for (std::size_t k = 0; k < n; k += stride) z.push_back(ws.est_r_[k]);
