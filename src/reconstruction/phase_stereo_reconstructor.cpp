@@ -27,6 +27,7 @@ void PhaseStereoParams::validate() const {
 
 namespace {
 constexpr float kTwoPi = static_cast<float>(2 * M_PI);
+constexpr float kPi = static_cast<float>(M_PI);
 constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
 constexpr float kInvTwoPi = static_cast<float>(0.5 / M_PI);
 // To [-pi, pi). A multiply, not a divide, by 2 pi: the two differ only where a lies within an
@@ -163,10 +164,16 @@ void PhaseStereoReconstructor::markMixed(Workspace& ws) const {
   const WrappedPhase& L = ws.phase_[0];
   const int rows = L.phase.rows, cols = L.phase.cols;
   const float beta = static_cast<float>(params_.mixed_contrast_ratio);
-  auto contrast = [&](int x, int y) {
-    return L.mask.ptr<std::uint8_t>(y)[x] ? L.modulation.ptr<float>(y)[x] / std::max(1.0f, L.average.ptr<float>(y)[x])
-                                          : 0.0f;
-  };
+  // Each pixel's contrast once (each is compared with four neighbours).
+  ws.contrast_.create(rows, cols, CV_32F);
+  for (int y = 0; y < rows; ++y) {
+    const std::uint8_t* m = L.mask.ptr<std::uint8_t>(y);
+    const float* mo = L.modulation.ptr<float>(y);
+    const float* av = L.average.ptr<float>(y);
+    float* c = ws.contrast_.ptr<float>(y);
+    for (int x = 0; x < cols; ++x) c[x] = m[x] ? mo[x] / std::max(1.0f, av[x]) : 0.0f;
+  }
+  auto contrast = [&](int x, int y) { return ws.contrast_.ptr<float>(y)[x]; };
   std::vector<int>& mixed = ws.queue_;
   mixed.clear();
   for (int y = 0; y < rows; ++y) {
@@ -270,8 +277,9 @@ void PhaseStereoReconstructor::growRegion(Workspace& ws, int seed) const {
     const int x = p % cols, y = p / cols;
     auto visit = [&](int q, bool linked) {
       if (!linked || st[q] != kFree) return;
-      const float s = wrap(ph[q] - ph[p]);
-      cnt[q] = cnt[p] + static_cast<int>(std::lround((ph[p] + s - ph[q]) / kTwoPi));
+      // ph[p] + s - ph[q] is 0 or +-2 pi (up to rounding): the count steps where the phase wraps.
+      const float d = ph[p] + wrap(ph[q] - ph[p]) - ph[q];
+      cnt[q] = cnt[p] + (d > kPi ? 1 : d < -kPi ? -1 : 0);
       st[q] = kGrowing;
       ws.queue_.push_back(q);
     };
@@ -579,13 +587,16 @@ void PhaseStereoReconstructor::emitMatches(Workspace& ws) const {
       const double alpha = a0_ + ax_ * x + ay_ * v, gamma = g0_ + gx_ * x + gy_ * v;
       const double w0 = w[x];
       const double u = (alpha + n0_ * w0) / (gamma + m0_ * w0);
-      // dw/du on the left ray, and the phase a point on it has, per unit of w (a); the right
-      // phase at the point's prediction, per unit of w (b: x_R = x + dcx - f B w).
-      const double dwdu = (gamma * n0_ - alpha * m0_) / ((u * m0_ - n0_) * (u * m0_ - n0_));
-      const double a = 2 * M_PI / (period_ * dwdu), b = -slope[x] * fb_;
-      const double sl2 = std::pow(sg[x], 2), sR2 = sr2[x] + model2;
-      // Right position where the right phase equals the left's (eq. 4 depth).
-      const double xr_match = xr[x] - res[x] / slope[x];
+      // dw/du on the left ray, dwdu = num / q^2, and the phase a point on it has, per unit of w
+      // (a = 2 pi / (P dwdu)); the right phase at the point's prediction, per unit of w
+      // (b: x_R = x + dcx - f B w). Arranged so that a and the fused depth take one divide, not five.
+      const double q = u * m0_ - n0_, num = gamma * n0_ - alpha * m0_;
+      const double inv_num = 1.0 / num;
+      const double dwdu = num / (q * q);
+      const double a = 2 * M_PI / period_ * (q * q) * inv_num, b = -slope[x] * fb_;
+      const double sl2 = static_cast<double>(sg[x]) * sg[x], sR2 = sr2[x] + model2;
+      const float shift = res[x] / slope[x];  // to the right position where the phases agree
+      const double xr_match = xr[x] - shift;
       double wz = w0;
       if (params_.depth == DepthMode::Stereo) {
         wz = tri_.disparityInverseDepth(x - xr_match);
@@ -594,7 +605,8 @@ void PhaseStereoReconstructor::emitMatches(Workspace& ws) const {
         // right where the point shows. The w on the left ray that best explains both (linear
         // about w0, where the right phase differs from the left's by r): least squares of
         // a dw against the left and (a - b) dw - r against the right.
-        wz = w0 + res[x] * (a - b) / sR2 / (a * a / sl2 + (a - b) * (a - b) / sR2);
+        const double c = a - b;
+        wz = w0 + res[x] * c * sl2 / (a * a * sR2 + c * c * sl2);
       }
       if (!(wz > 0)) continue;
       EdgeMatch e;
@@ -602,7 +614,7 @@ void PhaseStereoReconstructor::emitMatches(Workspace& ws) const {
       e.x_right = static_cast<float>(xr_match);
       e.row = v;
       e.plane = -1;
-      e.residual_px = res[x] / slope[x];
+      e.residual_px = shift;
       e.tolerance_px = static_cast<float>(params_.gate_sigmas * std::sqrt(sl2 + sR2) / std::abs(slope[x]));
       e.order_spacing_px = static_cast<float>(fb_ * std::abs(dwdu) * period_);
       e.intensity = av[x];

@@ -97,6 +97,7 @@ class PhaseStereoReconstructor : public StereoReconstructor {
     cv::Mat sigma_[2];  // CV_32F phase noise per pixel, rad (WrappedPhase::phaseSigma)
     cv::Mat dx_, dy_;   // CV_32F left wrapped phase steps to (x+1, y) and to (x, y+1)
     cv::Mat link_;      // CV_8U per left pixel: bit 0 joins (x+1, y), bit 1 joins (x, y+1)
+    cv::Mat contrast_;  // CV_32F left modulation / average (0 where masked; markMixed)
     cv::Mat state_;     // CV_8U per left pixel: see the .cpp
     cv::Mat count_;     // CV_32S unwrapping count of a pixel in its region
     cv::Mat xr_, w_;    // CV_32F right column of the prediction and inverse depth on the plane
