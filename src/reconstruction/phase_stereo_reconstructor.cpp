@@ -31,8 +31,15 @@ constexpr float kPi = static_cast<float>(M_PI);
 constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
 constexpr float kInvTwoPi = static_cast<float>(0.5 / M_PI);
 // To [-pi, pi). A multiply, not a divide, by 2 pi: the two differ only where a lies within an
-// ulp of an odd multiple of pi, which the gates treat alike either way.
-inline float wrap(float a) { return a - kTwoPi * std::floor(a * kInvTwoPi + 0.5f); }
+// ulp of an odd multiple of pi, which the gates treat alike either way. The arguments here are
+// sums of two or three wrapped phases (|a| < 3 pi), so the whole periods to take off are -1, 0
+// or 1: compares instead of std::floor, which without SSE4.1 (no -march flags in the library)
+// is a conversion and a fix-up; the same value for every a (NaN included).
+inline float wrap(float a) {
+  const float t = a * kInvTwoPi + 0.5f;
+  const float k = t >= 0.0f ? (t < 1.0f ? 0.0f : t < 2.0f ? 1.0f : std::floor(t)) : (t >= -1.0f ? -1.0f : std::floor(t));
+  return a - kTwoPi * k;
+}
 
 // Pixel states during a frame.
 enum : std::uint8_t {
@@ -138,8 +145,9 @@ bool PhaseStereoReconstructor::candidate(const Workspace& ws, const LeftRay& ray
   c.w = w;
   const double xr = x + dcx_ - fb_ * w;
   const WrappedPhase& R = ws.phase_[1];
-  const int x0 = static_cast<int>(std::floor(xr));
-  if (x0 < 0 || x0 + 1 >= R.phase.cols) return false;
+  if (!(xr >= 0)) return false;
+  const int x0 = static_cast<int>(xr);  // floor, xr being >= 0
+  if (x0 + 1 >= R.phase.cols) return false;
   const std::uint8_t* m = R.mask.ptr<std::uint8_t>(v);
   if (!m[x0] || !m[x0 + 1]) return false;
   const float* ph = R.phase.ptr<float>(v);
