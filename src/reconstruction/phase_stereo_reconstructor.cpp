@@ -134,7 +134,7 @@ double PhaseStereoReconstructor::orderSpacing(const LeftRay& ray, const Candidat
   return fb_ * std::abs(w1 - c.w);
 }
 
-bool PhaseStereoReconstructor::candidate(const Workspace& ws, const LeftRay& ray, float sigma2_left, int k,
+inline bool PhaseStereoReconstructor::candidate(const Workspace& ws, const LeftRay& ray, float sigma2_left, int k,
                                          Candidate& c) const {
   const int x = ray.x, v = ray.v;
   const float phi = ray.phi;
@@ -407,6 +407,9 @@ bool PhaseStereoReconstructor::decideRegion(Workspace& ws) const {
   float* w = ws.w_.ptr<float>(0);
   float* res = ws.res_.ptr<float>(0);
   int* order = ws.order_.ptr<int>(0);
+  float* slope = ws.slope_.ptr<float>(0);
+  float* sr2 = ws.sr2_.ptr<float>(0);
+  const float model2 = static_cast<float>(params_.model_sigma_rad * params_.model_sigma_rad);
   for (int p : pix) {
     const int x = p % cols, v = p / cols, k = k0 + cnt[p];
     const float sl = sigma[p];
@@ -422,8 +425,8 @@ bool PhaseStereoReconstructor::decideRegion(Workspace& ws) const {
       w[p] = static_cast<float>(c.w);
       order[p] = k;
       res[p] = c.r;
-      ws.slope_.ptr<float>(0)[p] = c.slope;
-      ws.sr2_.ptr<float>(0)[p] = c.sigma2 - sl * sl - static_cast<float>(params_.model_sigma_rad * params_.model_sigma_rad);
+      slope[p] = c.slope;
+      sr2[p] = c.sigma2 - sl * sl - model2;
       st[p] = kMatched;
     } else {
       st[p] = kRetry;
