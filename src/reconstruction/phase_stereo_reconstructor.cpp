@@ -37,7 +37,8 @@ constexpr float kInvTwoPi = static_cast<float>(0.5 / M_PI);
 // is a conversion and a fix-up; the same value for every a (NaN included).
 inline float wrap(float a) {
   const float t = a * kInvTwoPi + 0.5f;
-  const float k = t >= 0.0f ? (t < 1.0f ? 0.0f : t < 2.0f ? 1.0f : std::floor(t)) : (t >= -1.0f ? -1.0f : std::floor(t));
+  const float k = t >= 0.0f ? (t < 1.0f ? 0.0f : t < 2.0f ? 1.0f : std::floor(t))
+                            : (t >= -1.0f ? -1.0f : std::floor(t));
   return a - kTwoPi * k;
 }
 
@@ -134,8 +135,8 @@ double PhaseStereoReconstructor::orderSpacing(const LeftRay& ray, const Candidat
   return fb_ * std::abs(w1 - c.w);
 }
 
-inline bool PhaseStereoReconstructor::candidate(const Workspace& ws, const LeftRay& ray, float sigma2_left, int k,
-                                         Candidate& c) const {
+inline bool PhaseStereoReconstructor::candidate(const Workspace& ws, const LeftRay& ray, float sigma2_left,
+                                                int k, Candidate& c) const {
   const int x = ray.x, v = ray.v;
   const float phi = ray.phi;
   const double u = offset_ + period_ * (ray.cycles + k);
