@@ -431,9 +431,19 @@ TEST(WidthMeasurement, StripeSampledBoxHasTheSamplingBounds) {
   EXPECT_NEAR(rf.width->sampling_interval_m, s, 1e-5);
 }
 
+// The cloud's width as ShapeMeasurement reports it (the reference plane found in the cloud).
+static ShapeReport widthOf(const Cloud::Ptr& c, ShapeMeasurementParams p = ShapeMeasurementParams()) {
+  p.width = true;
+  ShapeMeasurement<pcl::PointXYZ> m(p);
+  m.setInputCloud(c);
+  return m.compute();
+}
+
 // A dense cloud (a point per pixel, as phase shifting gives: 0.625 mm apart at z 0.5, closer than
-// merge_m): the same box face, 80 mm wide, before the plane. Merging chained from neighbour to
-// neighbour made whole rows one sample (no width); runs are measured from their first position.
+// merge_m): the same box face, 80 mm wide, before the plane, every pixel reconstructed. It is
+// measured pixel by pixel (not merged into runs, which made whole rows one sample when merging
+// chained from neighbour to neighbour): the interval is the pixel, and each end lies half way to
+// the plane's first pixel beside it.
 TEST(WidthMeasurement, DenseCloudHasTheWidthOfItsFace) {
   const double f = 800, cx = 319.5, cy = 239.5, W = 0.080, x0 = -0.04;
   Cloud::Ptr c(new Cloud(640, 480, pcl::PointXYZ(kNaNf, kNaNf, kNaNf)));
@@ -445,18 +455,60 @@ TEST(WidthMeasurement, DenseCloudHasTheWidthOfItsFace) {
       const double z = face ? 0.5 : 0.55;
       c->at(u, v) = pt(Eigen::Vector3d((u - cx) * z / f, (v - cy) * z / f, z));
     }
-  ShapeMeasurementParams p;
-  p.width = true;
-  ShapeMeasurement<pcl::PointXYZ> m(p);
-  m.setInputCloud(c);
-  const ShapeReport r = m.compute();
+  const ShapeReport r = widthOf(c);
   ASSERT_TRUE(r.width && r.width->success) << r.width->reason;
   const double pitch = 0.5 / f;  // 0.625 mm
-  // Runs of two pixels (within 1 mm of their first) are one sample: the span loses at most a
-  // pixel at either end, the interval is two pixels.
-  EXPECT_NEAR(r.width->width_m, (u1 - u0) * pitch, 2 * pitch);
-  EXPECT_NEAR(r.width->sampling_interval_m, 2 * pitch, 1e-5);
-  EXPECT_NEAR(r.width->width_estimate_m, W, 2 * pitch);
+  EXPECT_TRUE(r.width->dense);
+  EXPECT_NEAR(r.width->width_m, (u1 - u0) * pitch, 1e-5);
+  EXPECT_NEAR(r.width->sampling_interval_m, pitch, 1e-5);
+  EXPECT_EQ(r.width->samples_per_slice, u1 - u0 + 1);
+  EXPECT_NEAR(r.width->boundary_gap_px, 1.0, 1e-9);
+  EXPECT_NEAR(r.width->width_estimate_m, (u1 - u0 + 1) * pitch, 1e-5);  // each end half a pixel out
+  EXPECT_NEAR(r.width->width_estimate_m, W, pitch);
+  // As a stripe cloud (dense_boundaries off): runs of two pixels within merge_m are one sample.
+  ShapeMeasurementParams p;
+  p.width_params.dense_boundaries = false;
+  const ShapeReport rs = widthOf(c, p);
+  ASSERT_TRUE(rs.width && rs.width->success);
+  EXPECT_FALSE(rs.width->dense);
+  EXPECT_NEAR(rs.width->sampling_interval_m, 2 * pitch, 1e-5);
+}
+
+// The same face as the dense reconstruction leaves it: at each end the pixel that mixes the face
+// with what lies beyond is left out, at the right one more (blur), and one of the plane beside it;
+// at the left the projector's shadow on the plane (30 pixels without a point). The span falls
+// 3-4 pixels short; the right end is found half way across its gap, the left (the shadow says
+// nothing) half a pixel out, and the estimate is within 1.5 pixels of the face.
+TEST(WidthMeasurement, DenseEndsLieHalfWayAcrossADepthEdgesGap) {
+  const double f = 800, cx = 319.5, cy = 239.5, W = 0.080, xa = -0.0407, xb = xa + W;
+  const double ua = f * xa / 0.5 + cx, ub = f * xb / 0.5 + cx;  // the face's ends, columns
+  const long ma = std::lround(ua), mb = std::lround(ub);          // the pixels that mix them
+  Cloud::Ptr c(new Cloud(640, 480, pcl::PointXYZ(kNaNf, kNaNf, kNaNf)));
+  c->is_dense = false;
+  for (int v = 40; v < 440; ++v)
+    for (int u = 0; u < 640; ++u) {
+      const bool face = u > ma && u < mb - 1;
+      const bool plane = (u < ma - 30) || u > mb + 1;
+      if (!face && !plane) continue;
+      const double z = face ? 0.5 : 0.55;
+      c->at(u, v) = pt(Eigen::Vector3d((u - cx) * z / f, (v - cy) * z / f, z));
+    }
+  const ShapeReport r = widthOf(c);
+  ASSERT_TRUE(r.width && r.width->success) << r.width->reason;
+  const double pitch = 0.5 / f;
+  ASSERT_TRUE(r.width->dense);
+  EXPECT_NEAR(r.width->width_m, (mb - 2 - (ma + 1)) * pitch, 1e-5);
+  EXPECT_LT(r.width->width_m, W - 2.5 * pitch);
+  EXPECT_NEAR(r.width->width_estimate_m, W, 1.5 * pitch);
+  EXPECT_LE(r.width->width_m + pitch, W);  // the bounds hold the face
+  EXPECT_GE(r.width->width_max_m, W);
+  EXPECT_NEAR(r.width->boundary_gap_px, 4.0, 1e-9);  // the right ends' gaps; the shadow's are past the limit
+  // With no gap allowed, both ends are the last points' half pixels: the span's shortfall stays.
+  ShapeMeasurementParams p;
+  p.width_params.max_boundary_gap_px = 1;
+  const ShapeReport r1 = widthOf(c, p);
+  ASSERT_TRUE(r1.width && r1.width->success);
+  EXPECT_NEAR(r1.width->width_estimate_m, r.width->width_m + pitch, 1e-5);
 }
 
 TEST(ShapeReport, TextAndJsonAreInMillimetres) {

@@ -186,7 +186,13 @@ static void checkTableTwo() {
     if (r.at("how") == "span across X") {
       ASSERT_TRUE(std::isfinite(v)) << r.at("reason");
       EXPECT_LE(v, real + 0.5);  // a span of samples on the object cannot exceed it
-      if (std::isfinite(s)) {
+      if (r.at("method") == "dense") {
+        // A pixel every s: the ends lie half way across the depth edge's gap (or half a pixel out
+        // where a shadow follows), so the estimate is not span + s; issue 11 asks within 2 mm.
+        EXPECT_LE(v + s, real + 0.5);
+        EXPECT_NEAR(num(r, "estimate_mm"), real, 2.0);
+        EXPECT_GT(num(r, "estimate_mm"), v + s);
+      } else if (std::isfinite(s)) {
         EXPECT_GT(s, 0.0);
         if (r.at("scene") != "paper-cylinder") EXPECT_GE(v + 2 * s, real - 0.5);  // [span, span + 2s] holds the width
         EXPECT_NEAR(num(r, "estimate_mm"), v + s, 1e-3);
@@ -200,7 +206,7 @@ static void checkTableTwo() {
   EXPECT_NEAR(num(*w70, "interval_mm") / num(*w40, "interval_mm"), 70.0 / 40.0, 0.05);
   // Dense mode: a point per pixel, so the span does not follow the fringe width; it is short only
   // by the pixels left out at the edges: within 3.5 mm of 80 at every width (stripes: 25 mm short
-  // at 40 mm fringes, nothing at 100 and 130).
+  // at 40 mm fringes, nothing at 100 and 130), the estimate within 2 mm (above).
   std::vector<double> dense_spacing;
   for (const Row& r : rows) {
     if (r.at("method") != "dense") continue;

@@ -556,21 +556,32 @@ std::string markdown(const PaperExperimentResults& R, const std::string& assets_
   const SweepRow* d1 = findRow(R.table2, "paper-env1", "span across X", ExperimentMethod::Dense);
   if (d1) {
     const SweepRow* d94 = findRow(R.table2, "paper-env2-94", "span across X", ExperimentMethod::Dense);
+    const SweepRow* d222 = findRow(R.table2, "paper-env2", "span across X", ExperimentMethod::Dense);
+    const SweepRow* dcyl = findRow(R.table2, "paper-cylinder", "span across X", ExperimentMethod::Dense);
     const SweepRow* dfit = findRow(R.table2, "paper-cylinder", "cylinder fit", ExperimentMethod::Dense);
+    auto estimates = [](const SweepRow& row) {
+      std::string t;
+      for (std::size_t i = 0; i < row.cells.size(); ++i) t += (i ? "/" : "") + num(row.cells[i].estimate_mm, 1);
+      return t;
+    };
     double worst = 0;
-    for (const SweepRow* row : {d1, d94})
+    for (const SweepRow* row : {d1, d94, d222})
       if (row)
-        for (const SweepCell& c : row->cells) worst = std::max(worst, std::abs(c.value.value_mm - row->real_mm));
+        for (const SweepCell& c : row->cells)
+          worst = std::max(worst, std::isfinite(c.estimate_mm) ? std::abs(c.estimate_mm - row->real_mm) : 1e9);
     o << "- **Dense mode (rows marked dense).** The same scenes with a 4-step sinusoid of the same period instead of "
-         "the stripes, every pixel's fringe order decided by stereo (docs/dense.md): a point per pixel, so the span no "
-         "longer depends on the fringe width. Object 1 reads "
-      << joinValues(*d1) << " mm" << (d94 ? ", the 94 mm box " + joinValues(*d94) + " mm" : std::string())
-      << (dfit ? ", the cylinder fit " + joinValues(*dfit, 2) + " mm" : std::string())
-      << ". The spans fall short by the one or two pixels per edge the reconstruction leaves out (mixed pixels and "
-         "phase discontinuities, which give no reliable depth), at most "
-      << md(worst, 1) << " mm" << (worst <= 2 ? " (issue 11's target: within 2 mm)" : " (issue 11's target, 2 mm, is not met)")
-      << "; s here is the spacing of the width measurement's merged samples (two pixels at its default 1 mm merge), so "
-         "span + s is not an unbiased estimate for a dense cloud"      << ".\n";
+         "the stripes, every pixel's fringe order decided by stereo (docs/dense.md): a point per pixel, so the width no "
+         "longer depends on the fringe width. Each cell is the span / the estimate of `WidthMeasurement`'s dense mode: "
+         "s is the pixel's footprint, and each end of a row lies half way across the gap to the row's next point (the "
+         "pixels a depth edge costs the reconstruction: the one mixing the two surfaces and those its blur reaches in "
+         "either view), or half a pixel beyond the last point where a shadow follows. Object 1 reads "
+      << estimates(*d1) << " mm" << (d94 ? ", the 94 mm box " + estimates(*d94) + " mm" : std::string())
+      << (d222 ? ", the 222 mm box " + estimates(*d222) + " mm" : std::string())
+      << "; the boxes' estimates are at most " << md(worst, 1) << " mm off"
+      << (worst <= 2 ? " (issue 11's target: within 2 mm)" : " (issue 11's target, 2 mm, is not met)")
+      << ", their spans 2-3 mm short. The cylinder's span ("
+      << (dcyl ? joinValues(*dcyl) : std::string("—")) << " mm) is its lit part: the projector's shadow holds no point; "
+      << "its diameter is the fit" << (dfit ? ", " + joinValues(*dfit, 2) + " mm" : std::string()) << ".\n";
   }
   o << "\n";
 
@@ -773,8 +784,12 @@ cv::Mat table2Plot(const PaperExperimentResults& R) {
     }
     if (any) p.series.push_back(ph);
     if (const SweepRow* dense = findRow(R.table2, row->scene, row->how, ExperimentMethod::Dense)) {
-      Series d = rowSeries(*dense, xs, "dense: span", kStereo);
-      p.series.push_back(d);
+      p.series.push_back(rowSeries(*dense, xs, "dense: span", kStereo));
+      if (row->scene != "paper-cylinder") {
+        Series e = rowSeries(*dense, xs, "dense: estimate", kStereo, true);
+        e.dashed = true;
+        p.series.push_back(e);
+      }
     }
     return p;
   };

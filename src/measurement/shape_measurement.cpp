@@ -157,7 +157,12 @@ std::string formatText(const ShapeReport& r) {
         << " slices, " << num(w.samples_per_slice, 0) << " samples each";
       if (w.outlier_samples) s << "; " << w.outlier_samples << " samples apart from the object left out";
       s << ")";
-      if (std::isfinite(w.sampling_interval_m))
+      if (w.dense)
+        s << "; dense, a pixel every " << num(w.sampling_interval_m * kMm, 2) << " mm: the true width lies in ["
+          << num((w.width_m + w.sampling_interval_m) * kMm, 1) << ", " << num(w.width_max_m * kMm, 1) << "] mm, estimate "
+          << num(w.width_estimate_m * kMm, 1) << " mm (ends half way to the next point"
+          << (std::isfinite(w.boundary_gap_px) ? ", median gap " + num(w.boundary_gap_px, 1) + " px" : std::string()) << ")";
+      else if (std::isfinite(w.sampling_interval_m))
         s << "; stripe sampling every " << num(w.sampling_interval_m * kMm, 2) << " mm: the true width lies in ["
           << num(w.width_m * kMm, 1) << ", " << num(w.width_max_m * kMm, 1) << "] mm, estimate " << num(w.width_estimate_m * kMm, 1)
           << " mm";
@@ -205,7 +210,7 @@ std::string formatJson(const ShapeReport& r) {
     j.value("width_estimate_mm", w.width_estimate_m * kMm).value("width_max_mm", w.width_max_m * kMm);
     j.value("span_min_mm", w.span_min_m * kMm).value("span_max_mm", w.span_max_m * kMm);
     j.value("samples_per_slice", w.samples_per_slice, 1).integer("slices", w.slices).integer("points", w.points);
-    j.integer("outlier_samples", w.outlier_samples);
+    j.integer("outlier_samples", w.outlier_samples).boolean("dense", w.dense).value("boundary_gap_px", w.boundary_gap_px, 1);
     j.close();
   }
   j.close();

@@ -16,6 +16,16 @@
 /// than `max_gap_intervals` intervals (another object, a stray edge) are left out and counted.
 /// Parts of the object that the projector does not light
 /// (the shadowed side of a cylinder) hold no samples at all, which no sampling correction fixes.
+///
+/// A dense organized cloud (a point per pixel, as phase shifting gives; told by the object's
+/// points lying in adjacent columns) is measured pixel by pixel instead: the interval is the
+/// pixel's footprint p along the direction, and the object's end in a row lies between its last
+/// point and the next point the row holds (of whatever surface). A reconstruction leaves a few
+/// pixels out at a depth edge (the pixel that mixes the two surfaces and those its blur reaches
+/// in either view); where the next point lies within `max_boundary_gap_px` columns, the end is
+/// taken half way across that gap (off by at most half of it), and where it lies farther (a
+/// shadow, a hole) nothing is known beyond the last point's own half pixel. Each row's estimate
+/// is its span plus the two ends; the result is their median.
 #include "moire_pcl/common/precompile.h"  // PCL_NO_PRECOMPILE -> MOIRE_PCL_NO_PRECOMPILE
 #include "moire_pcl/measurement/measurement_common.h"
 
@@ -35,8 +45,13 @@ struct WidthResult {
   Eigen::Vector3f direction = Eigen::Vector3f::Constant(kNaNf);  ///< unit direction of the width
   double width_m = kNaN;              ///< median span of the samples over the slices
   double sampling_interval_m = kNaN;  ///< median distance between neighbouring samples (stripe edges)
-  double width_estimate_m = kNaN;     ///< width_m + interval (unbiased for a random stripe phase)
+  double width_estimate_m = kNaN;     ///< width_m + interval (unbiased for a random stripe phase);
+                                      ///< dense clouds: the median of the rows' span + ends
   double width_max_m = kNaN;          ///< width_m + 2 interval: the widest object the samples allow
+                                      ///< (dense: span + both gaps, a gap past the limit counted at it)
+  bool dense = false;                 ///< measured as a dense organized cloud (a point per pixel)
+  double boundary_gap_px = kNaN;      ///< dense: median gap to the next point at an end, columns
+                                      ///< (NaN: most ends had none within max_boundary_gap_px)
   double span_min_m = kNaN, span_max_m = kNaN;  ///< smallest and largest span over the slices
   double samples_per_slice = kNaN;    ///< median number of distinct samples in a slice
   std::size_t slices = 0;             ///< slices measured
@@ -60,6 +75,13 @@ struct WidthMeasurementParams {
   /// object must not stretch its width); 0 keeps every sample.
   double max_gap_intervals = 2.5;
   std::size_t min_slices = 5;  ///< fewer slices with points: "not found"
+  /// Dense organized clouds: an end whose next point in the row lies within this many columns
+  /// is taken half way across the gap (a depth edge's left-out pixels); farther, at the last
+  /// point's half pixel (a shadow or a hole says nothing of where the object ends). The dense
+  /// phase-shift reconstruction leaves 2-3 pixels of each surface out at a depth edge (its mixed
+  /// pixel and the blur-contaminated ones; docs/dense.md).
+  int max_boundary_gap_px = 6;
+  bool dense_boundaries = true;  ///< false: dense clouds are measured like stripe clouds
 };
 
 template <typename PointT>
@@ -84,6 +106,9 @@ class WidthMeasurement : public pcl::PCLBase<PointT> {
   using pcl::PCLBase<PointT>::fake_indices_;
 
   Params params_;
+
+ private:
+  WidthResult computeDense(const pcl::Indices& sorted, const Eigen::Vector3f& direction, WidthResult r) const;
 };
 
 }  // namespace moire_pcl

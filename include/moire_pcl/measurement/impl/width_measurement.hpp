@@ -21,6 +21,27 @@ inline double median(std::vector<double> v) {
   return 0.5 * (hi + *std::max_element(v.begin(), v.begin() + h));
 }
 
+// The spans' statistics over the slices (width_m, their extremes, samples per slice), or a
+// "no width" result (false) when fewer than `min_slices` slices hold object points.
+inline bool spanStatistics(WidthResult& r, const std::vector<double>& spans, const std::vector<double>& counts,
+                           std::size_t min_slices, const char* slice_name) {
+  r.slices = spans.size();
+  const std::size_t need = std::max<std::size_t>(1, min_slices);
+  if (spans.size() < need) {
+    std::ostringstream m;
+    m << "no width: " << spans.size() << " " << slice_name << " hold object points (" << r.points
+      << " points; need at least " << need << ")";
+    r.success = false;
+    r.reason = m.str();
+    return false;
+  }
+  r.width_m = median(spans);
+  r.span_min_m = *std::min_element(spans.begin(), spans.end());
+  r.span_max_m = *std::max_element(spans.begin(), spans.end());
+  r.samples_per_slice = median(counts);
+  return true;
+}
+
 }  // namespace detail
 
 template <typename PointT>
@@ -57,6 +78,20 @@ WidthResult WidthMeasurement<PointT>::compute() const {
   r.points = idx.size();
   const bool by_row = p.slice_by_row && input_->isOrganized();
 
+  if (by_row && p.dense_boundaries && !idx.empty()) {
+    // Dense when most of the object's row neighbours are adjacent pixels (a stripe cloud's lie
+    // half a period apart).
+    std::size_t adjacent = 0, steps = 0;
+    const pcl::index_t W = static_cast<pcl::index_t>(input_->width);
+    pcl::Indices sorted = idx;
+    std::sort(sorted.begin(), sorted.end());
+    for (std::size_t k = 1; k < sorted.size(); ++k)
+      if (sorted[k] / W == sorted[k - 1] / W) {
+        ++steps;
+        adjacent += sorted[k] - sorted[k - 1] == 1;
+      }
+    if (steps > 0 && 2 * adjacent > steps) return computeDense(sorted, d, r);
+  }
   std::map<long, std::vector<double>> slices;  // slice key -> positions along d
   for (pcl::index_t i : idx) {
     const Eigen::Vector3f x = input_->points[static_cast<std::size_t>(i)].getVector3fMap();
@@ -117,25 +152,7 @@ WidthResult WidthMeasurement<PointT>::compute() const {
     counts.push_back(static_cast<double>(sm.size()));
     if (sm.size() >= 2) gaps.push_back(medianGap(sm));
   }
-  r.slices = spans.size();
-  if (spans.size() < std::max<std::size_t>(1, p.min_slices)) {
-    std::ostringstream m;
-    m << "no width: " << spans.size() << (by_row ? " image rows" : " slices") << " hold object points (" << idx.size()
-      << " points; need at least " << std::max<std::size_t>(1, p.min_slices) << ")";
-    const Eigen::Vector3f dd = r.direction;
-    const std::size_t pts = r.points, sl = r.slices, out = r.outlier_samples;
-    r = WidthResult();
-    r.direction = dd;
-    r.points = pts;
-    r.slices = sl;
-    r.outlier_samples = out;
-    r.reason = m.str();
-    return r;
-  }
-  r.width_m = detail::median(spans);
-  r.span_min_m = *std::min_element(spans.begin(), spans.end());
-  r.span_max_m = *std::max_element(spans.begin(), spans.end());
-  r.samples_per_slice = detail::median(counts);
+  if (!detail::spanStatistics(r, spans, counts, p.min_slices, by_row ? "image rows" : "slices")) return r;
   if (!gaps.empty()) {
     r.sampling_interval_m = detail::median(gaps);
     r.width_estimate_m = r.width_m + r.sampling_interval_m;
@@ -143,6 +160,78 @@ WidthResult WidthMeasurement<PointT>::compute() const {
   } else {
     r.reason = "one sample per slice: the object is narrower than the sampling interval can tell (bounds unknown)";
   }
+  r.success = true;
+  return r;
+}
+
+template <typename PointT>
+WidthResult WidthMeasurement<PointT>::computeDense(const pcl::Indices& sorted, const Eigen::Vector3f& d,
+                                                   WidthResult r) const {
+  const Params& p = params_;
+  const auto& cloud = *input_;
+  const int W = static_cast<int>(cloud.width);
+  r.dense = true;
+  auto pos = [&](pcl::index_t i) { return static_cast<double>(cloud.points[static_cast<std::size_t>(i)].getVector3fMap().dot(d)); };
+  auto finite = [&](int row, int col) {
+    const auto& q = cloud.points[static_cast<std::size_t>(row) * cloud.width + static_cast<std::size_t>(col)];
+    return std::isfinite(q.x) && std::isfinite(q.y) && std::isfinite(q.z);
+  };
+  // The pixel footprint along d: adjacent object pixels of a row.
+  std::vector<double> foot;
+  for (std::size_t k = 1; k < sorted.size(); ++k)
+    if (sorted[k] - sorted[k - 1] == 1 && sorted[k] / W == sorted[k - 1] / W) foot.push_back(std::abs(pos(sorted[k]) - pos(sorted[k - 1])));
+  const double px = detail::median(foot);
+  const int G = std::max(1, p.max_boundary_gap_px);
+  std::vector<double> spans, estimates, maxima, counts, gaps;
+  for (std::size_t a = 0; a < sorted.size();) {
+    const int row = static_cast<int>(sorted[a] / W);
+    std::size_t b = a;
+    while (b < sorted.size() && static_cast<int>(sorted[b] / W) == row) ++b;
+    // Groups of the row: points no more than G columns apart; the one with the most points.
+    std::size_t best_first = a, best_n = 0, first = a;
+    for (std::size_t k = a + 1; k <= b; ++k)
+      if (k == b || sorted[k] - sorted[k - 1] > G + 1) {
+        if (k - first > best_n) best_first = first, best_n = k - first;
+        first = k;
+      }
+    r.outlier_samples += (b - a) - best_n;
+    double lo = pos(sorted[best_first]), hi = lo;
+    pcl::index_t c_lo = sorted[best_first] % W, c_hi = c_lo;
+    for (std::size_t k = best_first; k < best_first + best_n; ++k) {
+      const double x = pos(sorted[k]);
+      if (x < lo) lo = x, c_lo = sorted[k] % W;
+      if (x > hi) hi = x, c_hi = sorted[k] % W;
+    }
+    // Each end: the columns to the next point beyond it (outward: away from the other end).
+    auto gapBeyond = [&](pcl::index_t c, int dir) {
+      for (int g = 1; g <= G; ++g) {
+        const int x = static_cast<int>(c) + dir * g;
+        if (x < 0 || x >= W) return 0;  // the image ends: nothing known beyond
+        if (finite(row, x)) return g;
+      }
+      return 0;
+    };
+    const int dir_hi = c_hi >= c_lo ? 1 : -1;
+    const int g_lo = gapBeyond(c_lo, -dir_hi), g_hi = gapBeyond(c_hi, dir_hi);
+    const double span = hi - lo;
+    const double end_lo = g_lo > 0 ? 0.5 * g_lo : 0.5, end_hi = g_hi > 0 ? 0.5 * g_hi : 0.5;
+    spans.push_back(span);
+    counts.push_back(static_cast<double>(best_n));
+    estimates.push_back(span + px * (end_lo + end_hi));
+    maxima.push_back(span + px * ((g_lo > 0 ? g_lo : G) + (g_hi > 0 ? g_hi : G)));
+    if (g_lo > 0) gaps.push_back(g_lo);
+    if (g_hi > 0) gaps.push_back(g_hi);
+    a = b;
+  }
+  if (!detail::spanStatistics(r, spans, counts, p.min_slices, "image rows")) return r;
+  if (!(px > 0)) {
+    r.reason = "no width: the object's neighbouring pixels lie at one position along the direction";
+    return r;
+  }
+  r.sampling_interval_m = px;
+  r.width_estimate_m = detail::median(estimates);
+  r.width_max_m = detail::median(maxima);
+  if (gaps.size() >= spans.size()) r.boundary_gap_px = detail::median(gaps);
   r.success = true;
   return r;
 }
