@@ -500,15 +500,79 @@ TEST(WidthMeasurement, DenseEndsLieHalfWayAcrossADepthEdgesGap) {
   EXPECT_NEAR(r.width->width_m, (mb - 2 - (ma + 1)) * pitch, 1e-5);
   EXPECT_LT(r.width->width_m, W - 2.5 * pitch);
   EXPECT_NEAR(r.width->width_estimate_m, W, 1.5 * pitch);
-  EXPECT_LE(r.width->width_m + pitch, W);  // the bounds hold the face
-  EXPECT_GE(r.width->width_max_m, W);
+  EXPECT_LE(r.width->width_m + pitch, W);  // the lower bound holds
+  EXPECT_TRUE(std::isnan(r.width->width_max_m)) << "the shadow leaves the left ends unbounded";
   EXPECT_NEAR(r.width->boundary_gap_px, 4.0, 1e-9);  // the right ends' gaps; the shadow's are past the limit
+  EXPECT_NE(formatText(r).find("at least"), std::string::npos) << formatText(r);
   // With no gap allowed, both ends are the last points' half pixels: the span's shortfall stays.
   ShapeMeasurementParams p;
   p.width_params.max_boundary_gap_px = 1;
   const ShapeReport r1 = widthOf(c, p);
   ASSERT_TRUE(r1.width && r1.width->success);
   EXPECT_NEAR(r1.width->width_estimate_m, r.width->width_m + pitch, 1e-5);
+}
+
+// WidthMeasurement on its own, given the face's points: the width runs along -X as well as +X,
+// indices given twice count once, a hole of a few pixels inside the face does not split it, and
+// the upper bound holds where both ends have a point beyond them.
+TEST(WidthMeasurement, DenseModeHoldsForAnyDirectionDuplicatesAndHoles) {
+  const double f = 800, cx = 319.5, cy = 239.5, W = 0.080, xa = -0.0407, xb = xa + W, pitch = 0.5 / f;
+  const long ma = std::lround(f * xa / 0.5 + cx), mb = std::lround(f * xb / 0.5 + cx);
+  Cloud::Ptr c(new Cloud(640, 480, pcl::PointXYZ(kNaNf, kNaNf, kNaNf)));
+  auto face = std::make_shared<pcl::Indices>();
+  for (int v = 40; v < 440; ++v)
+    for (int u = 0; u < 640; ++u) {
+      const bool on = u > ma && u < mb - 1, hole = v % 2 == 0 && u >= ma + 40 && u < ma + 43;
+      if (hole || (!on && u >= ma - 1 && u <= mb + 1)) continue;  // left out: mixed and blurred pixels
+      const double z = on ? 0.5 : 0.55;
+      c->at(u, v) = pt(Eigen::Vector3d((u - cx) * z / f, (v - cy) * z / f, z));
+      if (on) face->push_back(v * 640 + u);
+    }
+  WidthMeasurementParams p;
+  WidthMeasurement<pcl::PointXYZ> w(p);
+  w.setInputCloud(c);
+  w.setIndices(face);
+  const WidthResult plus = w.compute();
+  ASSERT_TRUE(plus.success) << plus.reason;
+  EXPECT_TRUE(plus.dense);
+  EXPECT_EQ(plus.outlier_samples, 0u) << "the 3-pixel holes split no row";
+  EXPECT_NEAR(plus.width_estimate_m, W, 1.5 * pitch);
+  EXPECT_GE(plus.width_max_m, W);
+  EXPECT_LE(plus.width_m + pitch, W);
+  p.direction = -Eigen::Vector3f::UnitX();
+  w.setParams(p);
+  const WidthResult minus = w.compute();
+  ASSERT_TRUE(minus.success);
+  EXPECT_NEAR(minus.width_m, plus.width_m, 1e-6);
+  EXPECT_NEAR(minus.width_estimate_m, plus.width_estimate_m, 1e-6);
+  EXPECT_NEAR(minus.width_max_m, plus.width_max_m, 1e-6);
+  auto twice = std::make_shared<pcl::Indices>(*face);
+  twice->insert(twice->end(), face->begin(), face->end());
+  w.setIndices(twice);
+  const WidthResult dup = w.compute();
+  ASSERT_TRUE(dup.success);
+  EXPECT_TRUE(dup.dense);
+  EXPECT_NEAR(dup.width_estimate_m, minus.width_estimate_m, 1e-6);
+  EXPECT_EQ(dup.samples_per_slice, minus.samples_per_slice);
+  p.max_boundary_gap_px = 0;
+  EXPECT_THROW(w.setParams(p), ParameterError);
+}
+
+// A stripe cloud whose edges are two pixels thick is still a stripe cloud: measured by its
+// samples (one per edge), not pixel by pixel.
+TEST(WidthMeasurement, ThickStripeEdgesAreNotADenseCloud) {
+  const double f = 800, cx = 319.5, cy = 239.5, z = 0.5;
+  Cloud::Ptr c(new Cloud(640, 480, pcl::PointXYZ(kNaNf, kNaNf, kNaNf)));
+  for (int v = 40; v < 440; ++v)
+    for (int u = 200; u < 330; u += 16)
+      for (int k = 0; k < 2; ++k) c->at(u + k, v) = pt(Eigen::Vector3d((u + k - cx) * z / f, (v - cy) * z / f, z));
+  WidthMeasurement<pcl::PointXYZ> w;
+  w.setInputCloud(c);
+  const WidthResult r = w.compute();
+  ASSERT_TRUE(r.success) << r.reason;
+  EXPECT_FALSE(r.dense);
+  EXPECT_EQ(r.samples_per_slice, 9);
+  EXPECT_NEAR(r.sampling_interval_m, 16 * z / f, 1e-5);
 }
 
 TEST(ShapeReport, TextAndJsonAreInMillimetres) {

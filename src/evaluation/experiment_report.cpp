@@ -564,11 +564,18 @@ std::string markdown(const PaperExperimentResults& R, const std::string& assets_
       for (std::size_t i = 0; i < row.cells.size(); ++i) t += (i ? "/" : "") + num(row.cells[i].estimate_mm, 1);
       return t;
     };
-    double worst = 0;
+    double worst = 0, short_min = 1e9, short_max = 0;
+    bool all = true;  // every box cell has an estimate
     for (const SweepRow* row : {d1, d94, d222})
       if (row)
-        for (const SweepCell& c : row->cells)
-          worst = std::max(worst, std::isfinite(c.estimate_mm) ? std::abs(c.estimate_mm - row->real_mm) : 1e9);
+        for (const SweepCell& c : row->cells) {
+          all = all && std::isfinite(c.estimate_mm);
+          if (std::isfinite(c.estimate_mm)) worst = std::max(worst, std::abs(c.estimate_mm - row->real_mm));
+          if (c.value.found()) {
+            short_min = std::min(short_min, row->real_mm - c.value.value_mm);
+            short_max = std::max(short_max, row->real_mm - c.value.value_mm);
+          }
+        }
     o << "- **Dense mode (rows marked dense).** The same scenes with a 4-step sinusoid of the same period instead of "
          "the stripes, every pixel's fringe order decided by stereo (docs/dense.md): a point per pixel, so the width no "
          "longer depends on the fringe width. Each cell is the span / the estimate of `WidthMeasurement`'s dense mode: "
@@ -578,10 +585,11 @@ std::string markdown(const PaperExperimentResults& R, const std::string& assets_
       << estimates(*d1) << " mm" << (d94 ? ", the 94 mm box " + estimates(*d94) + " mm" : std::string())
       << (d222 ? ", the 222 mm box " + estimates(*d222) + " mm" : std::string())
       << "; the boxes' estimates are at most " << md(worst, 1) << " mm off"
-      << (worst <= 2 ? " (issue 11's target: within 2 mm)" : " (issue 11's target, 2 mm, is not met)")
-      << ", their spans 2-3 mm short. The cylinder's span ("
-      << (dcyl ? joinValues(*dcyl) : std::string("—")) << " mm) is its lit part: the projector's shadow holds no point; "
-      << "its diameter is the fit" << (dfit ? ", " + joinValues(*dfit, 2) + " mm" : std::string()) << ".\n";
+      << (all && worst <= 2 ? " (issue 11's target: within 2 mm)" : " (issue 11's target, 2 mm, is not met)")
+      << (short_max > 0 ? ", their spans " + md(short_min, 1) + "-" + md(short_max, 1) + " mm short" : std::string())
+      << ". The cylinder's span (" << (dcyl ? joinValues(*dcyl) : std::string("—"))
+      << " mm) falls short even of the part the projector lights (the lit part in the figure): its diameter is the fit"
+      << (dfit ? ", " + joinValues(*dfit, 2) + " mm" : std::string()) << ".\n";
   }
   o << "\n";
 

@@ -158,8 +158,9 @@ std::string formatText(const ShapeReport& r) {
       if (w.outlier_samples) s << "; " << w.outlier_samples << " samples apart from the object left out";
       s << ")";
       if (w.dense)
-        s << "; dense, a pixel every " << num(w.sampling_interval_m * kMm, 2) << " mm: the true width lies in ["
-          << num((w.width_m + w.sampling_interval_m) * kMm, 1) << ", " << num(w.width_max_m * kMm, 1) << "] mm, estimate "
+        s << "; dense, a pixel every " << num(w.sampling_interval_m * kMm, 2) << " mm: the true width is at least "
+          << num((w.width_m + w.sampling_interval_m) * kMm, 1)
+          << (std::isfinite(w.width_max_m) ? " and at most " + num(w.width_max_m * kMm, 1) : std::string()) << " mm, estimate "
           << num(w.width_estimate_m * kMm, 1) << " mm (ends half way to the next point"
           << (std::isfinite(w.boundary_gap_px) ? ", median gap " + num(w.boundary_gap_px, 1) + " px" : std::string()) << ")";
       else if (std::isfinite(w.sampling_interval_m))

@@ -25,7 +25,8 @@
 /// in either view); where the next point lies within `max_boundary_gap_px` columns, the end is
 /// taken half way across that gap (off by at most half of it), and where it lies farther (a
 /// shadow, a hole) nothing is known beyond the last point's own half pixel. Each row's estimate
-/// is its span plus the two ends; the result is their median.
+/// is its span plus the two ends; the result is their median. Holes of up to `max_hole_px`
+/// pixels inside the object's row do not split it.
 #include "moire_pcl/common/precompile.h"  // PCL_NO_PRECOMPILE -> MOIRE_PCL_NO_PRECOMPILE
 #include "moire_pcl/measurement/measurement_common.h"
 
@@ -44,14 +45,16 @@ struct WidthResult {
   std::string reason;
   Eigen::Vector3f direction = Eigen::Vector3f::Constant(kNaNf);  ///< unit direction of the width
   double width_m = kNaN;              ///< median span of the samples over the slices
-  double sampling_interval_m = kNaN;  ///< median distance between neighbouring samples (stripe edges)
+  double sampling_interval_m = kNaN;  ///< median distance between neighbouring samples (stripe
+                                      ///< edges; dense clouds: the pixel's footprint)
   double width_estimate_m = kNaN;     ///< width_m + interval (unbiased for a random stripe phase);
                                       ///< dense clouds: the median of the rows' span + ends
   double width_max_m = kNaN;          ///< width_m + 2 interval: the widest object the samples allow
-                                      ///< (dense: span + both gaps, a gap past the limit counted at it)
+                                      ///< (dense: the median of span + both gaps over the rows whose
+                                      ///< ends both have a point beyond; NaN when under half do)
   bool dense = false;                 ///< measured as a dense organized cloud (a point per pixel)
-  double boundary_gap_px = kNaN;      ///< dense: median gap to the next point at an end, columns
-                                      ///< (NaN: most ends had none within max_boundary_gap_px)
+  double boundary_gap_px = kNaN;      ///< dense: median gap to the next point, in columns, over
+                                      ///< the ends that had one within max_boundary_gap_px
   double span_min_m = kNaN, span_max_m = kNaN;  ///< smallest and largest span over the slices
   double samples_per_slice = kNaN;    ///< median number of distinct samples in a slice
   std::size_t slices = 0;             ///< slices measured
@@ -81,6 +84,9 @@ struct WidthMeasurementParams {
   /// phase-shift reconstruction leaves 2-3 pixels of each surface out at a depth edge (its mixed
   /// pixel and the blur-contaminated ones; docs/dense.md).
   int max_boundary_gap_px = 6;
+  /// Dense organized clouds: object points of a row at most this many missing pixels apart are
+  /// one group (a few pixels left out inside a face); only the row's largest group is measured.
+  int max_hole_px = 12;
   bool dense_boundaries = true;  ///< false: dense clouds are measured like stripe clouds
 };
 

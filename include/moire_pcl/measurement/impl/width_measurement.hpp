@@ -58,6 +58,8 @@ void WidthMeasurement<PointT>::setParams(const Params& p) {
     throw ParameterError("WidthMeasurement: the direction must be a non-zero vector");
   if (!(p.slice_m > 0) || !(p.merge_m >= 0) || !(p.max_gap_intervals >= 0))
     throw ParameterError("WidthMeasurement: slice_m > 0, merge_m >= 0 and max_gap_intervals >= 0 are required");
+  if (p.max_boundary_gap_px < 1 || p.max_hole_px < 0)
+    throw ParameterError("WidthMeasurement: max_boundary_gap_px >= 1 and max_hole_px >= 0 are required");
   const Eigen::Vector3f d = p.direction.normalized();
   if (!(p.slice_axis - p.slice_axis.dot(d) * d).allFinite() || !((p.slice_axis - p.slice_axis.dot(d) * d).norm() > 1e-6f))
     throw ParameterError("WidthMeasurement: the slice axis must not be parallel to the direction");
@@ -79,18 +81,20 @@ WidthResult WidthMeasurement<PointT>::compute() const {
   const bool by_row = p.slice_by_row && input_->isOrganized();
 
   if (by_row && p.dense_boundaries && !idx.empty()) {
-    // Dense when most of the object's row neighbours are adjacent pixels (a stripe cloud's lie
-    // half a period apart).
+    // Dense when nearly all of the object's row neighbours are adjacent pixels (a stripe
+    // cloud's lie half a period apart; an edge a pixel or two thick still leaves most of its
+    // steps a period long).
     std::size_t adjacent = 0, steps = 0;
     const pcl::index_t W = static_cast<pcl::index_t>(input_->width);
     pcl::Indices sorted = idx;
     std::sort(sorted.begin(), sorted.end());
+    sorted.erase(std::unique(sorted.begin(), sorted.end()), sorted.end());  // indices given twice
     for (std::size_t k = 1; k < sorted.size(); ++k)
       if (sorted[k] / W == sorted[k - 1] / W) {
         ++steps;
         adjacent += sorted[k] - sorted[k - 1] == 1;
       }
-    if (steps > 0 && 2 * adjacent > steps) return computeDense(sorted, d, r);
+    if (steps > 0 && 5 * adjacent >= 4 * steps) return computeDense(sorted, d, r);
   }
   std::map<long, std::vector<double>> slices;  // slice key -> positions along d
   for (pcl::index_t i : idx) {
@@ -181,57 +185,62 @@ WidthResult WidthMeasurement<PointT>::computeDense(const pcl::Indices& sorted, c
   for (std::size_t k = 1; k < sorted.size(); ++k)
     if (sorted[k] - sorted[k - 1] == 1 && sorted[k] / W == sorted[k - 1] / W) foot.push_back(std::abs(pos(sorted[k]) - pos(sorted[k - 1])));
   const double px = detail::median(foot);
-  const int G = std::max(1, p.max_boundary_gap_px);
+  const int G = p.max_boundary_gap_px, hole = p.max_hole_px;
   std::vector<double> spans, estimates, maxima, counts, gaps;
   for (std::size_t a = 0; a < sorted.size();) {
     const int row = static_cast<int>(sorted[a] / W);
     std::size_t b = a;
     while (b < sorted.size() && static_cast<int>(sorted[b] / W) == row) ++b;
-    // Groups of the row: points no more than G columns apart; the one with the most points.
+    // Groups of the row: holes of up to `hole` pixels inside; the one with the most points.
     std::size_t best_first = a, best_n = 0, first = a;
     for (std::size_t k = a + 1; k <= b; ++k)
-      if (k == b || sorted[k] - sorted[k - 1] > G + 1) {
+      if (k == b || sorted[k] - sorted[k - 1] > hole + 1) {
         if (k - first > best_n) best_first = first, best_n = k - first;
         first = k;
       }
     r.outlier_samples += (b - a) - best_n;
     double lo = pos(sorted[best_first]), hi = lo;
-    pcl::index_t c_lo = sorted[best_first] % W, c_hi = c_lo;
     for (std::size_t k = best_first; k < best_first + best_n; ++k) {
-      const double x = pos(sorted[k]);
-      if (x < lo) lo = x, c_lo = sorted[k] % W;
-      if (x > hi) hi = x, c_hi = sorted[k] % W;
+      lo = std::min(lo, pos(sorted[k]));
+      hi = std::max(hi, pos(sorted[k]));
     }
-    // Each end: the columns to the next point beyond it (outward: away from the other end).
+    // Each end: the columns from the group's first (last) column to the row's next point
+    // beyond it; 0 when none lies within G (or the image ends first).
     auto gapBeyond = [&](pcl::index_t c, int dir) {
       for (int g = 1; g <= G; ++g) {
         const int x = static_cast<int>(c) + dir * g;
-        if (x < 0 || x >= W) return 0;  // the image ends: nothing known beyond
+        if (x < 0 || x >= W) return 0;
         if (finite(row, x)) return g;
       }
       return 0;
     };
-    const int dir_hi = c_hi >= c_lo ? 1 : -1;
-    const int g_lo = gapBeyond(c_lo, -dir_hi), g_hi = gapBeyond(c_hi, dir_hi);
+    const pcl::index_t c_first = sorted[best_first] % W, c_last = sorted[best_first + best_n - 1] % W;
+    const int g_first = gapBeyond(c_first, -1), g_last = gapBeyond(c_last, 1);
+    // Which column end is the low end along d: the positions' change from the first column to
+    // the last (a direction against the column order reverses them).
+    const bool rising = pos(sorted[best_first + best_n - 1]) >= pos(sorted[best_first]);
+    const int g_lo = rising ? g_first : g_last, g_hi = rising ? g_last : g_first;
     const double span = hi - lo;
     const double end_lo = g_lo > 0 ? 0.5 * g_lo : 0.5, end_hi = g_hi > 0 ? 0.5 * g_hi : 0.5;
     spans.push_back(span);
     counts.push_back(static_cast<double>(best_n));
     estimates.push_back(span + px * (end_lo + end_hi));
-    maxima.push_back(span + px * ((g_lo > 0 ? g_lo : G) + (g_hi > 0 ? g_hi : G)));
+    if (g_lo > 0 && g_hi > 0) maxima.push_back(span + px * (g_lo + g_hi));
     if (g_lo > 0) gaps.push_back(g_lo);
     if (g_hi > 0) gaps.push_back(g_hi);
     a = b;
   }
   if (!detail::spanStatistics(r, spans, counts, p.min_slices, "image rows")) return r;
   if (!(px > 0)) {
+    r.width_m = r.span_min_m = r.span_max_m = r.samples_per_slice = kNaN;
     r.reason = "no width: the object's neighbouring pixels lie at one position along the direction";
     return r;
   }
   r.sampling_interval_m = px;
   r.width_estimate_m = detail::median(estimates);
-  r.width_max_m = detail::median(maxima);
-  if (gaps.size() >= spans.size()) r.boundary_gap_px = detail::median(gaps);
+  // An upper bound only from rows whose two ends both have a point beyond them.
+  if (2 * maxima.size() >= spans.size()) r.width_max_m = detail::median(maxima);
+  if (!gaps.empty()) r.boundary_gap_px = detail::median(gaps);
   r.success = true;
   return r;
 }
