@@ -158,7 +158,8 @@ moire_pcl_add_module(evaluation DEPENDS io reconstruction simulation measurement
   src/evaluation/disparity_comparison.cpp
   src/evaluation/paper_experiments.cpp
   src/evaluation/family_evaluation.cpp
-  src/evaluation/experiment_report.cpp)
+  src/evaluation/experiment_report.cpp
+  src/evaluation/row_picture.cpp)
 
 # Sanitizer builds (scripts/sanitize.sh) are -O1. The renderer's ray casting is small Eigen
 # expressions that only inlining makes fast: at -O1 under ASan it took nearly all of the

@@ -4,6 +4,8 @@
 // See ../shared/CONVENTIONS.md "Command line".
 #include "moire_pcl/common/exceptions.h"
 #include "moire_pcl/evaluation/family_evaluation.h"
+#include "moire_pcl/evaluation/row_picture.h"
+#include "moire_pcl/simulation/virtual_rig.h"
 #include "moire_pcl/common/atomic_file.h"
 #include "moire_pcl/io/image_io.h"
 
@@ -24,7 +26,8 @@ namespace {
 
 struct Options {
   long long family = 0, seed = 1, scene_seed = -1;  // signed: see option_checks.h
-  std::string method = "both", report, csv, save_images;
+  std::string method = "both", report, csv, save_images, row_picture, columns;
+  long long row = -1;
   bool quick = false, quiet = false, verbose = false, seed_given = false;
   int supersampling = 0;  // 0 = the family's
   double min_period = 0, max_period = 0;  // 0 = the family's
@@ -86,6 +89,19 @@ int run(const Options& o, const std::string& family_flags) {
   if (one == (o.family > 0)) throw ParameterError("give either --family N (with --seed S) or --scene-seed K");
   if (one && o.seed_given) throw ParameterError("--seed is the first seed of --family; one scene is --scene-seed K alone");
   if (!o.save_images.empty() && !one) throw ParameterError("--save-images needs --scene-seed K (one scene)");
+  if (!o.row_picture.empty() && (!one || o.row < 0))
+    throw ParameterError("--row-picture needs --scene-seed K (one scene) and --row V");
+  if (!o.row_picture.empty()) requireParentFolder(o.row_picture, "row-picture");
+  RowPictureParams row_picture;
+  if (!o.row_picture.empty()) {
+    row_picture.row = static_cast<int>(o.row);
+    if (!o.columns.empty()) {
+      char comma = 0;
+      std::istringstream in(o.columns);
+      if (!(in >> row_picture.x_begin >> comma >> row_picture.x_end) || comma != ',' || !in.eof())
+        throw ParameterError("--columns must be A,B (first column, one past the last), got '" + o.columns + "'");
+    }
+  }
   if (o.method != "stereo-moire" && o.method != "stripe-stereo" && o.method != "both")
     throw ParameterError("--method must be 'stereo-moire', 'stripe-stereo' or 'both', got '" + o.method + "'");
   if (!o.report.empty()) requireParentFolder(o.report, "report");
@@ -135,6 +151,19 @@ int run(const Options& o, const std::string& family_flags) {
                   << "  moire_scan --rig " << (d / "rig-cameras-only.yml").string() << imgs
                   << range(scene.info.cameras_only) << " --out cloud.pcd\n";
       }
+    }
+    if (!o.row_picture.empty()) {
+      // The stereo-moire reconstruction of the scene at its working range, as the family runs it.
+      const StereoMoireReconstructor rec(
+          scene.setup.rig, StereoMoireReconstructor::Params(withWorkingRange(scene.info.stereo_moire), StereoMoireParams()));
+      StereoMoireReconstructor::Workspace ws;
+      rec.compute(scene.frame, ws);
+      const VirtualRig vr(scene.setup.rig, scene.setup.scene, scene.setup.imaging);
+      const GroundTruthEvaluator truth(vr, rec.rectification());
+      row_picture.period_px = scene.setup.rig.projector().pattern().period_px;
+      writeImageAtomic(o.row_picture, drawRowAssignment(rec, ws, row_picture, &truth));
+      outputs.add(o.row_picture);
+      if (!o.quiet) std::cout << "wrote " << o.row_picture << " (row " << o.row << ")\n";
     }
     std::vector<SceneScore> scores = scoreScene(scene, methods);
     if (!o.quiet) printScene(scores, o.verbose);
@@ -208,6 +237,10 @@ int main(int argc, char** argv) {
       ("csv", po::value(&o.csv), "write one CSV row per scene and method")
       ("save-images", po::value(&o.save_images),
        "with --scene-seed: write left.png, right.png, rig.yml and rig-cameras-only.yml to DIR")
+      ("row-picture", po::value(&o.row_picture),
+       "with --scene-seed and --row: draw that row's candidate planes and kept matches (PNG)")
+      ("row", po::value(&o.row)->notifier(moire_cli::atLeast<long long>("row", 0)), "image row of --row-picture")
+      ("columns", po::value(&o.columns), "columns A,B of --row-picture (default: the whole row)")
       ("verbose,v", po::bool_switch(&o.verbose), "also print each reconstruction's summary of its edges")
       ("quiet,q", po::bool_switch(&o.quiet), "print nothing but errors");
   std::ostringstream flags;

@@ -2,10 +2,13 @@
 // judge (GroundTruthEvaluator::correspondenceOf) and the family evaluation and its app.
 #include "moire_pcl/common/exceptions.h"
 #include "moire_pcl/evaluation/family_evaluation.h"
+#include "moire_pcl/evaluation/row_picture.h"
+#include "moire_pcl/simulation/virtual_rig.h"
 #include "moire_pcl/simulation/random_scenes.h"
 #include "test_util.h"
 
 #include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -471,6 +474,79 @@ TEST(FamilyEvaluation, TwoMethodsOnSmallScenes) {
   EXPECT_THROW(evaluateFamily(1, 0, rigMethod(FamilyRig::Calibrated), p), ParameterError);
 }
 
+// ----------------------------------------------------------------------------- row picture
+
+// What the order assignment weighed, as the row picture draws it: every kept match of a row is
+// one of its right edge's candidates, the assigned one, on the match's plane and left edge; the
+// other candidates of an edge are other planes. Family seed 120 (a wall of fine stripes whose
+// orders alias: several candidates an edge).
+TEST(RowPicture, CandidatesHoldEveryKeptMatchAndThePictureShowsThem) {
+  RandomFamilyParams fp = RandomFamilyParams::quick();
+  fp.supersampling = 2;
+  const RenderedRandomScene s = renderRandomScene(120, fp);
+  const StereoMoireReconstructor rec(s.setup.rig,
+                                     StereoMoireReconstructor::Params(withWorkingRange(s.info.stereo_moire), StereoMoireParams()));
+  StereoMoireReconstructor::Workspace ws;
+  rec.compute(s.frame, ws);
+  const int v = 240;
+  const StripeEdges& RE = ws.rightEdges();
+  size_t kept = 0, several = 0;
+  for (const EdgeMatch& m : ws.matches()) {
+    if (m.row != v) continue;
+    int j = -1;
+    for (int k = 0; k < RE.count(v); ++k)
+      if (RE.row(v)[k].x == m.x_right) j = k;
+    ASSERT_GE(j, 0);
+    const auto c = rec.candidates(ws, v, j);
+    ASSERT_FALSE(c.empty());
+    EXPECT_LE(c.size(), static_cast<size_t>(StereoMoireReconstructor::Workspace::kMaxCandidates));
+    int assigned = 0;
+    for (const auto& ci : c) {
+      if (!ci.assigned) continue;
+      ++assigned;
+      EXPECT_EQ(ci.plane, m.plane);
+      EXPECT_FLOAT_EQ(ci.x_left, m.x_left);
+      EXPECT_LE(std::abs(ci.residual_px), ci.tolerance_px);
+    }
+    EXPECT_EQ(assigned, 1);
+    for (size_t a = 0; a < c.size(); ++a)
+      for (size_t b = a + 1; b < c.size(); ++b) EXPECT_NE(c[a].plane, c[b].plane);
+    several += c.size() > 1;
+    ++kept;
+  }
+  ASSERT_GE(kept, 10u);
+  EXPECT_GE(several, kept / 2) << "the row's orders alias: most edges weigh several planes";
+  EXPECT_TRUE(rec.candidates(ws, v, RE.count(v)).empty());
+  EXPECT_TRUE(rec.candidates(ws, -1, 0).empty());
+
+  const VirtualRig vr(s.setup.rig, s.setup.scene, s.setup.imaging);
+  const GroundTruthEvaluator truth(vr, rec.rectification());
+  RowPictureParams rp;
+  rp.row = v;
+  rp.x_begin = 100;
+  rp.x_end = 420;
+  rp.scale = 2;
+  rp.period_px = s.setup.rig.projector().pattern().period_px;
+  const cv::Mat img = drawRowAssignment(rec, ws, rp, &truth);
+  ASSERT_EQ(img.type(), CV_8UC3);
+  EXPECT_EQ(img.cols, 640);
+  // The kept correspondences are drawn green (none is wrong here), the candidates blue.
+  auto count = [&](const cv::Vec3b& c) {
+    size_t n = 0;
+    for (int y = 0; y < img.rows; ++y)
+      for (int x = 0; x < img.cols; ++x) n += img.at<cv::Vec3b>(y, x) == c;
+    return n;
+  };
+  EXPECT_GT(count(cv::Vec3b(60, 190, 60)), 500u);
+  EXPECT_GT(count(cv::Vec3b(230, 170, 40)), 500u);
+  EXPECT_EQ(count(cv::Vec3b(40, 40, 230)), 0u);
+  rp.row = 480;
+  EXPECT_THROW(drawRowAssignment(rec, ws, rp), ParameterError);
+  rp.row = v;
+  rp.x_end = 700;
+  EXPECT_THROW(drawRowAssignment(rec, ws, rp), ParameterError);
+}
+
 // ------------------------------------------------------------------------------------- app
 
 TEST(MoireEval, OneSceneImagesReportAndRerunWithMoireScan) {
@@ -485,6 +561,10 @@ TEST(MoireEval, OneSceneImagesReportAndRerunWithMoireScan) {
   for (const char* f : {"left.png", "right.png", "rig.yml", "rig-cameras-only.yml"})
     EXPECT_TRUE(std::filesystem::exists(dir + "/" + f)) << f;
   for (const char* f : {"r.md", "r-coverage.png", "r.csv"}) EXPECT_TRUE(std::filesystem::exists(d.file(f))) << f;
+  const auto rp = runApp("moire_eval --scene-seed 3 --quick --supersampling 1 --method stereo-moire --row 200 "
+                         "--columns 100,300 --row-picture " + d.file("row.png") + " -q");
+  ASSERT_EQ(rp.code, 0) << rp.output;
+  EXPECT_EQ(cv::imread(d.file("row.png")).cols, 3 * 200);
   EXPECT_NE(fileText(d.file("r.md")).find("--scene-seed 3"), std::string::npos);
   // The saved scene is a valid moire_scan input, with and without the projector.
   for (const char* rig : {"rig.yml", "rig-cameras-only.yml"}) {
@@ -509,6 +589,11 @@ TEST(MoireEval, BadOptionsFailCleanly) {
       {"--family 2 --report " + d.file("none/r.md"), "does not exist"},
       {"--scene-seed -1", "--scene-seed must be >= 0"},
       {"--family 2 --supersampling 40", "supersampling"},
+      {"--scene-seed 1 --row-picture " + d.file("r.png"), "--row-picture needs"},
+      {"--family 2 --row 3 --row-picture " + d.file("r.png"), "--row-picture needs"},
+      {"--scene-seed 1 --row 3 --columns 5 --row-picture " + d.file("r.png"), "--columns must be A,B"},
+      {"--scene-seed 1 --row 3 --row-picture " + d.file("none/r.png"), "does not exist"},
+      {"--scene-seed 1 --quick --supersampling 1 --row 999 --row-picture " + d.file("r.png"), "outside the image"},
   };
   for (const Case& c : cases) {
     const auto r = runApp("moire_eval " + c.args);

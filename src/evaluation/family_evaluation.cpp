@@ -53,17 +53,20 @@ std::string csvText(const std::string& s) {
 
 }  // namespace
 
+StereoReconstructor::Params withWorkingRange(const WorkingRange& range, StereoReconstructor::Params base) {
+  base.min_depth_mm = range.min_depth_mm;
+  base.max_depth_mm = range.max_depth_mm;
+  return base;
+}
+
 FamilyMethod rigMethod(FamilyRig rig, const StereoReconstructor::Params& base) {
   FamilyMethod m;
   const bool calibrated = rig == FamilyRig::Calibrated;
   m.name = calibrated ? "stereo-moire" : "stripe-stereo";
   m.uses_light_planes = calibrated;
   m.run = [calibrated, base](const SimulatedSetup& s, const RandomSceneInfo& info, const StereoFrame& frame) {
-    StereoReconstructor::Params p = base;
-    const WorkingRange& w = calibrated ? info.stereo_moire : info.cameras_only;
-    p.min_depth_mm = w.min_depth_mm;
-    p.max_depth_mm = w.max_depth_mm;
-    const auto rec = StereoReconstructor::create(calibrated ? s.rig : camerasOnly(s.rig), p);
+    const auto rec = StereoReconstructor::create(calibrated ? s.rig : camerasOnly(s.rig),
+                                                 withWorkingRange(calibrated ? info.stereo_moire : info.cameras_only, base));
     const auto ws = rec->createWorkspace();
     rec->compute(frame, *ws);
     FamilyReconstructionResult r;

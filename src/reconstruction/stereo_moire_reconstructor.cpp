@@ -1230,6 +1230,26 @@ size_t StereoMoireReconstructor::voteRegions(Workspace& ws, const Noise& noise) 
   return labelled;
 }
 
+std::vector<StereoMoireReconstructor::CandidateInfo> StereoMoireReconstructor::candidates(const Workspace& ws, int v,
+                                                                                           int j) const {
+  std::vector<CandidateInfo> out;
+  const StripeEdges& RE = ws.right_edges_;
+  if (v < 0 || v >= RE.rows() || j < 0 || j >= RE.count(v) || ws.ncand_.empty()) return out;
+  const size_t e = static_cast<size_t>(v) * RE.capacity() + j;
+  const int t = RE.row(v)[j].type == EdgeType::Rising ? 1 : 0;
+  const Workspace::Candidate* cand = ws.cands_.data() + e * Workspace::kMaxCandidates;
+  for (int c = 0; c < ws.ncand_[e]; ++c) {
+    CandidateInfo ci;
+    ci.plane = planes_[t][cand[c].plane].index;
+    ci.x_left = cand[c].left >= 0 ? ws.left_edges_.row(v)[cand[c].left].x : std::numeric_limits<float>::quiet_NaN();
+    ci.residual_px = cand[c].residual;
+    ci.tolerance_px = static_cast<float>(params_.gate_sigmas * std::sqrt(cand[c].sigma2 + ws.model2_));
+    ci.assigned = ws.label_[e] == c;
+    out.push_back(ci);
+  }
+  return out;
+}
+
 void StereoMoireReconstructor::pointsOfRow(int v, Workspace& ws) const {
   const StripeEdges& LE = ws.left_edges_;
   const StripeEdges& RE = ws.right_edges_;

@@ -57,6 +57,9 @@ enum class FamilyRig {
 /// in `base` (the rest of `base` is kept). Named "stereo-moire" / "stripe-stereo".
 FamilyMethod rigMethod(FamilyRig rig, const StereoReconstructor::Params& base = {});
 
+/// `base` with a scene's working range (what rigMethod gives each reconstruction).
+StereoReconstructor::Params withWorkingRange(const WorkingRange& range, StereoReconstructor::Params base = {});
+
 /// One scene rendered once (rendering dominates; every method is scored on the same frame).
 struct RenderedRandomScene {
   SimulatedSetup setup;

@@ -97,7 +97,10 @@ class StereoMoireReconstructor : public StereoReconstructor {
       int plane;       // index into the reconstructor's planes of this edge type
       int left;        // left edge index in the row
     };
-    static constexpr int kMaxCandidates = 6;
+   public:
+    static constexpr int kMaxCandidates = 6;  ///< candidates kept per right edge (smallest residuals)
+
+   private:
     // Per right edge (row * capacity + index):
     std::vector<Candidate> cands_;  // x kMaxCandidates
     std::vector<unsigned char> ncand_;
@@ -169,6 +172,20 @@ class StereoMoireReconstructor : public StereoReconstructor {
   /// use one workspace per thread). Images: CV_8UC1 or CV_16UC1 of the rig's size (see
   /// io/image_io.h for loading and conversion). Throws ImageError on a mismatch.
   void match(const cv::Mat& left, const cv::Mat& right, Workspace& ws) const;
+
+  /// One light plane a right edge could lie on, as the order assignment weighed it (diagnostics:
+  /// docs/architecture.md draws a row with these).
+  struct CandidateInfo {
+    int plane = -1;           ///< index into StereoMoireRig::lightPlanes()
+    float x_left = 0;         ///< its left edge's column; NaN for a virtual edge past the border
+    float residual_px = 0;    ///< observed minus predicted left position
+    float tolerance_px = 0;   ///< the gate: gate_sigmas times the residual's sigma (noise and model)
+    bool assigned = false;    ///< the plane the edge was given (its match may still be dropped as
+                              ///< a weak run end or by a row rejector: see Workspace::matches())
+  };
+  /// The candidates of right edge `j` of row `v` of the frame `ws` last held (at most
+  /// Workspace::kMaxCandidates, those with the smallest residuals); empty when it had none.
+  std::vector<CandidateInfo> candidates(const Workspace& ws, int v, int j) const;
 
   /// Conflicts removed by enforceRowConstraints().
   struct RowConflicts {
