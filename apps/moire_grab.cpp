@@ -38,6 +38,7 @@ struct Options {
   bool rosbag_no_images = false, rosbag_restamp = false;
   bool mapping_demo = false, quiet = false;
   long long frames = 0;  // signed: see option_checks.h
+  long long workers = 1;
   double fps = 0;
   double min_depth = 150, max_depth = 3000, gamma = 0;
   std::string pattern = "stripes";
@@ -112,6 +113,7 @@ int run(const Options& o) {
   gp.reconstruction.max_depth_mm = o.max_depth;
   gp.reconstruction.phase.decoder.gamma = o.gamma;
   gp.drop = StereoMoireGrabber::Params::Drop::Never;  // a recording run keeps every frame
+  gp.workers = static_cast<std::size_t>(o.workers);
   StereoMoireGrabber grabber(source, gp);
   std::mutex m;
   std::string error;
@@ -208,6 +210,7 @@ int main(int argc, char** argv) {
       ("video", po::value(&o.video), "two video inputs LEFT,RIGHT: device indices or video files")
       ("rig", po::value(&o.rig), "rig file (for --video)")
       ("frames", po::value(&o.frames)->default_value(0)->notifier(moire_cli::atLeast<long long>("frames", 0)), "frames to grab (0 = all; 10 for simulated sources)")
+      ("workers", po::value(&o.workers)->default_value(o.workers)->notifier(moire_cli::between<long long>("workers", 1, 8)), "reconstruction threads (1-8): frames reconstructed side by side, published in order")
       ("fps", po::value(&o.fps)->default_value(0)->notifier(moire_cli::atLeast("fps", 0.0)), "virtual clock of simulated sources / playback pace of recorded ones (0 = as fast as possible)")
       ("out-dir", po::value(&o.out_dir), "write cloud_NNNNNN.pcd here")
       ("record", po::value(&o.record), "record the frames as a dataset folder")

@@ -33,4 +33,14 @@ std::function<void(const T&)> above(const std::string& option, T min) {
   };
 }
 
+template <typename T>
+std::function<void(const T&)> between(const std::string& option, T min, T max) {
+  return [option, min, max](const T& v) {
+    if (!(v >= min && v <= max)) {
+      std::ostringstream s;
+      s << "--" << option << " must be " << min << " to " << max << ", got " << v;
+      throw boost::program_options::error(s.str());
+    }
+  };
+}
 }  // namespace moire_cli

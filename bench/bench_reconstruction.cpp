@@ -237,7 +237,8 @@ void BM_OpenCV_StereoSGBM(benchmark::State& state, int w, int h) {
 
 // The grabber end to end: frames from memory (a recorded source: none dropped, the capture thread
 // waits for the reconstruction) -> clouds delivered to a slot. Latency: from the source handing
-// out a frame to the slot receiving its cloud. Run unpinned (capture and reconstruction threads).
+// out a frame to the slot receiving its cloud, after the first frames (warm_up_max_ms: their
+// worst). Run unpinned (capture and reconstruction threads).
 class MemorySource : public FrameSource {
  public:
   MemorySource(const Scene& s, std::size_t frames) : s_(s), frames_(frames), handed_(frames) {}
@@ -261,14 +262,16 @@ class MemorySource : public FrameSource {
   std::vector<std::chrono::steady_clock::time_point> handed_;
 };
 
-void BM_Grabber(benchmark::State& state, int w, int h) {
+void BM_Grabber(benchmark::State& state, int w, int h, int workers) {
   const Scene& s = scene(w, h);
-  constexpr std::size_t kFrames = 300;
-  std::vector<double> latency_ms;
+  constexpr std::size_t kFrames = 300, kWarmUp = 10;
+  std::vector<double> latency_ms, warm_up_ms;
   double clouds = 0, seconds = 0, dropped = 0;
   for (auto _ : state) {
     auto source = std::make_shared<MemorySource>(s, kFrames);
-    StereoMoireGrabber grabber(source);
+    StereoMoireGrabber::Params gp;
+    gp.workers = static_cast<std::size_t>(workers);
+    StereoMoireGrabber grabber(source, gp);
     std::mutex m;
     std::condition_variable done;
     std::size_t n = 0;
@@ -292,13 +295,17 @@ void BM_Grabber(benchmark::State& state, int w, int h) {
     clouds += static_cast<double>(n);
     seconds += std::chrono::duration<double>(t1 - t0).count();
     dropped += static_cast<double>(grabber.getDroppedFrameCount());
-    latency_ms.insert(latency_ms.end(), lat.begin(), lat.end());
+    // Steady state: the first kWarmUp frames (workspaces and cloud pools allocating, the thread
+    // pool starting) are reported apart, as the worst of them.
+    for (std::size_t i = 0; i < lat.size(); ++i)
+      (i < kWarmUp ? warm_up_ms : latency_ms).push_back(lat[i]);
   }
   std::sort(latency_ms.begin(), latency_ms.end());
   auto q = [&](double f) { return latency_ms.empty() ? 0.0 : latency_ms[static_cast<size_t>(f * (latency_ms.size() - 1))]; };
   state.counters["clouds_per_s"] = clouds / seconds;
   state.counters["latency_p50_ms"] = q(0.5);
   state.counters["latency_p99_ms"] = q(0.99);
+  state.counters["warm_up_max_ms"] = warm_up_ms.empty() ? 0.0 : *std::max_element(warm_up_ms.begin(), warm_up_ms.end());
   state.counters["dropped"] = dropped;
   setLabel(state, s);
 }
@@ -344,7 +351,9 @@ int main(int argc, char** argv) {
       RegisterBenchmark(name.c_str(), BM_PhaseShift, w, h, steps)->Unit(benchmark::kMillisecond);
     }
   RegisterBenchmark("BM_Stripes2Cores/640x480", BM_Stripes2Cores, 640, 480)->Unit(benchmark::kMicrosecond);
-  RegisterBenchmark("BM_Grabber/640x480", BM_Grabber, 640, 480)->Unit(benchmark::kMillisecond)->Iterations(1);
+  RegisterBenchmark("BM_Grabber/640x480", BM_Grabber, 640, 480, 1)->Unit(benchmark::kMillisecond)->Iterations(1);
+  // Two reconstruction workers (StereoMoireGrabber::Params::workers): frames side by side.
+  RegisterBenchmark("BM_Grabber2Workers/640x480", BM_Grabber, 640, 480, 2)->Unit(benchmark::kMillisecond)->Iterations(1);
   for (int mm : {35, 70, 140})
     RegisterBenchmark(("BM_StripesFringe/640x480/" + std::to_string(mm) + "mm").c_str(), BM_StripesFringe, mm)
         ->Unit(benchmark::kMicrosecond);

@@ -31,6 +31,7 @@ def load(path):
             "p50": b.get("latency_p50_ms"),
             "p99": b.get("latency_p99_ms"),
             "dropped": b.get("dropped"),
+            "warm_up": b.get("warm_up_max_ms"),
         }
     return data.get("context", {}), rows
 
@@ -104,16 +105,25 @@ def main():
     c640 = t("BM_StripesCamerasOnly/640x480")
     sgbm, bm = t("BM_OpenCV_StereoSGBM/640x480"), t("BM_OpenCV_StereoBM/640x480")
     floor = t("BM_ReadImages/640x480")
-    g = rows.get("BM_Grabber/640x480/iterations:1")
-    if g:
+    g1 = rows.get("BM_Grabber/640x480/iterations:1")
+    g2 = rows.get("BM_Grabber2Workers/640x480/iterations:1")
+    if g1 or g2:
         w("The grabber end to end (`BM_Grabber/640x480`: 300 frames from memory, a recorded source, so")
-        w("none is dropped and the capture thread waits; two threads, unpinned; latency from the source")
-        w("handing out a frame to the slot receiving its cloud):")
+        w("none is dropped and the capture thread waits; unpinned; latency from the source handing out a")
+        w("frame to the slot receiving its cloud, over the frames after the first 10, whose worst is")
+        w("*warm-up*: the workspaces and cloud pools allocating, the thread pool starting).")
+        w("`BM_Grabber2Workers` reconstructs two frames side by side (`StereoMoireGrabber::Params::workers`),")
+        w("published in frame order:")
         w("")
-        w("| clouds/s | latency median | latency p99 | dropped |")
-        w("|---|---|---|---|")
-        w("| %.0f | %.2f ms | %.2f ms | %d |" % (g["clouds_per_s"], g["p50"], g["p99"], g["dropped"]))
+        w("| reconstruction threads | clouds/s | latency median | latency p99 | warm-up | dropped |")
+        w("|---|---|---|---|---|---|")
+        for k, g in ((1, g1), (2, g2)):
+            if g:
+                w("| %d | %.0f | %.2f ms | %.2f ms | %.0f ms | %d |" % (
+                    k, g["clouds_per_s"], g["p50"], g["p99"], g["warm_up"] or float("nan"), g["dropped"]))
         w("")
+    # The grabber targets, read on the better of the two configurations.
+    g = max((x for x in (g1, g2) if x), key=lambda x: x["clouds_per_s"], default=None)
     w("## Ratios")
     w("")
     w("- StereoSGBM (3-way, 64 disparities) / stripes, 640x480: **%.1fx**; StereoBM / stripes: %.1fx." % (
@@ -138,8 +148,8 @@ def main():
         (">= 50x faster than StereoSGBM", sgbm / s640, ">=", 50),
         ("phase shift 3 steps, 640x480: >= 300 frames/s", 1e3 / t("BM_PhaseShift3/640x480"), ">=", 300),
         ("phase shift 3 steps, 1280x1024: >= 60 frames/s", 1e3 / t("BM_PhaseShift3/1280x1024"), ">=", 60),
-        ("grabber end to end, 640x480 from memory: >= 1000 clouds/s", g["clouds_per_s"] if g else float("nan"), ">=", 1000),
-        ("grabber p99 latency <= 5 ms", g["p99"] if g else float("nan"), "<=", 5),
+        ("grabber end to end, 640x480 from memory: >= 1000 clouds/s (the faster configuration)", g["clouds_per_s"] if g else float("nan"), ">=", 1000),
+        ("grabber p99 latency <= 5 ms (the same configuration)", g["p99"] if g else float("nan"), "<=", 5),
         ("virtual rig, static scene, 640x480: >= 30 frames/s (one core here)", 1e3 / t("BM_VirtualRigRender/640x480"), ">=", 30),
         ("virtual rig, moving pose, adaptive supersampling, 640x480, 2 cores: >= 5 frames/s",
          1e3 / t("BM_VirtualRigRenderMovingAdaptive2Cores/640x480/iterations:5"), ">=", 5),

@@ -94,6 +94,8 @@ moire_cli_rejects(cli.moire_grab.negative_frames moire_grab "--frames must be >=
   --simulate paper-env1 --frames -1 --out-dir ${_cli_out}/grab)
 moire_cli_rejects(cli.moire_grab.negative_fps moire_grab "--fps must be >= 0" EXIT 2
   --simulate paper-env1 --fps -3 --out-dir ${_cli_out}/grab)
+moire_cli_rejects(cli.moire_grab.too_many_workers moire_grab "--workers must be 1 to 8, got 9" EXIT 2
+  --simulate paper-env1 --workers 9 --out-dir ${_cli_out}/grab LEAVES_NO ${_cli_out}/grab)
 moire_cli_rejects(cli.moire_scan.negative_seed moire_scan "--seed must be >= 0" EXIT 2
   --simulate paper-plane --seed -1 --out ${_cli_out}/scan.pcd)
 moire_cli_rejects(cli.moire_measure.negative_max_faces moire_measure "--max-faces must be >= 1" EXIT 2

@@ -322,6 +322,56 @@ TEST(StereoMoireGrabber, ReusedCloudsEqualFreshReconstructions) {
   EXPECT_TRUE(same(*kept, want[0]));
 }
 
+// Two reconstruction workers: frames reconstructed side by side are still published in frame
+// order, one slot call at a time, each cloud the frame's own; an error still ends the run.
+TEST(StereoMoireGrabber, WorkersPublishInFrameOrderOneAtATime) {
+  const auto& a = test::rendered("paper-env1");
+  const auto& b = test::rendered("paper-env2");
+  const auto fresh = StereoReconstructor::create(a.setup.rig);
+  std::vector<std::size_t> want(2);
+  for (int k = 0; k < 2; ++k) {
+    const auto ws = fresh->createWorkspace();
+    fresh->compute(k ? b.frame : a.frame, *ws);
+    want[k] = ws->matches().size();
+  }
+  ASSERT_NE(want[0], want[1]);
+  G::Params p;
+  p.workers = 2;
+  G g(memorySource(40), p);
+  Counter count;
+  std::atomic<int> inside{0}, overlap{0};
+  std::size_t right = 0, images = 0;
+  g.connect<G::sig_cb_moire_point_cloud_i>([&](const pcl::PointCloud<pcl::PointXYZI>::ConstPtr& c) {
+    if (inside.fetch_add(1) != 0) ++overlap;
+    std::size_t finite = 0;
+    for (const auto& q : *c) finite += std::isfinite(q.z);
+    right += finite == want[c->header.seq % 2];
+    std::this_thread::sleep_for(200us);  // widen the window for an overlap
+    inside.fetch_sub(1);
+    count.hit(c->header.seq);
+  });
+  g.connect<G::sig_cb_moire_images>([&](const G::FrameConstPtr&) { ++images; });
+  g.start();
+  ASSERT_TRUE(count.waitFor([&] { return count.n == 40; }));
+  EXPECT_TRUE(waitUntilStopped(g));
+  g.stop();
+  EXPECT_EQ(overlap.load(), 0);
+  EXPECT_EQ(right, 40u);
+  EXPECT_EQ(images, 40u);
+  EXPECT_EQ(g.framesPublished(), 40u);
+  for (std::uint32_t i = 0; i < 40; ++i) EXPECT_EQ(count.seqs[i], i);
+  // A source that fails at frame 7: the frames before it are published, then the error.
+  G f(memorySource(20, false, true, 7), p);
+  Counter before;
+  f.connect<G::sig_cb_moire_point_cloud_i>([&](const pcl::PointCloud<pcl::PointXYZI>::ConstPtr& c) { before.hit(c->header.seq); });
+  EXPECT_TRUE(runUntilError(f));
+  EXPECT_EQ(before.n, 7u);
+  p.workers = 0;
+  EXPECT_THROW(G(memorySource(1), p), ParameterError);
+  p.workers = 9;
+  EXPECT_THROW(G(memorySource(1), p), ParameterError);
+}
+
 // A rig file without a calibrated projector still gives clouds: cameras-only stripe stereo.
 TEST(StereoMoireGrabber, CamerasOnlyRigUsesStripeStereo) {
   const auto& a = test::rendered("paper-env1");

@@ -2,6 +2,8 @@
 
 #include "moire_pcl/common/exceptions.h"
 
+#include <optional>
+#include <string>
 #include <vector>
 
 namespace moire_pcl {
@@ -85,6 +87,19 @@ struct StereoMoireGrabber::Output {
   CloudPool<pcl::PointXYZI> xyzi;
 };
 
+struct StereoMoireGrabber::Clouds {
+  pcl::PointCloud<pcl::PointXYZ>::ConstPtr xyz;
+  pcl::PointCloud<pcl::PointXYZI>::ConstPtr xyzi;
+  std::exception_ptr error;  // the reconstruction's, signalled in the frame's turn
+};
+
+namespace {
+std::size_t checkedWorkers(std::size_t n) {
+  if (n < 1 || n > 8) throw ParameterError("StereoMoireGrabber: workers must be 1 to 8, got " + std::to_string(n));
+  return n;
+}
+}  // namespace
+
 StereoMoireGrabber::StereoMoireGrabber(FrameSource::Ptr source) : StereoMoireGrabber(std::move(source), Params()) {}
 
 StereoMoireGrabber::StereoMoireGrabber(FrameSource::Ptr source, const Params& params)
@@ -93,8 +108,9 @@ StereoMoireGrabber::StereoMoireGrabber(FrameSource::Ptr source, const Params& pa
       params_(params),
       reconstructor_(StereoReconstructor::create(source_->rig(), params.reconstruction)),
       queue_(params.queue_capacity, blocking(params, *source_)),
-      async_out_(std::make_unique<Output>(*reconstructor_)),
       sync_out_(std::make_unique<Output>(*reconstructor_)) {
+  for (std::size_t w = checkedWorkers(params.workers); w > 0; --w)
+    async_out_.push_back(std::make_unique<Output>(*reconstructor_));
   sig_xyz_ = createSignal<sig_cb_moire_point_cloud>();
   sig_xyzi_ = createSignal<sig_cb_moire_point_cloud_i>();
   sig_images_ = createSignal<sig_cb_moire_images>();
@@ -111,6 +127,12 @@ StereoMoireGrabber::~StereoMoireGrabber() noexcept {
 void StereoMoireGrabber::prepareRun() {
   dropped_before_ += queue_.dropped();
   queue_.reset();
+  next_ticket_ = 0;
+  {
+    std::lock_guard<std::mutex> lock(publish_mutex_);
+    published_ticket_ = 0;
+  }
+  active_workers_ = async_out_.size();
   {
     std::lock_guard<std::mutex> lock(error_mutex_);
     source_error_ = nullptr;
@@ -120,11 +142,15 @@ void StereoMoireGrabber::prepareRun() {
 }
 
 void StereoMoireGrabber::launchRun() {
-  spawn([this] { processLoop(); });
+  for (std::size_t w = 0; w < async_out_.size(); ++w) spawn([this, w] { processLoop(w); });
   spawn([this] { captureLoop(); });
 }
 
-void StereoMoireGrabber::requestStop() { queue_.stop(); }
+void StereoMoireGrabber::requestStop() {
+  queue_.stop();
+  { std::lock_guard<std::mutex> lock(publish_mutex_); }  // a worker between its check and its wait sees the flag
+  publish_turn_.notify_all();
+}
 
 float StereoMoireGrabber::getFramesPerSecond() const {
   if (!isRunning()) return 0.0f;
@@ -153,18 +179,42 @@ void StereoMoireGrabber::captureLoop() {
   queue_.close();
 }
 
-void StereoMoireGrabber::processLoop() {
+void StereoMoireGrabber::processLoop(std::size_t worker) {
+  Output& out = *async_out_[worker];
   while (!stopRequested()) {
-    auto frame = queue_.pop();
+    std::optional<FrameConstPtr> frame;
+    std::uint64_t ticket;
+    {
+      std::lock_guard<std::mutex> lock(pop_mutex_);
+      frame = queue_.pop();
+      ticket = next_ticket_++;
+    }
     if (!frame || stopRequested()) break;
+    const Clouds clouds = reconstruct(*frame, out);
+    {
+      std::unique_lock<std::mutex> lock(publish_mutex_);
+      publish_turn_.wait(lock, [&] { return published_ticket_ == ticket || stopRequested(); });
+    }
+    if (stopRequested()) break;
+    // This frame's turn: the earlier ones are published, the later ones wait for it. Slots run
+    // outside the lock (one may stop the grabber, which wakes the waiting workers).
     try {
-      process(*frame, *async_out_);
+      publish(*frame, clouds);
+      if (clouds.error) std::rethrow_exception(clouds.error);
     } catch (...) {
       abortRun();
       signalError(std::current_exception(), "reconstruction: ");
       break;
     }
+    {
+      std::lock_guard<std::mutex> lock(publish_mutex_);
+      ++published_ticket_;
+    }
+    publish_turn_.notify_all();
   }
+  // The last worker out reports the source's error (after every queued frame was published) and
+  // ends the run.
+  if (--active_workers_ > 0) return;
   std::exception_ptr source_error;
   {
     std::lock_guard<std::mutex> lock(error_mutex_);
@@ -177,25 +227,31 @@ void StereoMoireGrabber::processLoop() {
   endRun();
 }
 
-void StereoMoireGrabber::process(const FrameConstPtr& frame, Output& out) {
+StereoMoireGrabber::Clouds StereoMoireGrabber::reconstruct(const FrameConstPtr& frame, Output& out) {
+  Clouds c;
   const bool xyz = num_slots<sig_cb_moire_point_cloud>() > 0;
-  const bool xyzi = num_slots<sig_cb_moire_point_cloud_i>() > 0;
-  const bool both = num_slots<sig_cb_moire_point_cloud_images>() > 0;
-  if (num_slots<sig_cb_moire_images>() > 0) (*sig_images_)(frame);
-  if (xyzi || both || xyz) {
+  const bool xyzi = num_slots<sig_cb_moire_point_cloud_i>() > 0 || num_slots<sig_cb_moire_point_cloud_images>() > 0;
+  if (!xyz && !xyzi) return c;
+  try {
     // One reconstruction serves every cloud signal; each cloud is written from the matches.
     reconstructor_->compute(*frame, *out.ws);
     const auto& matches = out.ws->matches();
-    if (xyzi || both) {
-      const pcl::PointCloud<pcl::PointXYZI>::ConstPtr ci = out.xyzi.fill(*reconstructor_, matches, *frame);
-      if (xyzi) (*sig_xyzi_)(ci);
-      if (both) (*sig_xyzi_images_)(ci, frame);
-    }
-    if (xyz) {
-      const pcl::PointCloud<pcl::PointXYZ>::ConstPtr c = out.xyz.fill(*reconstructor_, matches, *frame);
-      (*sig_xyz_)(c);
-    }
+    if (xyzi) c.xyzi = out.xyzi.fill(*reconstructor_, matches, *frame);
+    if (xyz) c.xyz = out.xyz.fill(*reconstructor_, matches, *frame);
+  } catch (...) {
+    c.error = std::current_exception();
   }
+  return c;
+}
+
+void StereoMoireGrabber::publish(const FrameConstPtr& frame, const Clouds& c) {
+  if (num_slots<sig_cb_moire_images>() > 0) (*sig_images_)(frame);
+  if (c.error) return;  // the caller reports it
+  if (c.xyzi) {
+    if (num_slots<sig_cb_moire_point_cloud_i>() > 0) (*sig_xyzi_)(c.xyzi);
+    if (num_slots<sig_cb_moire_point_cloud_images>() > 0) (*sig_xyzi_images_)(c.xyzi, frame);
+  }
+  if (c.xyz) (*sig_xyz_)(c.xyz);
   ++published_;
   std::lock_guard<std::mutex> lock(fps_mutex_);
   frequency_.event();
@@ -210,7 +266,9 @@ bool StereoMoireGrabber::trigger() {
     if (!source_->grab(*frame)) return false;
   }
   ++captured_;
-  process(frame, *sync_out_);
+  const Clouds clouds = reconstruct(frame, *sync_out_);
+  publish(frame, clouds);
+  if (clouds.error) std::rethrow_exception(clouds.error);
   return true;
 }
 

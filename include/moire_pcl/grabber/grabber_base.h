@@ -94,7 +94,7 @@ class GrabberBase : public pcl::Grabber {
   };
 
  private:
-  static constexpr std::size_t kMaxThreads = 2;
+  static constexpr std::size_t kMaxThreads = 9;  // a capture thread and up to 8 workers
   bool inSyncCall() const { return sync_owner_.load() == std::this_thread::get_id(); }
   void joinThreads();
 

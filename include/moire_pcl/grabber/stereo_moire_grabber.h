@@ -7,10 +7,11 @@
 ///   grabber->start();  ...  grabber->stop();
 ///
 /// The rig decides the reconstruction (StereoReconstructor::create): stereo-moire with a calibrated
-/// projector, cameras-only stripe stereo without one. Capture and reconstruction run on two
-/// threads with a bounded latest-only queue between them (live sources drop the oldest frame and
-/// count it; recorded sources wait). Callbacks are called on the reconstruction thread (or, for
-/// trigger(), on the caller's), never on two threads at once. Slots may be connected at any time
+/// projector, cameras-only stripe stereo without one. Capture and reconstruction run on their own
+/// threads (one reconstruction thread, or Params::workers of them) with a bounded latest-only
+/// queue between them (live sources drop the oldest frame and count it; recorded sources wait).
+/// Callbacks are called on a reconstruction thread (or, for trigger(), on the caller's), in frame
+/// order, never on two threads at once. Slots may be connected at any time
 /// from any thread, also while running (GrabberBase::registerCallback). Work is done only for
 /// signals that have slots. Clouds come from a small pool: a cloud goes back to it when the last
 /// ConstPtr to it is released (so a std::weak_ptr to it expires then, as for any shared_ptr), and
@@ -18,7 +19,7 @@
 /// the grabber from one of its own slots (its threads cannot join themselves). An exception in
 /// the source reaches the error signals after the frames captured before it were published; one
 /// in the reconstruction reaches them at once; either stops the grabber and never terminates the
-/// process. stop() and the destructor join both threads, also with slots still connected.
+/// process. stop() and the destructor join the run's threads, also with slots still connected.
 #include "moire_pcl/common/stereo_frame.h"
 #include "moire_pcl/io/frame_source.h"
 #include "moire_pcl/grabber/grabber_base.h"
@@ -30,10 +31,13 @@
 #include <pcl/point_types.h>
 
 #include <atomic>
+#include <condition_variable>
+#include <cstdint>
 #include <exception>
 #include <memory>
 #include <mutex>
 #include <string>
+#include <vector>
 
 namespace moire_pcl {
 
@@ -54,6 +58,10 @@ class StereoMoireGrabber : public GrabberBase {
   struct Params {
     StereoReconstructor::Params reconstruction;
     std::size_t queue_capacity = 2;  ///< frames between capture and reconstruction
+    /// Reconstruction threads (1-8). With more than one, consecutive frames are reconstructed at
+    /// the same time, each with its own workspace, and published in frame order, one at a time:
+    /// slots still never run on two threads at once, but on whichever of them publishes.
+    std::size_t workers = 1;
     /// Never drop frames (the capture thread waits for the reconstruction); default: drop for
     /// live sources, wait for recorded ones.
     enum class Drop { Auto, Never, Oldest } drop = Drop::Auto;
@@ -91,15 +99,26 @@ class StereoMoireGrabber : public GrabberBase {
 
  private:
   void captureLoop();
-  void processLoop();
-  struct Output;  // a workspace and cloud pools: one for the thread, one for trigger()
-  void process(const FrameConstPtr& frame, Output& out);
+  void processLoop(std::size_t worker);
+  struct Output;  // a workspace and cloud pools: one per worker, one for trigger()
+  struct Clouds;  // one frame's clouds, ready to publish
+  Clouds reconstruct(const FrameConstPtr& frame, Output& out);
+  void publish(const FrameConstPtr& frame, const Clouds& clouds);
 
   FrameSource::Ptr source_;
   Params params_;
   StereoReconstructor::ConstPtr reconstructor_;
   LatestQueue<FrameConstPtr> queue_;
-  std::unique_ptr<Output> async_out_, sync_out_;
+  std::vector<std::unique_ptr<Output>> async_out_;  // one per worker
+  std::unique_ptr<Output> sync_out_;
+  // Frame order across workers: a ticket per frame taken from the queue (under pop_mutex_, so
+  // tickets follow the queue's order), published when `published_ticket_` reaches it.
+  std::mutex pop_mutex_;
+  std::uint64_t next_ticket_ = 0;
+  std::mutex publish_mutex_;
+  std::condition_variable publish_turn_;
+  std::uint64_t published_ticket_ = 0;
+  std::atomic<std::size_t> active_workers_{0};
   std::mutex source_mutex_;     // one reader of the source at a time
   std::mutex error_mutex_;
   std::exception_ptr source_error_;  // the capture thread's, published after the queue drained
