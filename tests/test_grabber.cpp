@@ -366,6 +366,24 @@ TEST(StereoMoireGrabber, WorkersPublishInFrameOrderOneAtATime) {
   f.connect<G::sig_cb_moire_point_cloud_i>([&](const pcl::PointCloud<pcl::PointXYZI>::ConstPtr& c) { before.hit(c->header.seq); });
   EXPECT_TRUE(runUntilError(f));
   EXPECT_EQ(before.n, 7u);
+  // stop() from a slot at frame 10: nothing after it is published, though the other worker may
+  // have reconstructed frame 11; start() again goes on with the next frames, in order.
+  G h(memorySource(40), p);
+  Counter seen;
+  h.connect<G::sig_cb_moire_point_cloud_i>([&](const pcl::PointCloud<pcl::PointXYZI>::ConstPtr& c) {
+    seen.hit(c->header.seq);
+    if (c->header.seq == 10) h.stop();
+  });
+  h.start();
+  EXPECT_TRUE(waitUntilStopped(h));
+  h.stop();
+  ASSERT_EQ(seen.n, 11u);
+  h.start();
+  EXPECT_TRUE(waitUntilStopped(h));
+  h.stop();
+  ASSERT_GE(seen.n, 12u);
+  for (std::size_t i = 1; i < seen.n; ++i) EXPECT_LT(seen.seqs[i - 1], seen.seqs[i]) << i;
+  EXPECT_EQ(seen.seqs.back(), 39u);
   p.workers = 0;
   EXPECT_THROW(G(memorySource(1), p), ParameterError);
   p.workers = 9;

@@ -94,9 +94,11 @@ struct StereoMoireGrabber::Clouds {
 };
 
 namespace {
-std::size_t checkedWorkers(std::size_t n) {
-  if (n < 1 || n > 8) throw ParameterError("StereoMoireGrabber: workers must be 1 to 8, got " + std::to_string(n));
-  return n;
+// Checked before the reconstructor is built (a bad count is reported first, and cheaply).
+const StereoMoireGrabber::Params& checkedWorkers(const StereoMoireGrabber::Params& p) {
+  if (p.workers < 1 || p.workers > 8)
+    throw ParameterError("StereoMoireGrabber: workers must be 1 to 8, got " + std::to_string(p.workers));
+  return p;
 }
 }  // namespace
 
@@ -105,12 +107,11 @@ StereoMoireGrabber::StereoMoireGrabber(FrameSource::Ptr source) : StereoMoireGra
 StereoMoireGrabber::StereoMoireGrabber(FrameSource::Ptr source, const Params& params)
     : GrabberBase(/*string_error_signal=*/true),
       source_(checked(std::move(source))),
-      params_(params),
+      params_(checkedWorkers(params)),
       reconstructor_(StereoReconstructor::create(source_->rig(), params.reconstruction)),
       queue_(params.queue_capacity, blocking(params, *source_)),
       sync_out_(std::make_unique<Output>(*reconstructor_)) {
-  for (std::size_t w = checkedWorkers(params.workers); w > 0; --w)
-    async_out_.push_back(std::make_unique<Output>(*reconstructor_));
+  for (std::size_t w = params_.workers; w > 0; --w) async_out_.push_back(std::make_unique<Output>(*reconstructor_));
   sig_xyz_ = createSignal<sig_cb_moire_point_cloud>();
   sig_xyzi_ = createSignal<sig_cb_moire_point_cloud_i>();
   sig_images_ = createSignal<sig_cb_moire_images>();

@@ -26,7 +26,8 @@ class GrabberBase : public pcl::Grabber {
   ~GrabberBase() noexcept override;
 
   /// pcl::Grabber::registerCallback, serialised: safe from any thread at any time, while running
-  /// and from a slot too (slots registered while running see the next publication). PCL's own is
+  /// and from a slot too (slots registered while running see the frames reconstructed after the
+  /// connection: with several workers, those already in flight may miss a new cloud slot). PCL's own is
   /// not thread-safe (it appends to plain containers) and not virtual: registration through a
   /// `pcl::Grabber&` bypasses this guard and must not race with another registration.
   template <typename T>
@@ -61,7 +62,7 @@ class GrabberBase : public pcl::Grabber {
 
   /// Starts one thread of the run (at most kMaxThreads); its slots count as "own" for start/stop.
   void spawn(std::function<void()> body);
-  /// Called by the run's publishing thread when it has published its last frame.
+  /// Called once by the run's last publishing thread to finish, after the last frame.
   void endRun() { running_ = false; }
   /// From the run's own threads: end the run (after an error), as stop() from a slot does.
   void abortRun() {

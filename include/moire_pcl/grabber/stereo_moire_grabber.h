@@ -11,14 +11,16 @@
 /// threads (one reconstruction thread, or Params::workers of them) with a bounded latest-only
 /// queue between them (live sources drop the oldest frame and count it; recorded sources wait).
 /// Callbacks are called on a reconstruction thread (or, for trigger(), on the caller's), in frame
-/// order, never on two threads at once. Slots may be connected at any time
+/// order, never on two threads at once; a frame's images signal comes just before its clouds,
+/// once it is reconstructed. Slots may be connected at any time
 /// from any thread, also while running (GrabberBase::registerCallback). Work is done only for
 /// signals that have slots. Clouds come from a small pool: a cloud goes back to it when the last
 /// ConstPtr to it is released (so a std::weak_ptr to it expires then, as for any shared_ptr), and
 /// a slot may keep a ConstPtr as long as it likes, also after the grabber is gone. Do not destroy
 /// the grabber from one of its own slots (its threads cannot join themselves). An exception in
 /// the source reaches the error signals after the frames captured before it were published; one
-/// in the reconstruction reaches them at once; either stops the grabber and never terminates the
+/// in the reconstruction in its frame's turn (after the earlier frames, and that frame's images;
+/// later frames already reconstructed are not published); either stops the grabber and never terminates the
 /// process. stop() and the destructor join the run's threads, also with slots still connected.
 #include "moire_pcl/common/stereo_frame.h"
 #include "moire_pcl/io/frame_source.h"
@@ -60,7 +62,8 @@ class StereoMoireGrabber : public GrabberBase {
     std::size_t queue_capacity = 2;  ///< frames between capture and reconstruction
     /// Reconstruction threads (1-8). With more than one, consecutive frames are reconstructed at
     /// the same time, each with its own workspace, and published in frame order, one at a time:
-    /// slots still never run on two threads at once, but on whichever of them publishes.
+    /// slots still never run on two threads at once, but on whichever of them publishes. Each
+    /// worker keeps its own workspace and cloud pools (memory grows with the count).
     std::size_t workers = 1;
     /// Never drop frames (the capture thread waits for the reconstruction); default: drop for
     /// live sources, wait for recorded ones.
