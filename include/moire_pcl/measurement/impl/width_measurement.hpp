@@ -2,6 +2,8 @@
 #include "moire_pcl/common/exceptions.h"
 #include "moire_pcl/measurement/width_measurement.h"
 
+#include <pcl/common/point_tests.h>
+
 #include <algorithm>
 #include <cmath>
 #include <map>
@@ -176,10 +178,6 @@ WidthResult WidthMeasurement<PointT>::computeDense(const pcl::Indices& sorted, c
   const int W = static_cast<int>(cloud.width);
   r.dense = true;
   auto pos = [&](pcl::index_t i) { return static_cast<double>(cloud.points[static_cast<std::size_t>(i)].getVector3fMap().dot(d)); };
-  auto finite = [&](int row, int col) {
-    const auto& q = cloud.points[static_cast<std::size_t>(row) * cloud.width + static_cast<std::size_t>(col)];
-    return std::isfinite(q.x) && std::isfinite(q.y) && std::isfinite(q.z);
-  };
   // The pixel footprint along d: adjacent object pixels of a row.
   std::vector<double> foot;
   for (std::size_t k = 1; k < sorted.size(); ++k)
@@ -210,7 +208,7 @@ WidthResult WidthMeasurement<PointT>::computeDense(const pcl::Indices& sorted, c
       for (int g = 1; g <= G; ++g) {
         const int x = static_cast<int>(c) + dir * g;
         if (x < 0 || x >= W) return 0;
-        if (finite(row, x)) return g;
+        if (pcl::isFinite(cloud.at(x, row))) return g;
       }
       return 0;
     };
